@@ -1,0 +1,263 @@
+//! The theorems' parameter conditions ((parameter), (parameter_new), (parameter_new2), (E2)),
+//! evaluated per agent with both sides and the margin, the graph hypothesis, the fixed-time
+//! bound of the proof of Theorem 1 and the sampled-data allowance (NOTES.md).
+
+use serde::Serialize;
+
+use crate::controller::reference::rho;
+use crate::graph::structure::connectivity;
+use crate::problem::{PlantParams, Problem};
+use crate::scenario::{ReferenceKind, SwitchingSpec};
+
+/// One inequality `lhs < rhs` (or `<=`), for one agent or for all.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Inequality {
+    /// The inequality as the paper writes it.
+    pub name: &'static str,
+    pub agent: Option<usize>,
+    pub lhs: f64,
+    pub rhs: f64,
+    /// `<` rather than `<=`.
+    pub strict: bool,
+    pub holds: bool,
+    /// `rhs - lhs`: how far inside (> 0) or outside (< 0) the condition the value is.
+    pub margin: f64,
+}
+
+impl Inequality {
+    fn new(name: &'static str, agent: Option<usize>, lhs: f64, rhs: f64, strict: bool) -> Self {
+        let holds = if strict { lhs < rhs } else { lhs <= rhs };
+        Self { name, agent, lhs, rhs, strict, holds, margin: rhs - lhs }
+    }
+}
+
+/// The theorem (or unproven extension) that covers a scenario, and its conditions.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Conditions {
+    /// Which result the scenario falls under, e.g. `Theorem 2 (asymmetric bounds)`.
+    pub result: &'static str,
+    /// The equation label of its parameter conditions.
+    pub equations: &'static str,
+    /// False for combinations the paper does not prove (filtered with asymmetric bounds,
+    /// manipulators with filtered or rho references, switching other than `sgn`).
+    pub proven: bool,
+    pub notes: Vec<&'static str>,
+    /// The graph hypothesis: `strongly connected` or `has a spanning tree`.
+    pub graph_requirement: &'static str,
+    pub graph_holds: bool,
+    pub inequalities: Vec<Inequality>,
+    pub fixed_time: FixedTime,
+    /// `a_max` and the sampled-data allowance `h a_max`.
+    pub a_max: f64,
+    pub allowance: f64,
+}
+
+impl Conditions {
+    /// Every inequality and the graph hypothesis hold.
+    pub fn all_hold(&self) -> bool {
+        self.graph_holds && self.inequalities.iter().all(|q| q.holds)
+    }
+}
+
+/// The fixed-time bound `T = max_i (T_i1 + T_i2)` of the proof of Theorem 1.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FixedTime {
+    /// Reaching-phase bound from this run's `e_i(0)`: `(|e_i(0)| - z_i)^+ / (b_min (u_max - alpha_i))`.
+    pub t1_instance: Vec<f64>,
+    /// The paper's worst case `(Delta + m - z_i) / (b_min (u_max - alpha_i))`.
+    pub t1_worst: Vec<f64>,
+    /// Sliding-phase bound `lambda_i / (2^((gamma_i-1)/2) a_i (gamma_i - 1)) + sqrt(2) / mu_i`
+    /// (infinite when `a_i <= 0`, `mu_i <= 0` or `gamma_i <= 1`).
+    pub t2: Vec<f64>,
+    /// `mu_i`, the margin of the k condition.
+    pub mu: Vec<f64>,
+    /// `max_i (T_i1 + T_i2)` with the instance `T_i1`; `None` when not finite.
+    pub bound: Option<f64>,
+    /// `max_i (T_i1 + T_i2)` with the worst-case `T_i1`; `None` when not finite.
+    pub bound_worst: Option<f64>,
+}
+
+/// The tracking errors `e_i(0) = v_i(0) - r_i(0)` at the first sample.
+pub fn initial_errors(p: &Problem) -> Vec<f64> {
+    let n = p.n();
+    let g = &p.gains;
+    let mut eta = vec![0.0; n];
+    p.graph.laplacian_apply(&p.x0, &mut eta);
+    (0..n)
+        .map(|i| {
+            let r = match p.reference {
+                ReferenceKind::Tanh => g.v_r - g.m * (g.kap[i] * eta[i]).tanh(),
+                ReferenceKind::Rho => g.v_r - rho(eta[i], g.m, g.k[i]),
+                ReferenceKind::Filtered => g.v_r - g.m * (g.kap[i] * (p.x0[i] - p.xhat0[i])).tanh(),
+            };
+            p.v0[i] - r
+        })
+        .collect()
+}
+
+fn opt(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
+/// Evaluates the conditions of the result that covers `p`.
+pub fn evaluate(p: &Problem) -> Conditions {
+    let l = &p.limits;
+    let d = &p.derived;
+    let g = &p.gains;
+    let n = p.n();
+    let manipulator = matches!(p.plant, PlantParams::Manipulator { .. });
+    let symmetric = p.symmetric();
+    let mut notes = Vec::new();
+
+    let (result, equations, mut proven) = match (manipulator, p.reference, symmetric) {
+        (false, ReferenceKind::Tanh, true) => ("Theorem 1 (symmetric bounds)", "(parameter)", true),
+        (false, ReferenceKind::Tanh, false) => ("Theorem 2 (asymmetric bounds)", "(parameter_new)", true),
+        (false, ReferenceKind::Filtered, true) => ("Corollary 1 (filtered, graph-free gains)", "(E2)", true),
+        (false, ReferenceKind::Filtered, false) => {
+            notes.push("the filtered reference with asymmetric bounds (drifting filter, NOTES.md) is not proven; (E2) with v_max - v_min in place of 2 v_max is shown for orientation");
+            ("Corollary 1, extended to asymmetric bounds (unproven)", "(E2)", false)
+        }
+        (false, ReferenceKind::Rho, _) => ("Theorem 4 (spanning tree)", "(parameter_new)", true),
+        (true, ReferenceKind::Tanh, _) => ("Theorem 3 (manipulators)", "(parameter_new2)", true),
+        (true, ReferenceKind::Filtered, _) => {
+            notes.push("the paper proves the filtered reference only for eq. (agent); shown with (E2) and the manipulator's disturbance bound");
+            ("Corollary 1 on manipulators (unproven)", "(E2) with (parameter_new2)'s disturbance", false)
+        }
+        (true, ReferenceKind::Rho, _) => {
+            notes.push("the paper proves the rho reference only for eq. (agent); shown with (parameter_new2)");
+            ("Theorem 4 on manipulators (unproven)", "(parameter_new2)", false)
+        }
+    };
+    if !matches!(p.switching, SwitchingSpec::Sign) {
+        notes.push("the theorems use sgn(e); with a boundary layer or implicit switching |u| <= u_max still holds but e settles in a band, not at 0, so the fixed-time argument does not apply as stated");
+        proven = false;
+    }
+    if manipulator && l.tau_max > 0.0 {
+        notes.push("an external disturbance on the manipulator adds to the gravity bound: tau_max in (parameter_new2) becomes g_max + tau_max (NOTES.md)");
+    }
+
+    let conn = connectivity(&p.graph);
+    let (graph_requirement, graph_holds) = match p.reference {
+        ReferenceKind::Rho => ("has a spanning tree", conn.has_spanning_tree),
+        _ => ("strongly connected", conn.strongly_connected),
+    };
+
+    let delta = d.delta;
+    let graph_free = p.reference == ReferenceKind::Filtered;
+    let mut q = Vec::new();
+    if manipulator {
+        q.push(Inequality::new(
+            "tau_max + phi_max vbar < b_min u_max (Assumption 3)",
+            None,
+            d.tau_eff,
+            l.b_min * l.u_max,
+            true,
+        ));
+    } else {
+        q.push(Inequality::new("tau_max < b_min u_max (Assumption 1)", None, l.tau_max, l.b_min * l.u_max, true));
+    }
+    q.push(Inequality::new("m < (v_max - v_min)/2", None, g.m, delta, true));
+    for i in 0..n {
+        q.push(Inequality::new("gamma_i > 1", Some(i), 1.0, g.gamma[i], true));
+        q.push(Inequality::new("tau_max/b_min < alpha_i", Some(i), d.tau_eff / l.b_min, g.alpha[i], true));
+        q.push(Inequality::new("alpha_i < u_max", Some(i), g.alpha[i], l.u_max, true));
+        q.push(Inequality::new("z_i <= (v_max - v_min)/2 - m", Some(i), g.z[i], delta - g.m, false));
+        let di = p.graph.in_degree(i);
+        let c = if graph_free { 1.0 } else { di };
+        let rhs = if c > 0.0 { (l.b_min * g.alpha[i] - d.tau_eff) / (c * 2.0 * delta) } else { f64::INFINITY };
+        let name = if graph_free {
+            "k_i < (b_min alpha_i - tau_max)/(v_max - v_min)"
+        } else {
+            "k_i < (b_min alpha_i - tau_max)/(d_i (v_max - v_min))"
+        };
+        q.push(Inequality::new(name, Some(i), g.k[i], rhs, true));
+    }
+
+    let fixed_time = fixed_time(p);
+
+    Conditions {
+        result,
+        equations,
+        proven,
+        notes,
+        graph_requirement,
+        graph_holds,
+        inequalities: q,
+        fixed_time,
+        a_max: d.a_max,
+        allowance: d.allowance,
+    }
+}
+
+/// The fixed-time bound of the proof of Theorem 1 (NOTES.md), per agent and overall.
+pub fn fixed_time(p: &Problem) -> FixedTime {
+    let l = &p.limits;
+    let g = &p.gains;
+    let n = p.n();
+    let delta = p.derived.delta;
+    let tau_eff = p.derived.tau_eff;
+    let graph_free = p.reference == ReferenceKind::Filtered;
+    let e0 = initial_errors(p);
+    let mut ft = FixedTime {
+        t1_instance: Vec::with_capacity(n),
+        t1_worst: Vec::with_capacity(n),
+        t2: Vec::with_capacity(n),
+        mu: Vec::with_capacity(n),
+        bound: None,
+        bound_worst: None,
+    };
+    let (mut tb, mut tw) = (0.0f64, 0.0f64);
+    for i in 0..n {
+        let a = l.b_min * (l.u_max - g.alpha[i]);
+        let c = if graph_free { 1.0 } else { p.graph.in_degree(i) };
+        let mu = l.b_min * g.alpha[i] - tau_eff - 2.0 * g.k[i] * c * delta;
+        let t1i = if a > 0.0 { (e0[i].abs() - g.z[i]).max(0.0) / a } else { f64::INFINITY };
+        let t1w = if a > 0.0 { (delta + g.m - g.z[i]).max(0.0) / a } else { f64::INFINITY };
+        let gm = g.gamma[i];
+        let t2 = if a > 0.0 && mu > 0.0 && gm > 1.0 {
+            g.lambda[i] / (2f64.powf((gm - 1.0) / 2.0) * a * (gm - 1.0)) + 2f64.sqrt() / mu
+        } else {
+            f64::INFINITY
+        };
+        tb = tb.max(t1i + t2);
+        tw = tw.max(t1w + t2);
+        ft.t1_instance.push(t1i);
+        ft.t1_worst.push(t1w);
+        ft.t2.push(t2);
+        ft.mu.push(mu);
+    }
+    ft.bound = opt(tb);
+    ft.bound_worst = opt(tw);
+
+    ft
+}
+
+/// The conditions as a readable table.
+pub fn render(c: &Conditions) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(s, "result:     {} — conditions {}{}", c.result, c.equations, if c.proven { "" } else { " [unproven]" });
+    for note in &c.notes {
+        let _ = writeln!(s, "note:       {note}");
+    }
+    let _ = writeln!(s, "graph:      {} — {}", c.graph_requirement, if c.graph_holds { "holds" } else { "FAILS" });
+    let _ = writeln!(s, "\n{:<58} {:>5} {:>12} {:>12} {:>12}  verdict", "condition", "agent", "lhs", "rhs", "margin");
+    for q in &c.inequalities {
+        let agent = q.agent.map(|a| a.to_string()).unwrap_or_else(|| "all".into());
+        let _ = writeln!(
+            s,
+            "{:<58} {:>5} {:>12.6} {:>12.6} {:>12.6}  {}",
+            q.name,
+            agent,
+            q.lhs,
+            q.rhs,
+            q.margin,
+            if q.holds { "holds" } else { "FAILS" }
+        );
+    }
+    let fmt = |x: Option<f64>| x.map(|t| format!("{t:.4} s")).unwrap_or_else(|| "none (a margin is not positive)".into());
+    let _ = writeln!(s, "\nfixed-time bound T = max_i (T_i1 + T_i2): {} (this initial state), {} (worst case)", fmt(c.fixed_time.bound), fmt(c.fixed_time.bound_worst));
+    let _ = writeln!(s, "sampled-data allowance h a_max = {:.6} (a_max = {:.6})", c.allowance, c.a_max);
+    let _ = writeln!(s, "verdict:    {}", if c.all_hold() { "every condition holds" } else { "a condition FAILS" });
+    s
+}

@@ -1,0 +1,36 @@
+//! Reference velocity of Corollary 1, eq. (E1), with graph-free gains:
+//! `r_i = v_r - m tanh(k_i (x_i - xhat_i) / m)`,
+//! `dxhat_i/dt = v_r - m tanh(sum_j a_ij (xhat_i - x_j))`.
+//!
+//! For symmetric bounds (`v_r = 0`) this is the paper's (E1). The drift `v_r` of the filter is
+//! the extension of NOTES.md for asymmetric bounds: without it the filter, moving at most at
+//! speed `m`, cannot follow agents drifting at `v_r >= m`. That extension is unproven.
+
+use super::Reference;
+use crate::problem::{Gains, Problem};
+
+#[derive(Debug, Clone, Copy)]
+pub struct Filtered;
+
+impl Reference for Filtered {
+    #[inline(always)]
+    fn r(&self, g: &Gains, i: usize, _: f64, x: f64, xhat: f64) -> f64 {
+        g.v_r - g.m * (g.kap[i] * (x - xhat)).tanh()
+    }
+
+    /// Forward Euler at the sample: `xhat_i += h (v_r - m tanh(d_i xhat_i - sum_j a_ij x_j))`.
+    /// Each update reads only `xhat_i` and neighbours' positions, so it is done in place.
+    fn advance(&self, p: &Problem, x: &[f64], xhat: &mut [f64]) {
+        let g = &p.graph;
+        let (rp, cols, w) = (g.row_ptr(), g.cols(), g.weights());
+        let (h, m, v_r) = (p.h, p.gains.m, p.gains.v_r);
+        for i in 0..g.n() {
+            let xi = xhat[i];
+            let mut s = 0.0;
+            for q in rp[i]..rp[i + 1] {
+                s += w[q] * (xi - x[cols[q]]);
+            }
+            xhat[i] = xi + h * (v_r - m * s.tanh());
+        }
+    }
+}

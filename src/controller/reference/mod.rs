@@ -1,0 +1,22 @@
+//! Reference velocities `r_i` of the paper's variants, one file each.
+
+pub mod filtered;
+pub mod rho;
+pub mod tanh;
+
+pub use filtered::Filtered;
+pub use rho::{Rho, rho};
+pub use tanh::Tanh;
+
+use crate::problem::{Gains, Problem};
+
+/// A reference velocity, chosen once per run (static dispatch in the step loop).
+///
+/// `r` sees agent `i`'s `eta_i = sum_j a_ij (x_i - x_j)`, its own position and its filter state;
+/// `advance` moves the controller's own state (the filter of Corollary 1) by one forward-Euler
+/// step at the sample.
+pub trait Reference: Copy + Send + Sync {
+    fn r(&self, g: &Gains, i: usize, eta: f64, x: f64, xhat: f64) -> f64;
+    #[inline(always)]
+    fn advance(&self, _p: &Problem, _x: &[f64], _xhat: &mut [f64]) {}
+}

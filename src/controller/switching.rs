@@ -1,0 +1,55 @@
+//! The switching term of eq. (u): the paper's `sgn(e_i)` and two remedies for its sampled-data
+//! chattering (NOTES.md). Each returns a value in `[-1, 1]`, so `|u_i| <= u_max` still holds.
+
+use super::{sat, sgn};
+use crate::problem::Gains;
+
+/// A switching term, chosen once per run (static dispatch in the step loop).
+pub trait Switching: Copy + Send + Sync {
+    /// The value replacing `sgn(e_i)` for agent `i`, given `e_i` and `sigma(e_i)`.
+    fn value(&self, g: &Gains, i: usize, e: f64, sigma: f64) -> f64;
+}
+
+/// The paper's `sgn(e_i)`.
+#[derive(Debug, Clone, Copy)]
+pub struct Sign;
+
+impl Switching for Sign {
+    #[inline(always)]
+    fn value(&self, _: &Gains, _: usize, e: f64, _: f64) -> f64 {
+        sgn(e)
+    }
+}
+
+/// Boundary layer `sat(e_i / phi)` of width `phi` (beyond the paper).
+#[derive(Debug, Clone, Copy)]
+pub struct BoundaryLayer {
+    pub inv_phi: f64,
+}
+
+impl Switching for BoundaryLayer {
+    #[inline(always)]
+    fn value(&self, _: &Gains, _: usize, e: f64, _: f64) -> f64 {
+        sat(e * self.inv_phi)
+    }
+}
+
+/// Implicit (consistent) discretisation of `sgn` (Acary & Brogliato 2010, NOTES.md) with the
+/// nominal gain `b_min`: the controller predicts the next error without the switching term,
+/// `w = e - h b_min (u_max - alpha_i) sigma(e) / lambda_i` (the unknown `tau` and `dr/dt` are
+/// left out), and picks `s = sat(w / (h b_min alpha_i))`, the value in `[-1, 1]` that brings
+/// the predicted error to 0 in one step when one step can. A boundary layer of width
+/// `phi_i = h b_min alpha_i` up to the prediction.
+#[derive(Debug, Clone, Copy)]
+pub struct Implicit {
+    /// `h b_min`
+    pub hb: f64,
+}
+
+impl Switching for Implicit {
+    #[inline(always)]
+    fn value(&self, g: &Gains, i: usize, e: f64, sigma: f64) -> f64 {
+        let w = e - self.hb * g.c1[i] * sigma / g.lambda[i];
+        sat(w / (self.hb * g.alpha[i]))
+    }
+}

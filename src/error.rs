@@ -1,0 +1,84 @@
+//! Typed errors of the library. Each variant says where the problem is: the file, the field
+//! (as a dotted key path such as `controller.params.k[3]`), the agent when there is one, and why.
+
+use std::path::PathBuf;
+
+/// A scenario (or any input document) that cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum InputError {
+    /// The file could not be read.
+    #[error("{path}: cannot read: {source}")]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file is not valid JSON / TOML or does not have the expected shape.
+    #[error("{path}:{line}:{column}: {message}")]
+    Parse {
+        path: PathBuf,
+        line: usize,
+        column: usize,
+        message: String,
+    },
+    /// A field holds a value the simulator cannot accept.
+    #[error("{}: {field}{}: {reason}", path.display(), agent.map(|a| format!(" (agent {a})")).unwrap_or_default())]
+    Invalid {
+        path: PathBuf,
+        field: String,
+        agent: Option<usize>,
+        reason: String,
+    },
+}
+
+/// A field-level problem found while validating; the caller attaches the file path.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldError {
+    pub field: String,
+    pub agent: Option<usize>,
+    pub reason: String,
+}
+
+impl FieldError {
+    pub fn new(field: impl Into<String>, reason: impl Into<String>) -> Self {
+        Self { field: field.into(), agent: None, reason: reason.into() }
+    }
+    pub fn agent(field: impl Into<String>, agent: usize, reason: impl Into<String>) -> Self {
+        Self { field: field.into(), agent: Some(agent), reason: reason.into() }
+    }
+    /// Attach the file the field came from.
+    pub fn in_file(self, path: impl Into<PathBuf>) -> InputError {
+        InputError::Invalid { path: path.into(), field: self.field, agent: self.agent, reason: self.reason }
+    }
+}
+
+impl std::fmt::Display for FieldError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.field)?;
+        if let Some(a) = self.agent {
+            write!(f, " (agent {a})")?;
+        }
+        write!(f, ": {}", self.reason)
+    }
+}
+
+impl std::error::Error for FieldError {}
+
+/// Errors writing results (traces, reports, figures).
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    #[error("{path}: cannot write: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: Arrow error: {source}")]
+    Arrow {
+        path: PathBuf,
+        #[source]
+        source: arrow_schema::ArrowError,
+    },
+    #[error("{path}: cannot draw figure: {message}")]
+    Plot { path: PathBuf, message: String },
+}

@@ -1,0 +1,51 @@
+//! File helpers shared by every writer: nothing half-written is ever left under the final name.
+
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use crate::error::OutputError;
+
+/// Writes `path` through `write` into `path.tmp`, then renames it into place; on error the
+/// temporary file is removed.
+pub fn write_atomically<F>(path: &Path, write: F) -> Result<(), OutputError>
+where
+    F: FnOnce(&mut BufWriter<File>) -> Result<(), OutputError>,
+{
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+    }
+    let tmp = tmp_name(path);
+    let file = File::create(&tmp).map_err(io(&tmp))?;
+    let mut w = BufWriter::new(file);
+    let res = write(&mut w).and_then(|()| {
+        use std::io::Write;
+        w.flush().map_err(io(&tmp))
+    });
+    drop(w);
+    match res {
+        Ok(()) => std::fs::rename(&tmp, path).map_err(io(path)),
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(e)
+        }
+    }
+}
+
+/// Writes a text file atomically.
+pub fn write_text(path: &Path, text: &str) -> Result<(), OutputError> {
+    write_atomically(path, |w| {
+        use std::io::Write;
+        w.write_all(text.as_bytes()).map_err(|source| OutputError::Io { path: path.to_path_buf(), source })
+    })
+}
+
+fn io(p: &Path) -> impl Fn(std::io::Error) -> OutputError + '_ {
+    move |source| OutputError::Io { path: p.to_path_buf(), source }
+}
+
+fn tmp_name(path: &Path) -> PathBuf {
+    let mut s = path.as_os_str().to_owned();
+    s.push(".tmp");
+    PathBuf::from(s)
+}

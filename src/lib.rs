@@ -1,0 +1,32 @@
+//! # consensus-mc
+//!
+//! A Monte-Carlo engine for the robust consensus law of Wang, Zuo & Wang (arXiv:2303.00505)
+//! for second-order agents `dx/dt = v, dv/dt = b(t) u + tau(t)` on a directed graph with
+//! velocity limits `v_min <= v <= v_max` and input limit `|u| <= u_max`.
+//!
+//! Main types:
+//! - [`scenario::Scenario`]: one fully concrete run as plain data (JSON), and
+//!   [`scenario::validate`] which turns it into a checked [`problem::Problem`];
+//! - [`sim::simulate`]: the sampled-data closed loop, a pure function of the problem, returning
+//!   [`sim::RunMetrics`] (and optionally a [`sim::Trace`]);
+//! - [`conditions::evaluate`]: the theorems' inequalities, the fixed-time bound and the
+//!   sampled-data allowance;
+//! - [`design::Fractions`]: parameters placed as fractions of the admissible ranges;
+//! - [`graph::Digraph`]: in-neighbour CSR graphs, with [`graph::structure`] facts;
+//! - [`reproduce`]: the paper's simulation study.
+//!
+//! See `ARCHITECTURE.md` for the data flow and where each kind of change goes.
+
+pub mod conditions;
+pub mod controller;
+pub mod design;
+pub mod error;
+pub mod graph;
+pub mod io;
+pub mod plant;
+pub mod plot;
+pub mod problem;
+pub mod reproduce;
+pub mod scenario;
+pub mod sim;
+pub mod uncertainty;

@@ -1,0 +1,102 @@
+//! The validated, compiled form of a [`Scenario`](crate::scenario::Scenario): what the
+//! simulator reads. Built only by [`crate::scenario::validate`], so every invariant the step
+//! loop relies on (lengths, signs, bounds) holds.
+
+use crate::graph::Digraph;
+use crate::scenario::{Limits, ReferenceKind, SwitchingSpec};
+use crate::uncertainty::Signal;
+
+/// Plant parameters per agent.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PlantParams {
+    /// eq. (agent).
+    DoubleIntegrator,
+    /// eq. (manipulator): damping `phi_i` and gravity coefficient `g_i`.
+    Manipulator { phi: Vec<f64>, g: Vec<f64> },
+}
+
+impl PlantParams {
+    pub fn name(&self) -> &'static str {
+        match self {
+            PlantParams::DoubleIntegrator => "double_integrator",
+            PlantParams::Manipulator { .. } => "manipulator",
+        }
+    }
+}
+
+/// Gains of eq. (u) per agent, as columns, with the constants the step loop needs precomputed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Gains {
+    /// Common `m` of the reference velocity.
+    pub m: f64,
+    /// Centre of the velocity bounds `v_r = (v_max + v_min)/2` (0 when symmetric).
+    pub v_r: f64,
+    pub alpha: Vec<f64>,
+    pub z: Vec<f64>,
+    pub k: Vec<f64>,
+    pub gamma: Vec<f64>,
+    /// `lambda_i = z_i^gamma_i`.
+    pub lambda: Vec<f64>,
+    /// `u_max - alpha_i`.
+    pub c1: Vec<f64>,
+    /// `lambda_i alpha_i`.
+    pub c2: Vec<f64>,
+    /// `k_i / m`.
+    pub kap: Vec<f64>,
+}
+
+/// Quantities derived from the limits and the plant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Derived {
+    /// `Delta = (v_max - v_min)/2`.
+    pub delta: f64,
+    /// `vbar = max(|v_max|, |v_min|)`.
+    pub vbar: f64,
+    /// The disturbance bound the conditions use: `tau_max` (eq. (agent)) or
+    /// `g_max + tau_max + phi_max vbar` (eq. (manipulator), NOTES.md).
+    pub tau_eff: f64,
+    /// Largest acceleration, `b_max u_max + tau_max` (+ `phi_max vbar + g_max` for manipulators).
+    pub a_max: f64,
+    /// Sampled-data allowance `h a_max` on the velocity bounds (NOTES.md).
+    pub allowance: f64,
+    /// Band `delta` of `sliding_time`.
+    pub sliding_band: f64,
+}
+
+/// A checked scenario, ready to simulate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem {
+    pub name: Option<String>,
+    pub graph: Digraph,
+    pub plant: PlantParams,
+    pub limits: Limits,
+    pub b: Vec<Signal>,
+    pub tau: Vec<Signal>,
+    pub reference: ReferenceKind,
+    pub switching: SwitchingSpec,
+    pub gains: Gains,
+    pub x0: Vec<f64>,
+    pub v0: Vec<f64>,
+    pub xhat0: Vec<f64>,
+    /// Sampling period `h`.
+    pub h: f64,
+    /// Number of control samples `K = round(T / h)`.
+    pub steps: usize,
+    /// `eps` of `consensus_time`.
+    pub consensus_tol: f64,
+    pub derived: Derived,
+}
+
+impl Problem {
+    pub fn n(&self) -> usize {
+        self.graph.n()
+    }
+    /// Simulated horizon `T = K h`.
+    pub fn horizon(&self) -> f64 {
+        self.steps as f64 * self.h
+    }
+    /// True when `v_min = -v_max` (Theorem 1 and Corollary 1 are stated for this case).
+    pub fn symmetric(&self) -> bool {
+        self.limits.v_min == -self.limits.v_max
+    }
+}

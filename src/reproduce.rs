@@ -1,0 +1,3 @@
+//! placeholder
+use std::path::Path;
+pub fn run(_out: &Path) -> Result<String, crate::error::OutputError> { Ok(String::new()) }

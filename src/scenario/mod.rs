@@ -1,0 +1,207 @@
+//! The scenario: one fully concrete run as plain data (serde), exactly as it sits in a JSON
+//! file. [`validate`] turns it into a checked [`Problem`](crate::problem::Problem) the
+//! simulator runs; the format is documented in `docs/scenario.md`.
+
+mod validate;
+
+pub use validate::{load, parse, validate};
+
+use serde::{Deserialize, Serialize};
+
+/// One run: graph, plant, uncertainty, limits, controller, initial state and numerics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Free text shown in reports.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    pub graph: GraphSpec,
+    pub plant: PlantSpec,
+    pub limits: Limits,
+    pub uncertainty: UncertaintySpec,
+    pub controller: ControllerSpec,
+    pub initial: InitialState,
+    /// Sampling period `h` of the digital controller, seconds, > 0.
+    pub step: f64,
+    /// Simulated time `T`, seconds, a positive multiple of `step` (rounded to the nearest).
+    pub horizon: f64,
+    #[serde(default)]
+    pub tolerances: Tolerances,
+}
+
+/// Graph as an explicit edge list: each edge `[j, i, a_ij]` means agent `i` hears agent `j`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GraphSpec {
+    pub n: usize,
+    pub edges: Vec<(usize, usize, f64)>,
+}
+
+/// The plant of every agent.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum PlantSpec {
+    /// eq. (agent): `dv_i/dt = b_i(t) u_i + tau_i(t)`.
+    DoubleIntegrator,
+    /// eq. (manipulator) as `dv_i/dt = b_i(t) u_i - phi_i v_i - g_i sin(x_i) + tau_i(t)`.
+    Manipulator {
+        /// Damping `phi_i = B_i / I_i`, 1/s, `0 <= phi_i <= phi_max`.
+        phi: PerAgent,
+        /// Gravity coefficient `g_i = M_i g l_i / I_i`, rad/s^2, `0 <= g_i <= g_max`.
+        g: PerAgent,
+    },
+}
+
+/// A value for every agent: one number for all, or a list of `n`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum PerAgent {
+    All(f64),
+    Each(Vec<f64>),
+}
+
+/// Constraints and the known bounds of the uncertainty (Assumptions 1 and 3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Limits {
+    /// Velocity bounds, eq. (constraints_2), `v_min < v_max`.
+    pub v_min: f64,
+    pub v_max: f64,
+    /// Input bound `|u_i| <= u_max`, > 0.
+    pub u_max: f64,
+    /// Known lower bound of `b_i(t)`, > 0 (Assumption 1).
+    pub b_min: f64,
+    /// Known upper bound of `b_i(t)`: not used by the law, only by the sampled-data allowance.
+    pub b_max: f64,
+    /// Known bound of `|tau_i(t)|`, >= 0 (Assumption 1).
+    pub tau_max: f64,
+    /// Manipulators only: bound of the damping `phi_i` (Assumption 3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phi_max: Option<f64>,
+    /// Manipulators only: bound of the gravity coefficient `g_i` (the paper's `tau_max` of
+    /// Assumption 3, kept apart from the external disturbance bound, see NOTES.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub g_max: Option<f64>,
+}
+
+/// Realisations of `b_i(t)` and `tau_i(t)`; one entry for all agents or a list of `n`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UncertaintySpec {
+    pub b: OneOrEach<Realisation>,
+    pub tau: OneOrEach<Realisation>,
+}
+
+/// One value for every agent or one per agent.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum OneOrEach<T> {
+    Each(Vec<T>),
+    All(T),
+}
+
+/// A deterministic signal for `b_i(t)` or `tau_i(t)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Realisation {
+    /// A constant.
+    Constant { value: f64 },
+    /// `offset + sum_k amplitude_k sin(frequency_k t + phase_k)` (frequency in rad/s).
+    Sines { offset: f64, terms: Vec<SineTerm> },
+    /// Piecewise constant: `levels[0]` before `times[0]`, `levels[k]` on `[times[k-1], times[k])`.
+    Switching { times: Vec<f64>, levels: Vec<f64> },
+    /// The attack on the guarantees: for `tau`, `tau_max * sgn(v_i - v_r)` (pushes the velocity
+    /// outward, away from the centre `v_r` of the bounds); for `b`, `b_min` (weakest actuator).
+    Adversarial,
+}
+
+/// One term `amplitude sin(frequency t + phase)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SineTerm {
+    pub amplitude: f64,
+    /// rad/s
+    pub frequency: f64,
+    /// rad
+    #[serde(default)]
+    pub phase: f64,
+}
+
+/// The paper's controller, eqs. (u) and (sigma), with a reference velocity and switching term.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    pub reference: ReferenceKind,
+    #[serde(default)]
+    pub switching: SwitchingSpec,
+    pub params: ParamSpec,
+}
+
+/// Reference velocity `r_i`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReferenceKind {
+    /// eqs. (r) / (r_new): `v_r - m tanh(k_i eta_i / m)` (Theorems 1, 2, 3).
+    Tanh,
+    /// eq. (E1) with the drifting filter of NOTES.md (Corollary 1; unproven for `v_r != 0`).
+    Filtered,
+    /// eq. (r_R2_new): `v_r - rho_i(eta_i)`, `rho` of eq. (varrho) (Theorem 4).
+    Rho,
+}
+
+/// The switching term that replaces `sgn(e_i)` in eq. (u).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SwitchingSpec {
+    /// The paper's `sgn(e_i)`.
+    #[default]
+    Sign,
+    /// `sat(e_i / phi)`, a boundary layer of width `phi` > 0 (beyond the paper).
+    BoundaryLayer { phi: f64 },
+    /// Implicit (consistent) discretisation with nominal `b_min`: `sat(w / (h b_min alpha_i))`,
+    /// `w` the predicted next error (NOTES.md, Acary & Brogliato 2010).
+    Implicit,
+}
+
+/// Controller parameters: explicit values, or fractions of the admissible ranges.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum ParamSpec {
+    /// Values as given: `m` common; `alpha, z, k, gamma` per agent.
+    Explicit { m: f64, alpha: PerAgent, z: PerAgent, k: PerAgent, gamma: PerAgent },
+    /// Fractions of the bounds of the applicable theorem (see [`crate::design`]).
+    Design(crate::design::Fractions),
+}
+
+/// Initial positions and velocities (and, optionally, the filter states `xhat_i(0)`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialState {
+    pub x: Vec<f64>,
+    pub v: Vec<f64>,
+    /// Filtered reference only; default `xhat_i(0) = x_i(0)`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub xhat: Option<Vec<f64>>,
+}
+
+/// Tolerances of the metrics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tolerances {
+    /// `eps` of `consensus_time`: positions agree when `max x - min x <= eps`. Default 1e-2.
+    #[serde(default = "default_consensus")]
+    pub consensus: f64,
+    /// `delta` of `sliding_time`; default `2 h a_max` (at least the boundary-layer width).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sliding: Option<f64>,
+}
+
+fn default_consensus() -> f64 {
+    1e-2
+}
+
+impl Default for Tolerances {
+    fn default() -> Self {
+        Self { consensus: default_consensus(), sliding: None }
+    }
+}

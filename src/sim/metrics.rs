@@ -1,0 +1,98 @@
+//! Metrics of one run: one plain struct, the single source of a Monte-Carlo row.
+
+use serde::Serialize;
+
+/// How a run ended. A result, not an error.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// Positions agree within `eps` at the end of the horizon.
+    Converged,
+    /// `max x - min x > eps` at the end of the horizon.
+    NotConverged,
+    /// A state became NaN or infinite; the run stopped there.
+    NonFinite,
+}
+
+impl Outcome {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Outcome::Converged => "converged",
+            Outcome::NotConverged => "not_converged",
+            Outcome::NonFinite => "non_finite",
+        }
+    }
+}
+
+/// Everything measured on one run. State samples are `k = 0..K`, control samples `k = 0..K-1`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunMetrics {
+    pub outcome: Outcome,
+    /// Time of the first non-finite state, if any.
+    pub nonfinite_time: Option<f64>,
+    /// With `D_k = max_i x_i - min_i x_i`: time of the first sample after the last one with
+    /// `D > eps`; 0 if `D` never exceeds `eps`; `None` if `D_K > eps`.
+    pub consensus_time: Option<f64>,
+    /// `D_K`.
+    pub final_disagreement: f64,
+    pub v_lo: f64,
+    pub v_hi: f64,
+    pub peak_abs_v: f64,
+    /// `max(0, v_hi - v_max, v_min - v_lo)`.
+    pub v_excess: f64,
+    /// `v_excess <= h a_max`, the sampled-data allowance.
+    pub v_within_allowance: bool,
+    pub peak_abs_u: f64,
+    /// `max(0, peak_abs_u - u_max)`.
+    pub u_excess: f64,
+    /// Total variation of `u` per agent per second, `sum_i sum_k |u_{i,k+1} - u_{i,k}| / (n T)`.
+    pub chattering: f64,
+    /// Sign changes of `u` (`u_{k+1} u_k < 0`) per agent per second.
+    pub switch_rate: f64,
+    /// First time after which every `|e_i| <= delta` at the control samples; `None` if the
+    /// last control sample is outside the band.
+    pub sliding_time: Option<f64>,
+    /// The band `delta` used for `sliding_time`.
+    pub sliding_band: f64,
+    /// Fixed-time bound `max_i (T_i1 + T_i2)` from this run's `e_i(0)` (`None` if the
+    /// bound does not exist because a margin is not positive).
+    pub fixed_time_bound: Option<f64>,
+    /// The paper's worst case over all admissible initial states.
+    pub fixed_time_bound_worst: Option<f64>,
+    /// `h a_max`.
+    pub allowance: f64,
+    /// `max_i |v_i - v_r|` at the last state sample.
+    pub final_speed_error: f64,
+    /// `h sum_k sum_i u_{i,k}^2`.
+    pub control_energy: f64,
+    /// Control samples simulated (`K`, or fewer when the run stopped on a non-finite state).
+    pub steps: usize,
+}
+
+/// The metrics as a readable two-column table.
+pub fn render(m: &RunMetrics) -> String {
+    use std::fmt::Write;
+    let opt = |x: Option<f64>| x.map(|v| format!("{v:.6}")).unwrap_or_else(|| "none".into());
+    let mut s = String::new();
+    let mut row = |k: &str, v: String| {
+        let _ = writeln!(s, "{k:<26} {v}");
+    };
+    row("outcome", m.outcome.as_str().into());
+    if let Some(t) = m.nonfinite_time {
+        row("nonfinite_time (s)", format!("{t:.6}"));
+    }
+    row("consensus_time (s)", opt(m.consensus_time));
+    row("final_disagreement", format!("{:.6e}", m.final_disagreement));
+    row("v_lo / v_hi", format!("{:.6} / {:.6}", m.v_lo, m.v_hi));
+    row("peak_abs_v", format!("{:.6}", m.peak_abs_v));
+    row("v_excess", format!("{:.3e} ({} allowance h a_max = {:.3e})", m.v_excess, if m.v_within_allowance { "within" } else { "BEYOND" }, m.allowance));
+    row("peak_abs_u / u_excess", format!("{:.6} / {:.3e}", m.peak_abs_u, m.u_excess));
+    row("chattering (1/s)", format!("{:.3}", m.chattering));
+    row("switch_rate (1/s)", format!("{:.3}", m.switch_rate));
+    row("sliding_time (s)", format!("{} (band {:.3e})", opt(m.sliding_time), m.sliding_band));
+    row("fixed_time_bound (s)", format!("{} (worst case {})", opt(m.fixed_time_bound), opt(m.fixed_time_bound_worst)));
+    row("final_speed_error", format!("{:.3e}", m.final_speed_error));
+    row("control_energy", format!("{:.6}", m.control_energy));
+    row("steps", m.steps.to_string());
+    s
+}

@@ -1,0 +1,238 @@
+//! The sampled-data closed loop: at `t_k = k h` the controller reads the state, computes `u_k`
+//! (held until `t_{k+1}`) and advances its own state by forward Euler; the plant advances
+//! under the held input with `b_i(t_k)`, `tau_i(t_k)` held over the step.
+//!
+//! [`simulate`] is a pure function of the [`Problem`]: the variant is turned into concrete
+//! types once per run (`match` → [`run`]), the step loop allocates nothing and reads agent
+//! state as columns and in-neighbours as CSR.
+
+pub mod metrics;
+pub mod trace;
+
+pub use metrics::{Outcome, RunMetrics, render};
+pub use trace::Trace;
+
+use crate::conditions::fixed_time;
+use crate::controller::reference::{Filtered, Reference, Rho, Tanh};
+use crate::controller::switching::{BoundaryLayer, Implicit, Sign, Switching};
+use crate::controller::control;
+use crate::plant::{DoubleIntegrator, Manipulator, Plant};
+use crate::problem::{PlantParams, Problem};
+use crate::scenario::{ReferenceKind, SwitchingSpec};
+
+/// Scratch buffers of one worker, reused across runs (no allocation per step).
+#[derive(Debug, Default, Clone)]
+pub struct Workspace {
+    x: Vec<f64>,
+    v: Vec<f64>,
+    xhat: Vec<f64>,
+    eta: Vec<f64>,
+    u_prev: Vec<f64>,
+}
+
+impl Workspace {
+    pub fn new() -> Self {
+        Self::default()
+    }
+    fn reset(&mut self, p: &Problem) {
+        let n = p.n();
+        for (buf, src) in [(&mut self.x, &p.x0), (&mut self.v, &p.v0), (&mut self.xhat, &p.xhat0)] {
+            buf.clear();
+            buf.extend_from_slice(src);
+        }
+        for buf in [&mut self.eta, &mut self.u_prev] {
+            buf.clear();
+            buf.resize(n, 0.0);
+        }
+    }
+    /// Positions after the last simulated sample.
+    pub fn x(&self) -> &[f64] {
+        &self.x
+    }
+    /// Velocities after the last simulated sample.
+    pub fn v(&self) -> &[f64] {
+        &self.v
+    }
+}
+
+/// Simulates `p` and returns its metrics; with `trace`, also records the decimated time series.
+///
+/// ```
+/// use consensus_mc::{scenario, sim};
+/// let text = std::fs::read_to_string("sweeps/scenarios/thm1_symmetric.json").unwrap();
+/// let sc = scenario::parse(&text, "thm1_symmetric.json".as_ref()).unwrap();
+/// let p = scenario::validate(&sc).unwrap();
+/// let m = sim::simulate(&p, &mut sim::Workspace::new(), None);
+/// assert!(m.peak_abs_u <= p.limits.u_max);
+/// ```
+pub fn simulate(p: &Problem, ws: &mut Workspace, trace: Option<&mut Trace>) -> RunMetrics {
+    match &p.plant {
+        PlantParams::DoubleIntegrator => with_reference(p, DoubleIntegrator, ws, trace),
+        PlantParams::Manipulator { phi, g } => with_reference(p, Manipulator { phi, g }, ws, trace),
+    }
+}
+
+fn with_reference<P: Plant>(p: &Problem, plant: P, ws: &mut Workspace, trace: Option<&mut Trace>) -> RunMetrics {
+    match p.reference {
+        ReferenceKind::Tanh => with_switching(p, plant, Tanh, ws, trace),
+        ReferenceKind::Filtered => with_switching(p, plant, Filtered, ws, trace),
+        ReferenceKind::Rho => with_switching(p, plant, Rho, ws, trace),
+    }
+}
+
+fn with_switching<P: Plant, R: Reference>(
+    p: &Problem,
+    plant: P,
+    reference: R,
+    ws: &mut Workspace,
+    trace: Option<&mut Trace>,
+) -> RunMetrics {
+    match p.switching {
+        SwitchingSpec::Sign => run(p, plant, reference, Sign, ws, trace),
+        SwitchingSpec::BoundaryLayer { phi } => run(p, plant, reference, BoundaryLayer { inv_phi: 1.0 / phi }, ws, trace),
+        SwitchingSpec::Implicit => run(p, plant, reference, Implicit { hb: p.h * p.limits.b_min }, ws, trace),
+    }
+}
+
+/// The step loop, monomorphised per (plant, reference, switching).
+pub fn run<P: Plant, R: Reference, S: Switching>(
+    p: &Problem,
+    plant: P,
+    reference: R,
+    sw: S,
+    ws: &mut Workspace,
+    mut trace: Option<&mut Trace>,
+) -> RunMetrics {
+    ws.reset(p);
+    let n = p.n();
+    let (h, hh) = (p.h, 0.5 * p.h * p.h);
+    let l = &p.limits;
+    let u_max = l.u_max;
+    let g = &p.gains;
+    let eps = p.consensus_tol;
+    let band = p.derived.sliding_band;
+    let stride = trace.as_ref().map(|t| t.stride_for(p.steps)).unwrap_or(usize::MAX);
+
+    let mut last_bad: Option<usize> = None; // last state sample with D > eps
+    let mut last_out: Option<usize> = None; // last control sample with some |e_i| > delta
+    let (mut v_lo, mut v_hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let (mut u_peak, mut tv, mut energy) = (0.0f64, 0.0f64, 0.0f64);
+    let mut switches: u64 = 0;
+    let mut nonfinite_at: Option<usize> = None;
+    let mut d_last = 0.0;
+    let mut k = 0usize;
+
+    loop {
+        // State sample k.
+        let (x, v) = (&ws.x[..], &ws.v[..]);
+        let (mut xmin, mut xmax) = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut finite = true;
+        for i in 0..n {
+            let (xi, vi) = (x[i], v[i]);
+            finite &= xi.is_finite() & vi.is_finite();
+            xmin = xmin.min(xi);
+            xmax = xmax.max(xi);
+            v_lo = v_lo.min(vi);
+            v_hi = v_hi.max(vi);
+        }
+        if !finite {
+            nonfinite_at = Some(k);
+            break;
+        }
+        d_last = xmax - xmin;
+        if d_last > eps {
+            last_bad = Some(k);
+        }
+        if k == p.steps {
+            break;
+        }
+
+        // Control sample k.
+        p.graph.laplacian_apply(&ws.x, &mut ws.eta);
+        let t = k as f64 * h;
+        let record = k % stride == 0;
+        let first = k == 0;
+        let mut out = false;
+        for i in 0..n {
+            let (xi, vi) = (ws.x[i], ws.v[i]);
+            let r = reference.r(g, i, ws.eta[i], xi, ws.xhat[i]);
+            let (u, e) = control(&sw, g, i, vi, r, u_max);
+            out |= e.abs() > band;
+            let up = if first { u } else { ws.u_prev[i] };
+            u_peak = u_peak.max(u.abs());
+            tv += (u - up).abs();
+            switches += (u * up < 0.0) as u64;
+            energy += u * u;
+            ws.u_prev[i] = u;
+            if record && let Some(tr) = trace.as_deref_mut() {
+                tr.push(t, i, xi, vi, u, e, r);
+            }
+            let b = p.b[i].eval(t, vi);
+            let tau = p.tau[i].eval(t, vi);
+            let (xn, vn) = plant.step(i, xi, vi, u, b, tau, h, hh);
+            // The controller reads x_k; write the new state after the whole sample is used.
+            ws.eta[i] = xn; // eta is dead after r_i; reuse it as the next-x buffer
+            ws.v[i] = vn;
+        }
+        if out {
+            last_out = Some(k);
+        }
+        reference.advance(p, &ws.x, &mut ws.xhat);
+        std::mem::swap(&mut ws.x, &mut ws.eta);
+        k += 1;
+    }
+
+    let steps_done = k;
+    let elapsed = steps_done as f64 * h;
+    let nt = n as f64 * elapsed.max(h);
+    let conds = evaluate_bound(p);
+    let (v_min, v_max) = (l.v_min, l.v_max);
+    let v_excess = 0.0f64.max(v_hi - v_max).max(v_min - v_lo);
+    let final_speed_error = ws.v.iter().map(|v| (v - g.v_r).abs()).fold(0.0, f64::max);
+    let consensus_time = match (nonfinite_at, last_bad) {
+        (Some(_), _) => None,
+        (None, None) => Some(0.0),
+        (None, Some(kb)) if kb >= p.steps => None,
+        (None, Some(kb)) => Some((kb + 1) as f64 * h),
+    };
+    let sliding_time = match (nonfinite_at, last_out) {
+        (Some(_), _) => None,
+        (None, None) => Some(0.0),
+        (None, Some(ko)) if ko + 1 >= p.steps => None,
+        (None, Some(ko)) => Some((ko + 1) as f64 * h),
+    };
+    let outcome = match (nonfinite_at, consensus_time) {
+        (Some(_), _) => Outcome::NonFinite,
+        (None, Some(_)) => Outcome::Converged,
+        (None, None) => Outcome::NotConverged,
+    };
+    RunMetrics {
+        outcome,
+        nonfinite_time: nonfinite_at.map(|k| k as f64 * h),
+        consensus_time,
+        final_disagreement: if nonfinite_at.is_some() { f64::NAN } else { d_last },
+        v_lo,
+        v_hi,
+        peak_abs_v: v_hi.abs().max(v_lo.abs()),
+        v_excess,
+        v_within_allowance: v_excess <= p.derived.allowance,
+        peak_abs_u: u_peak,
+        u_excess: (u_peak - u_max).max(0.0),
+        chattering: tv / nt,
+        switch_rate: switches as f64 / nt,
+        sliding_time,
+        sliding_band: band,
+        fixed_time_bound: conds.0,
+        fixed_time_bound_worst: conds.1,
+        allowance: p.derived.allowance,
+        final_speed_error,
+        control_energy: h * energy,
+        steps: steps_done,
+    }
+}
+
+/// The fixed-time bounds (instance, worst case) of the run's scenario.
+fn evaluate_bound(p: &Problem) -> (Option<f64>, Option<f64>) {
+    let ft = fixed_time(p);
+    (ft.bound, ft.bound_worst)
+}
