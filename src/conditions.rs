@@ -25,8 +25,12 @@ pub struct Inequality {
 }
 
 impl Inequality {
+    /// A non-strict inequality holds up to the rounding of its own bound (a few ulps): the
+    /// paper's `z = 0.1` sits exactly on `z <= Delta - m = 1 - 0.9`, which evaluates to
+    /// `0.09999999999999998` in floating point.
     fn new(name: &'static str, agent: Option<usize>, lhs: f64, rhs: f64, strict: bool) -> Self {
-        let holds = if strict { lhs < rhs } else { lhs <= rhs };
+        let rounding = 8.0 * f64::EPSILON * lhs.abs().max(rhs.abs());
+        let holds = if strict { lhs < rhs } else { lhs <= rhs + rounding };
         Self { name, agent, lhs, rhs, strict, holds, margin: rhs - lhs }
     }
 }
