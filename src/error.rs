@@ -21,6 +21,14 @@ pub enum InputError {
         column: usize,
         message: String,
     },
+    /// A key of a sweep file holds a value the engine cannot accept.
+    #[error("{}{}: {}{reason}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default(), if key.is_empty() { String::new() } else { format!("{key}: ") })]
+    Spec {
+        path: PathBuf,
+        key: String,
+        line: Option<usize>,
+        reason: String,
+    },
     /// A field holds a value the simulator cannot accept.
     #[error("{}: {field}{}: {reason}", path.display(), agent.map(|a| format!(" (agent {a})")).unwrap_or_default())]
     Invalid {

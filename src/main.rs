@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
-use consensus_mc::{conditions, reproduce, scenario, sim};
+use consensus_mc::{conditions, mc, reproduce, scenario, sim, sweep};
 
 #[derive(Parser)]
 #[command(name = "consensus-mc", version, about = "Monte-Carlo engine for robust consensus controllers (Wang, Zuo & Wang, arXiv:2303.00505)")]
@@ -36,11 +36,70 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run a sweep file: every (run, variant) as one row of an Arrow IPC file.
+    Run {
+        sweep: PathBuf,
+        /// Output file (default results/<name>.arrow; shards: results/shards/<name>/shard-K-of-N.arrow).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: all cores). The output does not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Run only shard K of N (0 <= K < N); `merge` joins the shards.
+        #[arg(long)]
+        shard: Option<mc::engine::Shard>,
+        /// Container of the final file.
+        #[arg(long, value_enum, default_value_t = FormatArg::Arrow)]
+        format: FormatArg,
+        /// Overwrite an existing output (and discard a partial file).
+        #[arg(long)]
+        force: bool,
+        /// Continue from the partial file of an interrupted run.
+        #[arg(long)]
+        resume: bool,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Merge shard files into one file identical to an unsharded run.
+    Merge {
+        shards: Vec<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long)]
+        force: bool,
+    },
+    /// Print the concrete scenario JSON of one run of a sweep (for `simulate`).
+    Scenario {
+        sweep: PathBuf,
+        #[arg(long)]
+        run: usize,
+        /// Variant label (default: the first).
+        #[arg(long)]
+        variant: Option<String>,
+    },
+    /// Re-simulate one run of a results file from its embedded sweep and compare the metrics.
+    Replay {
+        file: PathBuf,
+        #[arg(long)]
+        run: usize,
+        #[arg(long)]
+        variant: Option<String>,
+        /// Also write that variant's time series as an Arrow IPC file.
+        #[arg(long)]
+        trace: Option<PathBuf>,
+    },
     /// Reproduce the paper's simulation study (7 manipulators, symmetric and asymmetric bounds).
     Reproduce {
         #[arg(long, default_value = "results/paper")]
         out: PathBuf,
     },
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum FormatArg {
+    Arrow,
+    Parquet,
 }
 
 fn main() -> ExitCode {
@@ -49,15 +108,30 @@ fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::from(2)
+            match e.downcast_ref::<mc::engine::EngineError>() {
+                Some(mc::engine::EngineError::Interrupted { .. }) => ExitCode::from(130),
+                Some(mc::engine::EngineError::Output(_)) => ExitCode::from(1),
+                _ => ExitCode::from(2),
+            }
         }
+    }
+}
+
+fn variant_index(s: &sweep::Sweep, label: Option<&str>) -> anyhow::Result<usize> {
+    match label {
+        None => Ok(0),
+        Some(l) => s.variants.iter().position(|v| v.label == l).ok_or_else(|| {
+            let all: Vec<_> = s.variants.iter().map(|v| v.label.as_str()).collect();
+            anyhow::anyhow!("no variant `{l}` in {}; the variants are {}", s.path.display(), all.join(", "))
+        }),
     }
 }
 
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Simulate { scenario, json, trace, trace_samples } => {
-            let (_, p) = scenario::load(&scenario)?;
+            let (_, mut p) = scenario::load(&scenario)?;
+            sim::lyapunov::attach(&mut p, consensus_mc::graph::spectra::DEFAULT_SPECTRUM_LIMIT);
             let mut tr = trace.as_ref().map(|_| sim::Trace::new(trace_samples));
             let m = sim::simulate(&p, &mut sim::Workspace::new(), tr.as_mut());
             if let (Some(path), Some(tr)) = (&trace, &tr) {
@@ -79,6 +153,80 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 print!("{}", conditions::render(&c));
             }
             Ok(if c.all_hold() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+        }
+        Command::Run { sweep, out, threads, shard, format, force, resume, quiet } => {
+            let s = sweep::Sweep::load(&sweep)?;
+            let format = match format {
+                FormatArg::Arrow => mc::store::Format::Arrow,
+                FormatArg::Parquet => mc::store::Format::Parquet,
+            };
+            let out = out.unwrap_or_else(|| mc::engine::default_out(&s, shard, format));
+            let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+            {
+                let stop = stop.clone();
+                let _ = ctrlc::set_handler(move || {
+                    eprintln!("\ninterrupt: finishing the runs in flight, then stopping (the partial file is kept)");
+                    stop.store(true, std::sync::atomic::Ordering::SeqCst);
+                });
+            }
+            let opts = mc::engine::Options {
+                threads,
+                shard,
+                out,
+                format,
+                force,
+                resume,
+                progress: !quiet,
+                command: format!("consensus-mc run {}", sweep.display()),
+                stop: Some(stop),
+            };
+            let sum = mc::engine::run(&s, &opts)?;
+            eprintln!(
+                "{}: {} runs x {} variants = {} rows in {:.1} s{}",
+                sum.out.display(),
+                sum.runs,
+                s.variants.len(),
+                sum.rows,
+                sum.seconds,
+                if sum.resumed_runs > 0 { format!(" ({} runs taken from the partial file)", sum.resumed_runs) } else { String::new() }
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Merge { shards, out, force } => {
+            mc::engine::merge(&shards, &out, force)?;
+            eprintln!("{}: merged {} shards", out.display(), shards.len());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Scenario { sweep, run, variant } => {
+            let s = sweep::Sweep::load(&sweep)?;
+            anyhow::ensure!(run < s.total_runs(), "--run {run} is outside 0..{} of {}", s.total_runs(), sweep.display());
+            let v = variant_index(&s, variant.as_deref())?;
+            let drawn = sweep::sample::draw(&s, run).map_err(|m| anyhow::anyhow!("run {run} cannot be drawn: {m}"))?;
+            let (sc, _) = sweep::sample::variant_scenario(&s, &drawn, v);
+            println!("{}", serde_json::to_string_pretty(&sc).context("scenario to JSON")?);
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Replay { file, run, variant, trace } => {
+            let mismatches = mc::replay::replay(&file, run, variant.as_deref())?;
+            if let Some(path) = trace {
+                let s = mc::replay::embedded_sweep(&file)?;
+                let v = variant_index(&s, variant.as_deref())?;
+                let drawn = sweep::sample::draw(&s, run).map_err(|m| anyhow::anyhow!("run {run} cannot be drawn: {m}"))?;
+                let (sc, _) = sweep::sample::variant_scenario(&s, &drawn, v);
+                let p = scenario::validate(&sc).map_err(|e| anyhow::anyhow!("run {run}: {e}"))?;
+                let mut tr = sim::Trace::new(2000);
+                sim::simulate(&p, &mut sim::Workspace::new(), Some(&mut tr));
+                tr.write_arrow(&path)?;
+            }
+            if mismatches.is_empty() {
+                println!("run {run}: every column matches the file");
+                Ok(ExitCode::SUCCESS)
+            } else {
+                for m in &mismatches {
+                    println!("run {run} variant {}: {} differs: file {} vs now {}", m.variant, m.column, m.file, m.now);
+                }
+                Ok(ExitCode::from(1))
+            }
         }
         Command::Reproduce { out } => {
             let summary = reproduce::run(&out)?;

@@ -85,6 +85,10 @@ pub struct Problem {
     /// `eps` of `consensus_time`.
     pub consensus_tol: f64,
     pub derived: Derived,
+    /// Weights `omega_i / k_i` of the Lyapunov function `V = sum_i (omega_i / k_i)
+    /// ln cosh(k_i eta_i / m)` of Theorem 1's proof, when it is tracked
+    /// ([`crate::sim::lyapunov::attach`]); `None` = not tracked.
+    pub lyapunov: Option<Vec<f64>>,
 }
 
 impl Problem {

@@ -366,5 +366,6 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
         steps,
         consensus_tol,
         derived,
+        lyapunov: None,
     })
 }

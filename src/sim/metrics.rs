@@ -65,6 +65,14 @@ pub struct RunMetrics {
     pub final_speed_error: f64,
     /// `h sum_k sum_i u_{i,k}^2`.
     pub control_energy: f64,
+    /// Lyapunov function `V` of Theorem 1's proof at the first control sample of the final
+    /// sliding phase (the sample at `sliding_time`); `None` if not tracked or never sliding.
+    pub lyapunov_at_sliding: Option<f64>,
+    /// `V` at the last control sample.
+    pub lyapunov_final: Option<f64>,
+    /// Largest rise `max_{k1 <= k2} V_k2 - V_k1` over control samples after the sliding
+    /// time (the theory says 0; sampling may not).
+    pub lyapunov_max_rise: Option<f64>,
     /// Control samples simulated (`K`, or fewer when the run stopped on a non-finite state).
     pub steps: usize,
 }
@@ -93,6 +101,11 @@ pub fn render(m: &RunMetrics) -> String {
     row("fixed_time_bound (s)", format!("{} (worst case {})", opt(m.fixed_time_bound), opt(m.fixed_time_bound_worst)));
     row("final_speed_error", format!("{:.3e}", m.final_speed_error));
     row("control_energy", format!("{:.6}", m.control_energy));
+    if m.lyapunov_final.is_some() {
+        row("lyapunov V at sliding", opt(m.lyapunov_at_sliding));
+        row("lyapunov V final", opt(m.lyapunov_final));
+        row("lyapunov max rise", m.lyapunov_max_rise.map(|v| format!("{v:.3e}")).unwrap_or_else(|| "none".into()));
+    }
     row("steps", m.steps.to_string());
     s
 }

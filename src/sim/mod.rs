@@ -6,6 +6,7 @@
 //! types once per run (`match` → [`run`]), the step loop allocates nothing and reads agent
 //! state as columns and in-neighbours as CSR.
 
+pub mod lyapunov;
 pub mod metrics;
 pub mod trace;
 
@@ -121,6 +122,8 @@ pub fn run<P: Plant, R: Reference, S: Switching>(
     let mut nonfinite_at: Option<usize> = None;
     let mut d_last = 0.0;
     let mut k = 0usize;
+    let lyap = p.lyapunov.as_deref();
+    let mut ly = lyapunov::Tracker::default();
 
     loop {
         // State sample k.
@@ -153,8 +156,12 @@ pub fn run<P: Plant, R: Reference, S: Switching>(
         let record = k % stride == 0;
         let first = k == 0;
         let mut out = false;
+        let mut v_sum = 0.0;
         for i in 0..n {
             let (xi, vi) = (ws.x[i], ws.v[i]);
+            if let Some(w) = lyap {
+                v_sum += w[i] * lyapunov::ln_cosh(g.kap[i] * ws.eta[i]);
+            }
             let r = reference.r(g, i, ws.eta[i], xi, ws.xhat[i]);
             let (u, e) = control(&sw, g, i, vi, r, u_max);
             out |= e.abs() > band;
@@ -176,6 +183,9 @@ pub fn run<P: Plant, R: Reference, S: Switching>(
         }
         if out {
             last_out = Some(k);
+        }
+        if lyap.is_some() {
+            ly.sample(v_sum, out);
         }
         reference.advance(p, &ws.x, &mut ws.xhat);
         std::mem::swap(&mut ws.x, &mut ws.eta);
@@ -227,6 +237,9 @@ pub fn run<P: Plant, R: Reference, S: Switching>(
         allowance: p.derived.allowance,
         final_speed_error,
         control_energy: h * energy,
+        lyapunov_at_sliding: lyap.and(sliding_time).and(ly.at_start),
+        lyapunov_final: lyap.and(ly.last),
+        lyapunov_max_rise: lyap.and(sliding_time).map(|_| ly.max_rise),
         steps: steps_done,
     }
 }

@@ -1,0 +1,8 @@
+//! The Monte-Carlo engine: sweep → runs in parallel → rows in run order → Arrow batches →
+//! a partial stream → the final file (see `ARCHITECTURE.md`).
+
+pub mod engine;
+pub mod replay;
+pub mod row;
+pub mod run;
+pub mod store;

@@ -1,0 +1,105 @@
+//! Single runs out of a results file: the concrete scenario of `(run, variant)` from the
+//! sweep embedded in the file, re-simulated and compared column by column with its row.
+
+use std::path::Path;
+
+use arrow_array::{Array, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array};
+
+use super::engine::EngineError;
+use super::row;
+use super::run::rows_of_run;
+use super::store::{self, keys};
+use crate::sim::Workspace;
+use crate::sweep::Sweep;
+
+/// One column of one row that differs between the file and the re-simulation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mismatch {
+    pub variant: String,
+    pub column: String,
+    pub file: String,
+    pub now: String,
+}
+
+/// Whether two cells are identical (floats bit for bit, so NaN equals NaN).
+fn cell(a: &dyn Array, i: usize) -> String {
+    if a.is_null(i) {
+        return "null".into();
+    }
+    let any = a.as_any();
+    if let Some(x) = any.downcast_ref::<Float64Array>() {
+        let v = x.value(i);
+        format!("{v:?} (bits {:016x})", v.to_bits())
+    } else if let Some(x) = any.downcast_ref::<UInt64Array>() {
+        x.value(i).to_string()
+    } else if let Some(x) = any.downcast_ref::<UInt32Array>() {
+        x.value(i).to_string()
+    } else if let Some(x) = any.downcast_ref::<BooleanArray>() {
+        x.value(i).to_string()
+    } else if let Some(x) = any.downcast_ref::<StringArray>() {
+        format!("{:?}", x.value(i))
+    } else {
+        format!("{:?}", a.to_data())
+    }
+}
+
+/// The sweep embedded in a results file.
+pub fn embedded_sweep(file: &Path) -> Result<Sweep, EngineError> {
+    let reader = store::open_file(file)?;
+    let md = store::metadata(&reader.schema());
+    let text = md.get(keys::SWEEP_TEXT).ok_or_else(|| {
+        EngineError::Merge(format!("{}: no embedded sweep ({} metadata)", file.display(), keys::SWEEP_TEXT))
+    })?;
+    Ok(Sweep::parse(text, file)?)
+}
+
+/// Re-simulates run `run` (all variants, or only `variant`) of the results file and
+/// returns the cells that differ (empty = the metrics match exactly).
+pub fn replay(file: &Path, run: usize, variant: Option<&str>) -> Result<Vec<Mismatch>, EngineError> {
+    let sweep = embedded_sweep(file)?;
+    if run >= sweep.total_runs() {
+        return Err(EngineError::Merge(format!("run {run} is outside 0..{}", sweep.total_runs())));
+    }
+    if let Some(v) = variant
+        && !sweep.variants.iter().any(|x| x.label == v)
+    {
+        return Err(EngineError::Merge(format!("no variant `{v}` in the sweep")));
+    }
+    let rows = rows_of_run(&sweep, run, &mut Workspace::new());
+    let schema = std::sync::Arc::new(row::schema());
+    let now = row::batch(&rows, schema).map_err(|source| EngineError::Output(crate::error::OutputError::Arrow { path: file.into(), source }))?;
+
+    let mut found: Vec<(RecordBatch, usize)> = Vec::new();
+    for b in store::open_file(file)? {
+        let b = b.map_err(|source| EngineError::Output(crate::error::OutputError::Arrow { path: file.into(), source }))?;
+        let runs = b.column_by_name("run").and_then(|c| c.as_any().downcast_ref::<UInt64Array>().cloned());
+        if let Some(runs) = runs {
+            for (i, r) in runs.values().iter().enumerate() {
+                if *r as usize == run {
+                    found.push((b.clone(), i));
+                }
+            }
+        }
+    }
+    if found.len() != rows.len() {
+        return Err(EngineError::Merge(format!("{}: holds {} rows for run {run}, expected {}", file.display(), found.len(), rows.len())));
+    }
+    let mut mismatches = Vec::new();
+    for (k, (b, i)) in found.iter().enumerate() {
+        let label = rows[k].variant.clone();
+        if variant.is_some_and(|v| v != label) {
+            continue;
+        }
+        for (c, field) in now.schema().fields().iter().enumerate() {
+            let Some(col) = b.column_by_name(field.name()) else {
+                mismatches.push(Mismatch { variant: label.clone(), column: field.name().clone(), file: "missing".into(), now: cell(now.column(c).as_ref(), k) });
+                continue;
+            };
+            let (a, n) = (cell(col.as_ref(), *i), cell(now.column(c).as_ref(), k));
+            if a != n {
+                mismatches.push(Mismatch { variant: label.clone(), column: field.name().clone(), file: a, now: n });
+            }
+        }
+    }
+    Ok(mismatches)
+}

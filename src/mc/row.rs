@@ -1,0 +1,191 @@
+//! One Monte-Carlo row per (run, variant): the drawn facts of the scenario, the variant's
+//! conditions and every field of [`RunMetrics`]. The column list below is the single source
+//! of the Arrow schema, of the record batches and of the schema documentation
+//! (`docs/schema.md`, checked by a test).
+
+use std::sync::Arc;
+
+use arrow_array::{ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array};
+use arrow_schema::{ArrowError, DataType, Field, Schema};
+
+use crate::design::Fractions;
+use crate::graph::structure::GraphFacts;
+use crate::sim::RunMetrics;
+
+/// What a row knows about its scenario and variant. Sections are `None` when the run could not
+/// be drawn (`invalid_scenario`) or the variant's scenario was rejected.
+#[derive(Debug, Clone, Default)]
+pub struct Row {
+    pub run: u64,
+    pub grid_point: u32,
+    pub replicate: u32,
+    pub variant: String,
+    pub reference: String,
+    pub switching: String,
+    pub switching_phi: Option<f64>,
+    pub information: String,
+    pub graph_family: Option<String>,
+    pub graph: Option<GraphFacts>,
+    pub b_kind: Option<String>,
+    pub tau_kind: Option<String>,
+    pub limits: Option<crate::scenario::Limits>,
+    pub fractions: Option<Fractions>,
+    pub params: Option<Params>,
+    pub conditions: Option<CondSummary>,
+    /// `converged`, `not_converged`, `non_finite`, `invalid_scenario` or `panicked`.
+    pub outcome: String,
+    pub metrics: Option<RunMetrics>,
+    pub message: Option<String>,
+}
+
+/// Parameter values placed from the fractions.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Params {
+    pub m: f64,
+    pub alpha_min: f64,
+    pub alpha_max: f64,
+    pub z_min: f64,
+    pub k_min: f64,
+    pub k_max: f64,
+}
+
+/// The variant's conditions in one line.
+#[derive(Debug, Clone, Default)]
+pub struct CondSummary {
+    pub result: String,
+    pub proven: bool,
+    pub graph_holds: bool,
+    pub all_hold: bool,
+    /// Smallest margin `rhs - lhs` over the inequalities, relative to `|rhs|`.
+    pub min_rel_margin: f64,
+}
+
+macro_rules! columns {
+    ($( $name:ident : $kind:ident = |$r:ident| $e:expr , $doc:literal ;)*) => {
+        /// The Arrow schema of a results file (without metadata).
+        pub fn schema() -> Schema {
+            Schema::new(vec![$( columns!(@field $kind, stringify!($name)) ),*])
+        }
+        /// Rows → one record batch.
+        pub fn batch(rows: &[Row], schema: Arc<Schema>) -> Result<RecordBatch, ArrowError> {
+            let cols: Vec<ArrayRef> = vec![$( columns!(@build $kind, rows, |$r: &Row| $e) ),*];
+            RecordBatch::try_new(schema, cols)
+        }
+        /// `(name, Arrow type, nullable, description)` of every column.
+        pub const COLUMNS: &[(&str, &str, bool, &str)] = &[$( (stringify!($name), columns!(@tname $kind), columns!(@null $kind), $doc) ),*];
+    };
+    (@field U64, $n:expr) => { Field::new($n, DataType::UInt64, false) };
+    (@field U32, $n:expr) => { Field::new($n, DataType::UInt32, false) };
+    (@field Str, $n:expr) => { Field::new($n, DataType::Utf8, false) };
+    (@field OStr, $n:expr) => { Field::new($n, DataType::Utf8, true) };
+    (@field OF64, $n:expr) => { Field::new($n, DataType::Float64, true) };
+    (@field OU64, $n:expr) => { Field::new($n, DataType::UInt64, true) };
+    (@field OBool, $n:expr) => { Field::new($n, DataType::Boolean, true) };
+    (@tname U64) => { "UInt64" }; (@tname U32) => { "UInt32" }; (@tname Str) => { "Utf8" };
+    (@tname OStr) => { "Utf8" }; (@tname OF64) => { "Float64" }; (@tname OU64) => { "UInt64" };
+    (@tname OBool) => { "Boolean" };
+    (@null U64) => { false }; (@null U32) => { false }; (@null Str) => { false };
+    (@null OStr) => { true }; (@null OF64) => { true }; (@null OU64) => { true }; (@null OBool) => { true };
+    (@build U64, $rows:expr, $f:expr) => { Arc::new(UInt64Array::from_iter_values($rows.iter().map($f))) };
+    (@build U32, $rows:expr, $f:expr) => { Arc::new(UInt32Array::from_iter_values($rows.iter().map($f))) };
+    (@build Str, $rows:expr, $f:expr) => { Arc::new(StringArray::from_iter_values($rows.iter().map($f))) };
+    (@build OStr, $rows:expr, $f:expr) => { Arc::new(StringArray::from_iter($rows.iter().map($f))) };
+    (@build OF64, $rows:expr, $f:expr) => { Arc::new(Float64Array::from_iter($rows.iter().map($f))) };
+    (@build OU64, $rows:expr, $f:expr) => { Arc::new(UInt64Array::from_iter($rows.iter().map($f))) };
+    (@build OBool, $rows:expr, $f:expr) => { Arc::new(BooleanArray::from($rows.iter().map($f).collect::<Vec<Option<bool>>>())) };
+}
+
+fn m<T>(r: &Row, f: impl Fn(&RunMetrics) -> T) -> Option<T> {
+    r.metrics.as_ref().map(f)
+}
+fn gf<T>(r: &Row, f: impl Fn(&GraphFacts) -> T) -> Option<T> {
+    r.graph.as_ref().map(f)
+}
+
+columns! {
+    run: U64 = |r| r.run, "run index i (grid point i / runs, replicate i % runs); determines the scenario";
+    grid_point: U32 = |r| r.grid_point, "grid point (product of the sweep's list-valued keys, first key slowest)";
+    replicate: U32 = |r| r.replicate, "replicate within the grid point; keys the random streams";
+    variant: Str = |r| r.variant.as_str(), "variant label from the sweep file";
+    reference: Str = |r| r.reference.as_str(), "reference velocity: tanh, filtered, rho";
+    switching: Str = |r| r.switching.as_str(), "switching term: sign, boundary_layer, implicit";
+    switching_phi: OF64 = |r| r.switching_phi, "boundary-layer width phi (implicit: h b_min max alpha_i)";
+    information: Str = |r| r.information.as_str(), "measurements the law uses";
+    graph_family: OStr = |r| r.graph_family.clone(), "graph family the graph was drawn from";
+    n: OU64 = |r| gf(r, |g| g.n as u64), "agents";
+    edges: OU64 = |r| gf(r, |g| g.edges as u64), "edges (a_ij > 0)";
+    strongly_connected: OBool = |r| gf(r, |g| g.strongly_connected), "Assumption 2";
+    has_spanning_tree: OBool = |r| gf(r, |g| g.has_spanning_tree), "Theorem 4's graph hypothesis";
+    source_components: OU64 = |r| gf(r, |g| g.source_components as u64), "strongly connected components without incoming edges";
+    components: OU64 = |r| gf(r, |g| g.components as u64), "strongly connected components";
+    max_in_degree: OF64 = |r| gf(r, |g| g.max_in_degree), "max_i d_i";
+    mean_in_degree: OF64 = |r| gf(r, |g| g.mean_in_degree), "mean in-degree";
+    min_in_degree: OF64 = |r| gf(r, |g| g.min_in_degree), "min_i d_i";
+    spectra_computed: OBool = |r| gf(r, |g| g.spectra_computed), "dense spectra computed (n <= spectrum_limit)";
+    algebraic_connectivity: OF64 = |r| gf(r, |g| g.algebraic_connectivity).flatten(), "min Re(lambda) over the non-zero eigenvalues of L";
+    spectral_radius: OF64 = |r| gf(r, |g| g.spectral_radius).flatten(), "max |lambda| of L";
+    omega_min: OF64 = |r| gf(r, |g| g.omega_min).flatten(), "smallest entry of the left null vector omega of L (Lemma 1), sum 1";
+    omega_residual: OF64 = |r| gf(r, |g| g.omega_residual).flatten(), "||omega L||_inf";
+    thm4_blocks_m_matrix: OBool = |r| gf(r, |g| g.thm4_blocks_m_matrix).flatten(), "every L_ll, l >= 2, of eq. (Perron) is a nonsingular M-matrix";
+    b_kind: OStr = |r| r.b_kind.clone(), "realisation kind of b_i(t) (mixed if agents differ)";
+    tau_kind: OStr = |r| r.tau_kind.clone(), "realisation kind of tau_i(t) (mixed if agents differ)";
+    v_min: OF64 = |r| r.limits.as_ref().map(|l| l.v_min), "velocity lower bound";
+    v_max: OF64 = |r| r.limits.as_ref().map(|l| l.v_max), "velocity upper bound";
+    u_max: OF64 = |r| r.limits.as_ref().map(|l| l.u_max), "input bound";
+    b_min: OF64 = |r| r.limits.as_ref().map(|l| l.b_min), "known lower bound of b_i";
+    b_max: OF64 = |r| r.limits.as_ref().map(|l| l.b_max), "known upper bound of b_i";
+    tau_max: OF64 = |r| r.limits.as_ref().map(|l| l.tau_max), "known bound of |tau_i|";
+    frac_alpha: OF64 = |r| r.fractions.map(|f| f.alpha), "alpha's position in (tau_max/b_min, u_max)";
+    frac_m: OF64 = |r| r.fractions.map(|f| f.m), "m as a fraction of (v_max - v_min)/2";
+    frac_z: OF64 = |r| r.fractions.map(|f| f.z), "z as a fraction of its bound";
+    frac_k: OF64 = |r| r.fractions.map(|f| f.k), "k_i as a fraction of its bound (> 1: outside the proven region)";
+    gamma: OF64 = |r| r.fractions.map(|f| f.gamma), "exponent gamma of eq. (sigma)";
+    m: OF64 = |r| r.params.map(|p| p.m), "m";
+    alpha_min: OF64 = |r| r.params.map(|p| p.alpha_min), "min_i alpha_i";
+    alpha_max: OF64 = |r| r.params.map(|p| p.alpha_max), "max_i alpha_i";
+    z_min: OF64 = |r| r.params.map(|p| p.z_min), "min_i z_i";
+    k_min: OF64 = |r| r.params.map(|p| p.k_min), "min_i k_i";
+    k_max: OF64 = |r| r.params.map(|p| p.k_max), "max_i k_i";
+    result: OStr = |r| r.conditions.as_ref().map(|c| c.result.clone()), "the paper's result covering this variant";
+    proven: OBool = |r| r.conditions.as_ref().map(|c| c.proven), "false for unproven extensions and non-sign switching";
+    graph_hypothesis_holds: OBool = |r| r.conditions.as_ref().map(|c| c.graph_holds), "the result's graph hypothesis holds";
+    conditions_hold: OBool = |r| r.conditions.as_ref().map(|c| c.all_hold), "every parameter condition and the graph hypothesis hold";
+    min_rel_margin: OF64 = |r| r.conditions.as_ref().map(|c| c.min_rel_margin), "smallest (rhs - lhs) / |rhs| over the conditions (< 0: one fails)";
+    fixed_time_bound: OF64 = |r| m(r, |m| m.fixed_time_bound).flatten(), "max_i (T_i1 + T_i2) from e_i(0), s";
+    fixed_time_bound_worst: OF64 = |r| m(r, |m| m.fixed_time_bound_worst).flatten(), "the paper's worst-case bound, s";
+    allowance: OF64 = |r| m(r, |m| m.allowance), "sampled-data allowance h a_max";
+    outcome: Str = |r| r.outcome.as_str(), "converged, not_converged, non_finite, invalid_scenario, panicked";
+    nonfinite_time: OF64 = |r| m(r, |m| m.nonfinite_time).flatten(), "time of the first non-finite state, s";
+    consensus_time: OF64 = |r| m(r, |m| m.consensus_time).flatten(), "first sample after the last with max x - min x > eps, s; null if D(T) > eps";
+    final_disagreement: OF64 = |r| m(r, |m| m.final_disagreement), "D(T) = max x - min x at the end";
+    v_lo: OF64 = |r| m(r, |m| m.v_lo), "smallest sampled velocity";
+    v_hi: OF64 = |r| m(r, |m| m.v_hi), "largest sampled velocity";
+    peak_abs_v: OF64 = |r| m(r, |m| m.peak_abs_v), "max |v|";
+    v_excess: OF64 = |r| m(r, |m| m.v_excess), "max(0, v_hi - v_max, v_min - v_lo)";
+    v_within_allowance: OBool = |r| m(r, |m| m.v_within_allowance), "v_excess <= h a_max";
+    peak_abs_u: OF64 = |r| m(r, |m| m.peak_abs_u), "max |u|";
+    u_excess: OF64 = |r| m(r, |m| m.u_excess), "max(0, peak |u| - u_max)";
+    chattering: OF64 = |r| m(r, |m| m.chattering), "total variation of u per agent per second";
+    switch_rate: OF64 = |r| m(r, |m| m.switch_rate), "sign changes of u per agent per second";
+    sliding_time: OF64 = |r| m(r, |m| m.sliding_time).flatten(), "first time after which every |e_i| <= delta, s";
+    sliding_band: OF64 = |r| m(r, |m| m.sliding_band), "delta";
+    final_speed_error: OF64 = |r| m(r, |m| m.final_speed_error), "max_i |v_i(T) - v_r|";
+    control_energy: OF64 = |r| m(r, |m| m.control_energy), "h sum_k sum_i u^2";
+    lyapunov_at_sliding: OF64 = |r| m(r, |m| m.lyapunov_at_sliding).flatten(), "V of Theorem 1's proof at the sliding time";
+    lyapunov_final: OF64 = |r| m(r, |m| m.lyapunov_final).flatten(), "V at the last control sample";
+    lyapunov_max_rise: OF64 = |r| m(r, |m| m.lyapunov_max_rise).flatten(), "largest rise of V after the sliding time";
+    steps: OU64 = |r| m(r, |m| m.steps as u64), "control samples simulated";
+    message: OStr = |r| r.message.clone(), "why a run is invalid_scenario or panicked";
+}
+
+/// The schema documentation as a Markdown table.
+pub fn schema_markdown() -> String {
+    let mut s = String::from(
+        "# Results schema\n\nOne row per (run, variant). Written by `consensus-mc run`; generated from `src/mc/row.rs` \
+(a test checks this file is current). Strings are plain `Utf8`.\n\n| column | type | nullable | meaning |\n|---|---|---|---|\n",
+    );
+    for (name, ty, null, doc) in COLUMNS {
+        s.push_str(&format!("| `{name}` | {ty} | {} | {doc} |\n", if *null { "yes" } else { "no" }));
+    }
+    s
+}

@@ -1,0 +1,485 @@
+//! Sweep files (`sweeps/*.toml`): a raw [`spec::SweepSpec`] read with serde, validated into a
+//! [`Sweep`] the engine uses, and [`sample`] which turns a run index into concrete scenarios.
+//!
+//! Seeding (common random numbers): run `i` is grid point `i / runs`, replicate `i % runs`.
+//! Every random draw of a run comes from a ChaCha8 stream keyed by `(seed, replicate,
+//! component)` with separate components for limits, plant, graph, uncertainty, design and
+//! initial state, so every variant sees the same scenario, every grid point sees the same
+//! draws, and adding a variant or a metric changes nothing else.
+
+pub mod param;
+pub mod sample;
+pub mod spec;
+
+use std::collections::HashSet;
+use std::path::{Path, PathBuf};
+
+use param::{Axis, Num, Parser, Text};
+use spec::{DesignSweep, RealisationSweep, SweepSpec, V};
+
+use crate::error::InputError;
+use crate::scenario::{ReferenceKind, SwitchingSpec};
+
+/// A problem at one key of a sweep file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpecError {
+    /// Dotted key path, e.g. `graph.p` or `variants[2].label`.
+    pub key: String,
+    /// 1-based line where the TOML parser or the value's span gives one.
+    pub line: Option<usize>,
+    pub reason: String,
+}
+
+impl SpecError {
+    fn new(key: impl Into<String>, reason: impl Into<String>) -> Self {
+        Self { key: key.into(), line: None, reason: reason.into() }
+    }
+    pub fn in_file(self, path: &Path) -> InputError {
+        InputError::Spec { path: path.to_path_buf(), key: self.key, line: self.line, reason: self.reason }
+    }
+}
+
+/// The realisation kinds a sweep can draw.
+pub const REALISATION_KINDS: [&str; 4] = ["constant", "sines", "switching", "adversarial"];
+/// The graph families a sweep can draw.
+pub const FAMILIES: [&str; 11] = [
+    "strongly_connected",
+    "spanning_tree",
+    "no_spanning_tree",
+    "erdos_renyi",
+    "directed_ring",
+    "bidirectional_ring",
+    "directed_path",
+    "in_star",
+    "out_star",
+    "complete",
+    "paper7",
+];
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct LimitsDraw {
+    pub v_min: Num,
+    pub v_max: Num,
+    pub u_max: Num,
+    pub b_min: Num,
+    pub b_max: Num,
+    pub tau_max: Num,
+    pub phi_max: Option<Num>,
+    pub g_max: Option<Num>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraphDraw {
+    pub family: Text,
+    pub n: Num,
+    pub p: Option<Num>,
+    pub extra: Option<Num>,
+    pub root_size: Num,
+    pub sources: Num,
+    pub weights: Text,
+    pub w: Num,
+    pub w_lo: Num,
+    pub w_hi: Num,
+    pub max_in_degree: Option<Num>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct RealisationDraw {
+    pub kind: Text,
+    pub level: Num,
+    pub amplitude: Num,
+    pub frequency: Num,
+    pub switches: Num,
+}
+
+/// Design fractions (see [`crate::design::Fractions`]); `None` in a variant = the shared value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DesignDraw {
+    pub alpha: Option<Num>,
+    pub m: Option<Num>,
+    pub z: Option<Num>,
+    pub k: Option<Num>,
+    pub gamma: Option<Num>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Variant {
+    pub label: String,
+    pub reference: ReferenceKind,
+    pub switching: SwitchingSpec,
+    pub design: DesignDraw,
+}
+
+/// A checked sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sweep {
+    pub path: PathBuf,
+    /// The sweep file's text (embedded in every output file).
+    pub text: String,
+    pub name: String,
+    pub seed: u64,
+    pub runs: usize,
+    pub step: f64,
+    pub horizon: f64,
+    pub consensus_tol: Option<f64>,
+    pub sliding_tol: Option<f64>,
+    pub spectrum_limit: usize,
+    pub lyapunov: bool,
+    pub manipulator: bool,
+    pub phi: Option<Num>,
+    pub g: Option<Num>,
+    pub limits: LimitsDraw,
+    pub graph: GraphDraw,
+    pub b: RealisationDraw,
+    pub tau: RealisationDraw,
+    pub design: DesignDraw,
+    pub x_spread: Num,
+    pub velocity: Text,
+    pub variants: Vec<Variant>,
+    pub axes: Vec<Axis>,
+}
+
+impl Sweep {
+    /// Reads and validates a sweep file.
+    pub fn load(path: &Path) -> Result<Sweep, InputError> {
+        let text = std::fs::read_to_string(path).map_err(|source| InputError::Read { path: path.to_path_buf(), source })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses and validates sweep text; `path` is used in messages and recorded.
+    pub fn parse(text: &str, path: &Path) -> Result<Sweep, InputError> {
+        let de = toml::Deserializer::parse(text).map_err(|e| toml_error(e, text, path))?;
+        let spec: SweepSpec = serde_path_to_error::deserialize(de).map_err(|e| {
+            let key = e.path().to_string();
+            let inner = e.into_inner();
+            let line = inner.span().map(|s| line_of(text, s.start));
+            InputError::Spec { path: path.to_path_buf(), key, line, reason: inner.message().to_string() }
+        })?;
+        Self::from_spec(&spec, text).map(|mut s| {
+            s.path = path.to_path_buf();
+            s
+        })
+        .map_err(|e| e.in_file(path))
+    }
+
+    /// Number of grid points (product of the grid axes' lengths; 1 without axes).
+    pub fn grid_points(&self) -> usize {
+        self.axes.iter().map(|a| a.len()).product()
+    }
+
+    /// Total number of runs, `runs * grid_points`.
+    pub fn total_runs(&self) -> usize {
+        self.runs * self.grid_points()
+    }
+
+    /// Grid coordinates of grid point `g` (the first axis varies slowest).
+    pub fn coords(&self, g: usize) -> Vec<usize> {
+        let mut c = vec![0; self.axes.len()];
+        let mut rest = g;
+        for (a, axis) in self.axes.iter().enumerate().rev() {
+            c[a] = rest % axis.len();
+            rest /= axis.len();
+        }
+        c
+    }
+
+    /// Validates the raw spec.
+    pub fn from_spec(s: &SweepSpec, text: &str) -> Result<Sweep, SpecError> {
+        let mut p = Parser::new(text);
+        if s.name.is_empty() || !s.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+            return Err(SpecError::new("name", format!("`{}` must be non-empty letters, digits, `_` or `-` (it names the output file)", s.name)));
+        }
+        if s.runs == 0 {
+            return Err(SpecError::new("runs", "must be >= 1"));
+        }
+        if !(s.step.is_finite() && s.step > 0.0) {
+            return Err(SpecError::new("step", format!("must be finite and > 0, got {}", s.step)));
+        }
+        let k = (s.horizon / s.step).round();
+        if !(s.horizon.is_finite() && s.horizon > 0.0) || k < 1.0 || (k * s.step - s.horizon).abs() > 1e-9 * s.horizon.max(1.0) {
+            return Err(SpecError::new("horizon", format!("must be a positive multiple of step = {}, got {}", s.step, s.horizon)));
+        }
+        for (key, t) in [("tolerances.consensus", s.tolerances.consensus), ("tolerances.sliding", s.tolerances.sliding)] {
+            if let Some(t) = t
+                && !(t.is_finite() && t > 0.0)
+            {
+                return Err(SpecError::new(key, format!("must be finite and > 0, got {t}")));
+            }
+        }
+
+        let manipulator = match s.plant.kind.as_str() {
+            "double_integrator" => false,
+            "manipulator" => true,
+            other => return Err(SpecError::new("plant.kind", format!("unknown plant `{other}`, expected double_integrator or manipulator"))),
+        };
+        let opt = |p: &mut Parser, key: &str, v: &Option<V>| v.as_ref().map(|v| p.num(key, v)).transpose();
+
+        // Limits.
+        let l = &s.limits;
+        let limits = LimitsDraw {
+            v_min: p.num("limits.v_min", &l.v_min)?,
+            v_max: p.num("limits.v_max", &l.v_max)?,
+            u_max: p.num("limits.u_max", &l.u_max)?,
+            b_min: p.num("limits.b_min", &l.b_min)?,
+            b_max: p.num("limits.b_max", &l.b_max)?,
+            tau_max: p.num("limits.tau_max", &l.tau_max)?,
+            phi_max: opt(&mut p, "limits.phi_max", &l.phi_max)?,
+            g_max: opt(&mut p, "limits.g_max", &l.g_max)?,
+        };
+        let (phi, g) = (opt(&mut p, "plant.phi", &s.plant.phi)?, opt(&mut p, "plant.g", &s.plant.g)?);
+        let range = |n: &Num, axes: &[Axis]| bounds(n, axes);
+        {
+            let axes = &p.axes;
+            let (vmin_hi, vmax_lo) = (range(&limits.v_min, axes).1, range(&limits.v_max, axes).0);
+            if vmin_hi >= vmax_lo {
+                return Err(p.err("limits.v_min", &l.v_min, format!("v_min can reach {vmin_hi}, not below v_max (as low as {vmax_lo})")));
+            }
+            for (key, n, v) in [("limits.u_max", &limits.u_max, &l.u_max), ("limits.b_min", &limits.b_min, &l.b_min)] {
+                if range(n, axes).0 <= 0.0 {
+                    return Err(p.err(key, v, "must be > 0 for every run"));
+                }
+            }
+            if range(&limits.tau_max, axes).0 < 0.0 {
+                return Err(p.err("limits.tau_max", &l.tau_max, "must be >= 0 for every run"));
+            }
+            if range(&limits.b_max, axes).0 < range(&limits.b_min, axes).1 {
+                return Err(p.err("limits.b_max", &l.b_max, "must be >= b_min for every run"));
+            }
+            // Assumption 1 (or 3) for every combination the sweep can draw.
+            let (b_lo, u_lo) = (range(&limits.b_min, axes).0, range(&limits.u_max, axes).0);
+            let mut tau_hi = range(&limits.tau_max, axes).1;
+            if manipulator {
+                let (Some(pm), Some(gm)) = (&limits.phi_max, &limits.g_max) else {
+                    return Err(SpecError::new("limits", "a manipulator plant needs phi_max and g_max"));
+                };
+                let vbar = range(&limits.v_min, axes).0.abs().max(range(&limits.v_max, axes).1.abs());
+                tau_hi += range(gm, axes).1 + range(pm, axes).1 * vbar;
+                if phi.is_none() || g.is_none() {
+                    return Err(SpecError::new("plant", "a manipulator plant needs phi and g"));
+                }
+            } else if limits.phi_max.is_some() || limits.g_max.is_some() || phi.is_some() || g.is_some() {
+                return Err(SpecError::new("plant", "phi, g, phi_max and g_max belong to the manipulator plant only"));
+            }
+            if !(tau_hi < b_lo * u_lo) {
+                return Err(p.err(
+                    "limits.tau_max",
+                    &l.tau_max,
+                    format!(
+                        "Assumption {} can fail: the disturbance bound reaches {tau_hi}, not below b_min u_max = {}",
+                        if manipulator { 3 } else { 1 },
+                        b_lo * u_lo
+                    ),
+                ));
+            }
+        }
+
+        // Graph.
+        let gs = &s.graph;
+        let family = p.text("graph.family", &gs.family, &FAMILIES)?;
+        let n = p.num("graph.n", &gs.n)?;
+        let graph = GraphDraw {
+            family,
+            n,
+            p: opt(&mut p, "graph.p", &gs.p)?,
+            extra: opt(&mut p, "graph.extra", &gs.extra)?,
+            root_size: opt(&mut p, "graph.root_size", &gs.root_size)?.unwrap_or(Num::Fixed(1.0)),
+            sources: opt(&mut p, "graph.sources", &gs.sources)?.unwrap_or(Num::Fixed(2.0)),
+            weights: match &gs.weights {
+                Some(v) => p.text("graph.weights", v, &["constant", "uniform"])?,
+                None => Text::Fixed("constant".into()),
+            },
+            w: opt(&mut p, "graph.w", &gs.w)?.unwrap_or(Num::Fixed(1.0)),
+            w_lo: opt(&mut p, "graph.w_lo", &gs.w_lo)?.unwrap_or(Num::Fixed(1.0)),
+            w_hi: opt(&mut p, "graph.w_hi", &gs.w_hi)?.unwrap_or(Num::Fixed(1.0)),
+            max_in_degree: opt(&mut p, "graph.max_in_degree", &gs.max_in_degree)?,
+        };
+        if gs.p.is_some() && gs.extra.is_some() {
+            return Err(SpecError::new("graph", "give either p or extra, not both"));
+        }
+        check_integer(&p, "graph.n", &graph.n, &gs.n, 1.0)?;
+        if let (Some(e), Some(v)) = (&graph.extra, &gs.extra) {
+            check_integer(&p, "graph.extra", e, v, 0.0)?;
+        }
+        if let (Some(v), Some(pp)) = (&gs.p, &graph.p)
+            && !pp.within(&p.axes, 0.0, 1.0)
+        {
+            return Err(p.err("graph.p", v, "a probability must stay in [0, 1]"));
+        }
+        for (key, num, v) in [("graph.w", &graph.w, &gs.w), ("graph.w_lo", &graph.w_lo, &gs.w_lo), ("graph.w_hi", &graph.w_hi, &gs.w_hi), ("graph.max_in_degree", graph.max_in_degree.as_ref().unwrap_or(&Num::Fixed(1.0)), &gs.max_in_degree)] {
+            if bounds(num, &p.axes).0 <= 0.0 {
+                let e = match v {
+                    Some(v) => p.err(key, v, "weights must be > 0"),
+                    None => SpecError::new(key, "weights must be > 0"),
+                };
+                return Err(e);
+            }
+        }
+        if graph.family.values(&p.axes).contains(&"erdos_renyi") && graph.p.is_none() {
+            return Err(SpecError::new("graph.p", "erdos_renyi needs the edge probability p"));
+        }
+
+        // Uncertainty.
+        let b = realisation(&mut p, "uncertainty.b", &s.uncertainty.b, (0.0, 1.0))?;
+        let tau = realisation(&mut p, "uncertainty.tau", &s.uncertainty.tau, (-1.0, 1.0))?;
+
+        // Design and variants.
+        let shared = design_of(&mut p, "design", &s.design)?;
+        let design = DesignDraw {
+            alpha: Some(shared.alpha.unwrap_or(Num::Fixed(0.5))),
+            m: Some(shared.m.unwrap_or(Num::Fixed(0.9))),
+            z: Some(shared.z.unwrap_or(Num::Fixed(1.0))),
+            k: Some(shared.k.unwrap_or(Num::Fixed(0.8))),
+            gamma: Some(shared.gamma.unwrap_or(Num::Fixed(1.5))),
+        };
+        if s.variants.is_empty() {
+            return Err(SpecError::new("variants", "a sweep needs at least one [[variants]] entry"));
+        }
+        let mut labels = HashSet::new();
+        let mut variants = Vec::new();
+        for (i, v) in s.variants.iter().enumerate() {
+            let key = format!("variants[{i}]");
+            if v.label.is_empty() || !labels.insert(v.label.clone()) {
+                return Err(SpecError::new(format!("{key}.label"), format!("`{}` must be non-empty and unique", v.label)));
+            }
+            if let SwitchingSpec::BoundaryLayer { phi } = v.switching
+                && !(phi.is_finite() && phi > 0.0)
+            {
+                return Err(SpecError::new(format!("{key}.switching.phi"), format!("must be finite and > 0, got {phi}")));
+            }
+            let before = p.axes.len();
+            let d = design_of(&mut p, &format!("{key}.design"), &v.design)?;
+            if p.axes.len() != before {
+                return Err(SpecError::new(format!("{key}.design"), "a variant's design cannot hold a grid axis (a list): make one variant per value"));
+            }
+            variants.push(Variant { label: v.label.clone(), reference: v.reference, switching: v.switching, design: d });
+        }
+        // Every m fraction a run can see must leave room for z = z_frac (Delta - m) > 0.
+        for (key, m) in std::iter::once(("design.m", design.m.as_ref()))
+            .chain(variants.iter().map(|v| ("variants[].design.m", v.design.m.as_ref())))
+        {
+            if let Some(m) = m
+                && !m.within(&p.axes, f64::MIN_POSITIVE, 1.0 - 1e-12)
+            {
+                return Err(SpecError::new(key, "the m fraction must stay in (0, 1): z_i = z (Delta - m) needs m < Delta"));
+            }
+        }
+        for (key, gm) in std::iter::once(("design.gamma", design.gamma.as_ref()))
+            .chain(variants.iter().map(|v| ("variants[].design.gamma", v.design.gamma.as_ref())))
+        {
+            if let Some(gm) = gm
+                && bounds(gm, &p.axes).0 <= 0.0
+            {
+                return Err(SpecError::new(key, "gamma must be > 0 (the theorems need > 1)"));
+            }
+        }
+
+        // Initial state.
+        let x_spread = p.num("initial.x_spread", &s.initial.x_spread)?;
+        if bounds(&x_spread, &p.axes).0 < 0.0 {
+            return Err(p.err("initial.x_spread", &s.initial.x_spread, "must be >= 0"));
+        }
+        let velocity = p.text("initial.velocity", &s.initial.velocity, &["uniform", "at_bounds"])?;
+
+        let sweep = Sweep {
+            path: PathBuf::new(),
+            text: text.to_string(),
+            name: s.name.clone(),
+            seed: s.seed,
+            runs: s.runs,
+            step: s.step,
+            horizon: s.horizon,
+            consensus_tol: s.tolerances.consensus,
+            sliding_tol: s.tolerances.sliding,
+            spectrum_limit: s.spectrum_limit.unwrap_or(crate::graph::spectra::DEFAULT_SPECTRUM_LIMIT),
+            lyapunov: s.lyapunov.unwrap_or(true),
+            manipulator,
+            phi,
+            g,
+            limits,
+            graph,
+            b,
+            tau,
+            design,
+            x_spread,
+            velocity,
+            variants,
+            axes: p.axes,
+        };
+        if sweep.total_runs() > u32::MAX as usize {
+            return Err(SpecError::new("runs", "more than 2^32 runs"));
+        }
+        Ok(sweep)
+    }
+}
+
+/// The smallest and largest value a parameter can take.
+pub fn bounds(n: &Num, axes: &[Axis]) -> (f64, f64) {
+    let fold = |xs: &mut dyn Iterator<Item = f64>| xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    match n {
+        Num::Fixed(x) => (*x, *x),
+        Num::Grid(a) => match &axes[*a] {
+            Axis::Num { values, .. } => fold(&mut values.iter().copied()),
+            Axis::Text { .. } => (f64::NAN, f64::NAN),
+        },
+        Num::Uniform(a, b) | Num::LogUniform(a, b) => (*a, *b),
+        Num::Normal { lo, hi, .. } => (*lo, *hi),
+        Num::Choice(xs) => fold(&mut xs.iter().copied()),
+    }
+}
+
+fn check_integer(p: &Parser, key: &str, n: &Num, v: &V, min: f64) -> Result<(), SpecError> {
+    let ok = match n {
+        Num::Fixed(x) => x.fract() == 0.0 && *x >= min,
+        Num::Grid(a) => match &p.axes[*a] {
+            Axis::Num { values, .. } => values.iter().all(|x| x.fract() == 0.0 && *x >= min),
+            Axis::Text { .. } => false,
+        },
+        Num::Choice(xs) => xs.iter().all(|x| x.fract() == 0.0 && *x >= min),
+        // Continuous distributions are rounded to the nearest integer when drawn.
+        Num::Uniform(a, _) | Num::LogUniform(a, _) => *a >= min,
+        Num::Normal { lo, .. } => *lo >= min,
+    };
+    if ok { Ok(()) } else { Err(p.err(key, v, format!("must be an integer >= {min}"))) }
+}
+
+fn realisation(p: &mut Parser, key: &str, r: &RealisationSweep, level_range: (f64, f64)) -> Result<RealisationDraw, SpecError> {
+    let kind = p.text(&format!("{key}.kind"), &r.kind, &REALISATION_KINDS)?;
+    let mut num = |name: &str, v: &Option<V>, default: Num, lo: f64, hi: f64| -> Result<Num, SpecError> {
+        let k = format!("{key}.{name}");
+        match v {
+            None => Ok(default),
+            Some(v) => {
+                let n = p.num(&k, v)?;
+                if !n.within(&p.axes, lo, hi) {
+                    return Err(p.err(&k, v, format!("must stay in [{lo}, {hi}] so that the realisation stays inside the declared bounds")));
+                }
+                Ok(n)
+            }
+        }
+    };
+    let level = num("level", &r.level, Num::Uniform(level_range.0, level_range.1), level_range.0, level_range.1)?;
+    let amplitude = num("amplitude", &r.amplitude, Num::Fixed(1.0), 0.0, 1.0)?;
+    let frequency = num("frequency", &r.frequency, Num::Fixed(1.0), 0.0, f64::MAX)?;
+    let switches = num("switches", &r.switches, Num::Fixed(3.0), 0.0, 1e6)?;
+    Ok(RealisationDraw { kind, level, amplitude, frequency, switches })
+}
+
+fn design_of(p: &mut Parser, key: &str, d: &DesignSweep) -> Result<DesignDraw, SpecError> {
+    let mut num = |name: &str, v: &Option<V>| v.as_ref().map(|v| p.num(&format!("{key}.{name}"), v)).transpose();
+    Ok(DesignDraw {
+        alpha: num("alpha", &d.alpha)?,
+        m: num("m", &d.m)?,
+        z: num("z", &d.z)?,
+        k: num("k", &d.k)?,
+        gamma: num("gamma", &d.gamma)?,
+    })
+}
+
+fn line_of(text: &str, offset: usize) -> usize {
+    text[..offset.min(text.len())].bytes().filter(|&b| b == b'\n').count() + 1
+}
+
+fn toml_error(e: toml::de::Error, text: &str, path: &Path) -> InputError {
+    let line = e.span().map(|s| line_of(text, s.start));
+    InputError::Spec { path: path.to_path_buf(), key: String::new(), line, reason: e.message().to_string() }
+}

@@ -1,0 +1,159 @@
+//! The sweep file as written (serde + toml): the raw form, before validation. Values that may
+//! be fixed, a grid axis or a distribution are kept as spanned TOML values so that errors can
+//! give their line; [`super::Sweep::from_spec`] checks and compiles them.
+
+use serde::Deserialize;
+use toml::Spanned;
+
+use crate::scenario::{ReferenceKind, SwitchingSpec};
+
+/// A value that may be fixed, a list (grid axis) or a distribution (see [`super::param`]).
+pub type V = Spanned<toml::Value>;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// Name of the sweep: the default output is `results/<name>.arrow`. Letters, digits, `_`, `-`.
+    pub name: String,
+    /// Master seed of every random stream.
+    pub seed: u64,
+    /// Runs per grid point (the grid is the product of every list-valued key).
+    pub runs: usize,
+    /// Sampling period `h`, seconds.
+    pub step: f64,
+    /// Simulated time `T`, seconds (a multiple of `step`).
+    pub horizon: f64,
+    #[serde(default)]
+    pub tolerances: TolSpec,
+    /// Dense spectra of `L` (O(n^3)) only up to this many agents. Default 500.
+    #[serde(default)]
+    pub spectrum_limit: Option<usize>,
+    /// Track the Lyapunov function of Theorem 1 (tanh reference, strongly connected graphs with
+    /// spectra). Default true.
+    #[serde(default)]
+    pub lyapunov: Option<bool>,
+    pub plant: PlantSweep,
+    pub limits: LimitsSweep,
+    pub graph: GraphSweep,
+    pub uncertainty: UncertaintySweep,
+    /// Design fractions shared by every variant (part of the scenario of a run).
+    #[serde(default)]
+    pub design: DesignSweep,
+    pub initial: InitialSweep,
+    pub variants: Vec<VariantSpec>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TolSpec {
+    /// `eps` of `consensus_time` (default 1e-2).
+    pub consensus: Option<f64>,
+    /// `delta` of `sliding_time` (default `max(2 h a_max, layer width)`).
+    pub sliding: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantSweep {
+    /// `double_integrator` or `manipulator`.
+    pub kind: String,
+    /// Manipulators: damping `phi_i` per agent (drawn per agent when a distribution).
+    pub phi: Option<V>,
+    /// Manipulators: gravity coefficient `g_i` per agent.
+    pub g: Option<V>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsSweep {
+    pub v_min: V,
+    pub v_max: V,
+    pub u_max: V,
+    pub b_min: V,
+    pub b_max: V,
+    pub tau_max: V,
+    pub phi_max: Option<V>,
+    pub g_max: Option<V>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GraphSweep {
+    /// strongly_connected, spanning_tree, no_spanning_tree, erdos_renyi, directed_ring,
+    /// bidirectional_ring, directed_path, in_star, out_star, complete, paper7.
+    pub family: V,
+    /// Number of agents (an integer).
+    pub n: V,
+    /// Probability of each admissible extra edge (erdos_renyi: of every edge).
+    pub p: Option<V>,
+    /// Number of extra edges (instead of `p`).
+    pub extra: Option<V>,
+    /// spanning_tree: size of the root component (default 1).
+    pub root_size: Option<V>,
+    /// no_spanning_tree: number of source components (default 2).
+    pub sources: Option<V>,
+    /// `constant` (weight `w`, default 1) or `uniform` (`w_lo`, `w_hi`).
+    pub weights: Option<V>,
+    pub w: Option<V>,
+    pub w_lo: Option<V>,
+    pub w_hi: Option<V>,
+    /// Rescale the weights so that the largest in-degree equals this.
+    pub max_in_degree: Option<V>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UncertaintySweep {
+    pub b: RealisationSweep,
+    pub tau: RealisationSweep,
+}
+
+/// How `b_i(t)` or `tau_i(t)` is drawn for each agent, inside the declared bounds.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RealisationSweep {
+    /// constant, sines, switching or adversarial (a `choice` is drawn per agent).
+    pub kind: V,
+    /// constant: position in the bounds, `[0, 1]` for `b` (`b_min + level (b_max - b_min)`),
+    /// `[-1, 1]` for `tau` (`level tau_max`). Default: uniform over that range, per agent.
+    pub level: Option<V>,
+    /// sines: amplitude as a fraction of the half-range (`b`) or of `tau_max`, in `[0, 1]`.
+    /// Default 1.
+    pub amplitude: Option<V>,
+    /// sines: frequency, rad/s. Default 1. The phase is uniform in `[0, 2 pi)` per agent.
+    pub frequency: Option<V>,
+    /// switching: number of switch times, uniform in `(0, horizon)`. Default 3.
+    pub switches: Option<V>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DesignSweep {
+    pub alpha: Option<V>,
+    pub m: Option<V>,
+    pub z: Option<V>,
+    pub k: Option<V>,
+    pub gamma: Option<V>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialSweep {
+    /// Positions uniform in `[-x_spread, x_spread]`.
+    pub x_spread: V,
+    /// `uniform` (in the bounds) or `at_bounds` (each agent at `v_min` or `v_max`).
+    pub velocity: V,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VariantSpec {
+    pub label: String,
+    pub reference: ReferenceKind,
+    #[serde(default)]
+    pub switching: SwitchingSpec,
+    /// Overrides of the shared design fractions for this variant (fixed or distributions;
+    /// drawn from a stream of the variant's own, so other variants are unaffected).
+    #[serde(default)]
+    pub design: DesignSweep,
+}
