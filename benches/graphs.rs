@@ -1,7 +1,9 @@
 //! Graph layer: generating the random families at Monte-Carlo sizes, and the structural facts
 //! (SCC condensation, no spectra) computed for every generated graph.
 
-use consensus_mc::graph::families::{Extra, Weights, erdos_renyi, spanning_tree, strongly_connected};
+use consensus_mc::graph::families::{
+    Extra, Weights, erdos_renyi, spanning_tree, strongly_connected,
+};
 use consensus_mc::graph::structure::facts;
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rand::SeedableRng;
@@ -17,20 +19,39 @@ fn generate(c: &mut Criterion) {
     for (n, m) in SIZES {
         group.throughput(Throughput::Elements(m as u64));
         let id = format!("n{n}_m{m}");
-        group.bench_with_input(BenchmarkId::new("strongly_connected", &id), &(n, m), |b, &(n, m)| {
-            let mut rng = ChaCha8Rng::seed_from_u64(1);
-            b.iter(|| black_box(strongly_connected(n, Extra::Count(m - n), &Weights::UNIT, &mut rng).unwrap()))
-        });
-        group.bench_with_input(BenchmarkId::new("spanning_tree", &id), &(n, m), |b, &(n, m)| {
-            let mut rng = ChaCha8Rng::seed_from_u64(2);
-            let w = Weights::max_in_degree(1.0, Weights::Uniform { lo: 0.5, hi: 1.5 });
-            b.iter(|| black_box(spanning_tree(n, 5, Extra::Count(m - n), &w, &mut rng).unwrap()))
-        });
-        group.bench_with_input(BenchmarkId::new("erdos_renyi", &id), &(n, m), |b, &(n, m)| {
-            let mut rng = ChaCha8Rng::seed_from_u64(3);
-            let p = m as f64 / (n as f64 * (n - 1) as f64);
-            b.iter(|| black_box(erdos_renyi(n, p, &Weights::UNIT, &mut rng).unwrap()))
-        });
+        group.bench_with_input(
+            BenchmarkId::new("strongly_connected", &id),
+            &(n, m),
+            |b, &(n, m)| {
+                let mut rng = ChaCha8Rng::seed_from_u64(1);
+                b.iter(|| {
+                    black_box(
+                        strongly_connected(n, Extra::Count(m - n), &Weights::UNIT, &mut rng)
+                            .unwrap(),
+                    )
+                })
+            },
+        );
+        group.bench_with_input(
+            BenchmarkId::new("spanning_tree", &id),
+            &(n, m),
+            |b, &(n, m)| {
+                let mut rng = ChaCha8Rng::seed_from_u64(2);
+                let w = Weights::max_in_degree(1.0, Weights::Uniform { lo: 0.5, hi: 1.5 });
+                b.iter(|| {
+                    black_box(spanning_tree(n, 5, Extra::Count(m - n), &w, &mut rng).unwrap())
+                })
+            },
+        );
+        group.bench_with_input(
+            BenchmarkId::new("erdos_renyi", &id),
+            &(n, m),
+            |b, &(n, m)| {
+                let mut rng = ChaCha8Rng::seed_from_u64(3);
+                let p = m as f64 / (n as f64 * (n - 1) as f64);
+                b.iter(|| black_box(erdos_renyi(n, p, &Weights::UNIT, &mut rng).unwrap()))
+            },
+        );
     }
     group.finish();
 }
@@ -43,17 +64,30 @@ fn structure(c: &mut Criterion) {
         let g = strongly_connected(n, Extra::Count(m - n), &Weights::UNIT, &mut rng).unwrap();
         group.throughput(Throughput::Elements(m as u64));
         // Spectra skipped (limit 0): the structural part every Monte-Carlo row pays.
-        group.bench_with_input(BenchmarkId::from_parameter(format!("n{n}_m{m}")), &g, |b, g| {
-            b.iter(|| black_box(facts(g, 0)))
-        });
+        group.bench_with_input(
+            BenchmarkId::from_parameter(format!("n{n}_m{m}")),
+            &g,
+            |b, g| b.iter(|| black_box(facts(g, 0))),
+        );
     }
-    // Dense spectra at the default limit.
-    let mut rng = ChaCha8Rng::seed_from_u64(5);
-    let g = strongly_connected(500, Extra::Count(2_000), &Weights::UNIT, &mut rng).unwrap();
-    group.sample_size(10);
-    group.bench_function("spectra_n500_m2500", |b| b.iter(|| black_box(facts(&g, 500))));
     group.finish();
 }
 
-criterion_group!(benches, generate, structure);
+fn spectra(c: &mut Criterion) {
+    // Dense spectra (eigenvalues, omega) up to the default limit of `facts`.
+    let mut group = c.benchmark_group("graph_spectra");
+    group.sample_size(10);
+    for n in [50, 200, 500] {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let g = strongly_connected(n, Extra::Count(4 * n), &Weights::UNIT, &mut rng).unwrap();
+        group.bench_with_input(
+            BenchmarkId::from_parameter(format!("n{n}_m{}", 5 * n)),
+            &g,
+            |b, g| b.iter(|| black_box(facts(g, n))),
+        );
+    }
+    group.finish();
+}
+
+criterion_group!(benches, generate, structure, spectra);
 criterion_main!(benches);

@@ -89,6 +89,8 @@ enum Command {
         #[arg(long)]
         trace: Option<PathBuf>,
     },
+    /// Print the results schema (one row per run and variant) as Markdown.
+    Schema,
     /// Reproduce the paper's simulation study (7 manipulators, symmetric and asymmetric bounds).
     Reproduce {
         #[arg(long, default_value = "results/paper")]
@@ -227,6 +229,10 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 }
                 Ok(ExitCode::from(1))
             }
+        }
+        Command::Schema => {
+            print!("{}", mc::row::schema_markdown());
+            Ok(ExitCode::SUCCESS)
         }
         Command::Reproduce { out } => {
             let summary = reproduce::run(&out)?;

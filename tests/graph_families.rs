@@ -4,14 +4,16 @@
 
 use consensus_mc::graph::Digraph;
 use consensus_mc::graph::families::{
-    Extra, FamilyError, Layers, Weights, bidirectional_ring, complete, directed_path, directed_ring, erdos_renyi,
-    in_star, layered, no_spanning_tree, out_star, paper7, reweighted, scale_to_max_in_degree, spanning_tree,
-    strongly_connected,
+    Extra, FamilyError, Layers, Weights, bidirectional_ring, complete, directed_path,
+    directed_ring, erdos_renyi, in_star, layered, no_spanning_tree, out_star, paper7, reweighted,
+    scale_to_max_in_degree, spanning_tree, strongly_connected,
 };
 use consensus_mc::graph::spectra::{
     eigenvalues_dense, is_nonsingular_m_matrix, laplacian_dense, left_null_vector, spectrum,
 };
-use consensus_mc::graph::structure::{GraphFacts, block_triangular_ordering, connectivity, facts, perron_ordering};
+use consensus_mc::graph::structure::{
+    GraphFacts, block_triangular_ordering, connectivity, facts, perron_ordering,
+};
 use faer::Mat;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -59,7 +61,9 @@ fn brute(g: &Digraph) -> Brute {
     let n = g.n();
     let edges = g.edges();
     let r = reach(n, &edges);
-    let comp: Vec<usize> = (0..n).map(|i| (0..n).find(|&j| r[i][j] && r[j][i]).unwrap()).collect();
+    let comp: Vec<usize> = (0..n)
+        .map(|i| (0..n).find(|&j| r[i][j] && r[j][i]).unwrap())
+        .collect();
     let mut reps: Vec<usize> = comp.clone();
     reps.sort_unstable();
     reps.dedup();
@@ -90,8 +94,18 @@ fn assert_facts_match(g: &Digraph, f: &GraphFacts, b: &Brute, what: &str) {
     assert_eq!(f.thm4, b.has_spanning_tree, "{what}");
     let c = connectivity(g);
     assert_eq!(
-        (c.strongly_connected, c.has_spanning_tree, c.source_components, c.components),
-        (b.strongly_connected, b.has_spanning_tree, b.sources.len(), b.components),
+        (
+            c.strongly_connected,
+            c.has_spanning_tree,
+            c.source_components,
+            c.components
+        ),
+        (
+            b.strongly_connected,
+            b.has_spanning_tree,
+            b.sources.len(),
+            b.components
+        ),
         "{what}"
     );
     if f.spectra_computed {
@@ -103,11 +117,17 @@ fn assert_facts_match(g: &Digraph, f: &GraphFacts, b: &Brute, what: &str) {
 /// Every edge weight lies in `[lo, hi]`, no self loop, no repeated pair.
 fn assert_simple(g: &Digraph, lo: f64, hi: f64, what: &str) {
     let mut pairs: Vec<(usize, usize)> = g.edges().iter().map(|&(j, i, _)| (j, i)).collect();
-    assert!(pairs.iter().all(|&(j, i)| j != i && j < g.n() && i < g.n()), "{what}");
+    assert!(
+        pairs.iter().all(|&(j, i)| j != i && j < g.n() && i < g.n()),
+        "{what}"
+    );
     pairs.sort_unstable();
     pairs.dedup();
     assert_eq!(pairs.len(), g.edge_count(), "{what}: repeated pair");
-    assert!(g.weights().iter().all(|&w| (lo..=hi).contains(&w)), "{what}: weight outside [{lo}, {hi}]");
+    assert!(
+        g.weights().iter().all(|&w| (lo..=hi).contains(&w)),
+        "{what}: weight outside [{lo}, {hi}]"
+    );
 }
 
 fn random_weights(rng: &mut ChaCha8Rng) -> (Weights, f64, f64) {
@@ -164,7 +184,9 @@ fn spanning_tree_has_one_root_and_is_not_strongly_connected() {
         let g = match spanning_tree(n, root_size, extra, &weights, &mut rng) {
             Ok(g) => g,
             // Only a Count beyond the free pairs may fail.
-            Err(FamilyError::TooManyEdges { requested, free, .. }) => {
+            Err(FamilyError::TooManyEdges {
+                requested, free, ..
+            }) => {
                 assert!(requested > free, "{what}");
                 continue;
             }
@@ -181,7 +203,11 @@ fn spanning_tree_has_one_root_and_is_not_strongly_connected() {
         let f = facts(&g, 500);
         assert_facts_match(&g, &f, &b, &what);
         assert_eq!(f.root_component_size, Some(root_size), "{what}");
-        assert_eq!(f.omega_min, Some(0.0), "{what}: omega vanishes off the root");
+        assert_eq!(
+            f.omega_min,
+            Some(0.0),
+            "{what}: omega vanishes off the root"
+        );
     }
 }
 
@@ -196,7 +222,9 @@ fn no_spanning_tree_has_no_root() {
         let what = format!("draw {draw}: n = {n}, sources {sources}, {extra:?}");
         let g = match no_spanning_tree(n, sources, extra, &weights, &mut rng) {
             Ok(g) => g,
-            Err(FamilyError::TooManyEdges { requested, free, .. }) => {
+            Err(FamilyError::TooManyEdges {
+                requested, free, ..
+            }) => {
                 assert!(requested > free, "{what}");
                 continue;
             }
@@ -209,7 +237,10 @@ fn no_spanning_tree_has_no_root() {
         let f = facts(&g, 500);
         assert_facts_match(&g, &f, &b, &what);
         assert!(!f.thm1_2_3_cor1 && !f.thm4, "{what}");
-        assert!(f.omega_min.is_none() && f.thm4_blocks_m_matrix.is_none(), "{what}");
+        assert!(
+            f.omega_min.is_none() && f.thm4_blocks_m_matrix.is_none(),
+            "{what}"
+        );
         assert!(perron_ordering(&g).is_none(), "{what}");
     }
 }
@@ -228,12 +259,17 @@ fn layered_components_are_the_blocks() {
             left -= more;
         }
         let block = rng.random_range(1..=5);
-        let layers = Layers { sources: sources.clone(), block };
+        let layers = Layers {
+            sources: sources.clone(),
+            block,
+        };
         let extra = random_extra(&mut rng, 3 * n);
         let what = format!("draw {draw}: n = {n}, {layers:?}, {extra:?}");
         let g = match layered(n, &layers, extra, &Weights::UNIT, &mut rng) {
             Ok(g) => g,
-            Err(FamilyError::TooManyEdges { requested, free, .. }) => {
+            Err(FamilyError::TooManyEdges {
+                requested, free, ..
+            }) => {
                 assert!(requested > free, "{what}");
                 continue;
             }
@@ -286,7 +322,10 @@ fn erdos_renyi_facts_match_brute_force() {
             2
         }] += 1;
     }
-    assert!(seen[..3].iter().all(|&c| c > 100), "draws not mixed: {seen:?}");
+    assert!(
+        seen[..3].iter().all(|&c| c > 100),
+        "draws not mixed: {seen:?}"
+    );
 }
 
 #[test]
@@ -301,15 +340,21 @@ fn erdos_renyi_includes_each_pair_with_probability_p() {
         }
     }
     let sigma = (draws as f64 * p * (1.0 - p)).sqrt();
-    for j in 0..n {
-        for i in 0..n {
+    for (j, row) in count.iter().enumerate() {
+        for (i, &c) in row.iter().enumerate() {
             let expect = if i == j { 0.0 } else { draws as f64 * p };
-            assert!((count[j][i] as f64 - expect).abs() <= 5.0 * sigma, "pair {j} -> {i}: {}", count[j][i]);
+            assert!(
+                (c as f64 - expect).abs() <= 5.0 * sigma,
+                "pair {j} -> {i}: {c}"
+            );
         }
     }
 }
 
-fn edge_set_histogram(draws: usize, mut make: impl FnMut() -> Digraph) -> std::collections::HashMap<Vec<(usize, usize)>, usize> {
+fn edge_set_histogram(
+    draws: usize,
+    mut make: impl FnMut() -> Digraph,
+) -> std::collections::HashMap<Vec<(usize, usize)>, usize> {
     let mut hist = std::collections::HashMap::new();
     for _ in 0..draws {
         let mut e: Vec<(usize, usize)> = make().edges().iter().map(|&(j, i, _)| (j, i)).collect();
@@ -319,12 +364,19 @@ fn edge_set_histogram(draws: usize, mut make: impl FnMut() -> Digraph) -> std::c
     hist
 }
 
-fn assert_uniform(hist: &std::collections::HashMap<Vec<(usize, usize)>, usize>, outcomes: usize, draws: usize) {
+fn assert_uniform(
+    hist: &std::collections::HashMap<Vec<(usize, usize)>, usize>,
+    outcomes: usize,
+    draws: usize,
+) {
     assert_eq!(hist.len(), outcomes, "{hist:?}");
     let p = 1.0 / outcomes as f64;
     let sigma = (draws as f64 * p * (1.0 - p)).sqrt();
     for (e, &c) in hist {
-        assert!((c as f64 - draws as f64 * p).abs() < 5.0 * sigma, "{e:?}: {c} of {draws}");
+        assert!(
+            (c as f64 - draws as f64 * p).abs() < 5.0 * sigma,
+            "{e:?}: {c} of {draws}"
+        );
     }
 }
 
@@ -335,7 +387,9 @@ fn extra_count_is_uniform_over_free_pairs() {
     // each give 2 x 3 equally likely edge sets.
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     for c in [1, 2] {
-        let hist = edge_set_histogram(6000, || strongly_connected(3, Extra::Count(c), &Weights::UNIT, &mut rng).unwrap());
+        let hist = edge_set_histogram(6000, || {
+            strongly_connected(3, Extra::Count(c), &Weights::UNIT, &mut rng).unwrap()
+        });
         assert!(hist.keys().all(|e| e.len() == 3 + c));
         assert_uniform(&hist, 6, 6000);
     }
@@ -347,11 +401,17 @@ fn spanning_tree_orders_are_uniform() {
     // r2 hearing r0 or r1. The admissible pairs are the 3 forward ones, so one extra edge
     // completes the forward triangle; the 3! orders give 6 distinct, equally likely triangles.
     let mut rng = ChaCha8Rng::seed_from_u64(17);
-    let hist = edge_set_histogram(6000, || spanning_tree(3, 1, Extra::Count(1), &Weights::UNIT, &mut rng).unwrap());
+    let hist = edge_set_histogram(6000, || {
+        spanning_tree(3, 1, Extra::Count(1), &Weights::UNIT, &mut rng).unwrap()
+    });
     assert_uniform(&hist, 6, 6000);
     assert!(matches!(
         spanning_tree(3, 1, Extra::Count(2), &Weights::UNIT, &mut rng),
-        Err(FamilyError::TooManyEdges { requested: 2, free: 1, .. })
+        Err(FamilyError::TooManyEdges {
+            requested: 2,
+            free: 1,
+            ..
+        })
     ));
 }
 
@@ -360,7 +420,10 @@ fn large_count_switches_to_enumeration_and_stays_exact() {
     let mut rng = ChaCha8Rng::seed_from_u64(8);
     for n in 2..=12 {
         let free: usize = n * (n - 1) - n;
-        for c in [free / 2, free / 2 + 1, free.saturating_sub(1), free].into_iter().filter(|&c| c <= free) {
+        for c in [free / 2, free / 2 + 1, free.saturating_sub(1), free]
+            .into_iter()
+            .filter(|&c| c <= free)
+        {
             let g = strongly_connected(n, Extra::Count(c), &Weights::UNIT, &mut rng).unwrap();
             assert_eq!(g.edge_count(), n + c);
             assert!(brute(&g).strongly_connected);
@@ -376,7 +439,10 @@ fn large_count_switches_to_enumeration_and_stays_exact() {
 fn impossible_parameters_are_errors() {
     let mut rng = ChaCha8Rng::seed_from_u64(9);
     let w = Weights::UNIT;
-    assert!(matches!(strongly_connected(0, Extra::NONE, &w, &mut rng), Err(FamilyError::TooFewAgents { n: 0, .. })));
+    assert!(matches!(
+        strongly_connected(0, Extra::NONE, &w, &mut rng),
+        Err(FamilyError::TooFewAgents { n: 0, .. })
+    ));
     assert!(matches!(
         strongly_connected(5, Extra::Probability(1.5), &w, &mut rng),
         Err(FamilyError::Probability { .. })
@@ -387,18 +453,52 @@ fn impossible_parameters_are_errors() {
     ));
     assert!(matches!(
         strongly_connected(5, Extra::Count(16), &w, &mut rng),
-        Err(FamilyError::TooManyEdges { requested: 16, free: 15, .. })
+        Err(FamilyError::TooManyEdges {
+            requested: 16,
+            free: 15,
+            ..
+        })
     ));
-    assert!(matches!(spanning_tree(1, 1, Extra::NONE, &w, &mut rng), Err(FamilyError::TooFewAgents { .. })));
-    assert!(matches!(spanning_tree(4, 4, Extra::NONE, &w, &mut rng), Err(FamilyError::RootSize { .. })));
-    assert!(matches!(spanning_tree(4, 0, Extra::NONE, &w, &mut rng), Err(FamilyError::RootSize { .. })));
-    assert!(matches!(no_spanning_tree(4, 5, Extra::NONE, &w, &mut rng), Err(FamilyError::Sources { .. })));
-    assert!(matches!(no_spanning_tree(4, 1, Extra::NONE, &w, &mut rng), Err(FamilyError::Sources { .. })));
-    assert!(matches!(erdos_renyi(4, -0.1, &w, &mut rng), Err(FamilyError::Probability { .. })));
-    let bad_layers = Layers { sources: vec![3, 3], block: 1 };
-    assert!(matches!(layered(5, &bad_layers, Extra::NONE, &w, &mut rng), Err(FamilyError::Layers { .. })));
-    let zero_block = Layers { sources: vec![2], block: 0 };
-    assert!(matches!(layered(5, &zero_block, Extra::NONE, &w, &mut rng), Err(FamilyError::Layers { .. })));
+    assert!(matches!(
+        spanning_tree(1, 1, Extra::NONE, &w, &mut rng),
+        Err(FamilyError::TooFewAgents { .. })
+    ));
+    assert!(matches!(
+        spanning_tree(4, 4, Extra::NONE, &w, &mut rng),
+        Err(FamilyError::RootSize { .. })
+    ));
+    assert!(matches!(
+        spanning_tree(4, 0, Extra::NONE, &w, &mut rng),
+        Err(FamilyError::RootSize { .. })
+    ));
+    assert!(matches!(
+        no_spanning_tree(4, 5, Extra::NONE, &w, &mut rng),
+        Err(FamilyError::Sources { .. })
+    ));
+    assert!(matches!(
+        no_spanning_tree(4, 1, Extra::NONE, &w, &mut rng),
+        Err(FamilyError::Sources { .. })
+    ));
+    assert!(matches!(
+        erdos_renyi(4, -0.1, &w, &mut rng),
+        Err(FamilyError::Probability { .. })
+    ));
+    let bad_layers = Layers {
+        sources: vec![3, 3],
+        block: 1,
+    };
+    assert!(matches!(
+        layered(5, &bad_layers, Extra::NONE, &w, &mut rng),
+        Err(FamilyError::Layers { .. })
+    ));
+    let zero_block = Layers {
+        sources: vec![2],
+        block: 0,
+    };
+    assert!(matches!(
+        layered(5, &zero_block, Extra::NONE, &w, &mut rng),
+        Err(FamilyError::Layers { .. })
+    ));
     for bad in [
         Weights::Constant(0.0),
         Weights::Constant(-1.0),
@@ -408,18 +508,38 @@ fn impossible_parameters_are_errors() {
         Weights::max_in_degree(1.0, Weights::Constant(-2.0)),
     ] {
         assert!(
-            matches!(strongly_connected(5, Extra::NONE, &bad, &mut rng), Err(FamilyError::Weight { .. })),
+            matches!(
+                strongly_connected(5, Extra::NONE, &bad, &mut rng),
+                Err(FamilyError::Weight { .. })
+            ),
             "{bad:?}"
         );
     }
     assert!(matches!(
-        strongly_connected(5, Extra::NONE, &Weights::Uniform { lo: 2.0, hi: 1.0 }, &mut rng),
+        strongly_connected(
+            5,
+            Extra::NONE,
+            &Weights::Uniform { lo: 2.0, hi: 1.0 },
+            &mut rng
+        ),
         Err(FamilyError::WeightRange { .. })
     ));
-    assert!(matches!(directed_ring(1, 1.0), Err(FamilyError::TooFewAgents { .. })));
-    assert!(matches!(bidirectional_ring(2, 1.0), Err(FamilyError::TooFewAgents { .. })));
-    assert!(matches!(directed_ring(4, 0.0), Err(FamilyError::Weight { .. })));
-    assert!(matches!(complete(3, f64::NAN), Err(FamilyError::Weight { .. })));
+    assert!(matches!(
+        directed_ring(1, 1.0),
+        Err(FamilyError::TooFewAgents { .. })
+    ));
+    assert!(matches!(
+        bidirectional_ring(2, 1.0),
+        Err(FamilyError::TooFewAgents { .. })
+    ));
+    assert!(matches!(
+        directed_ring(4, 0.0),
+        Err(FamilyError::Weight { .. })
+    ));
+    assert!(matches!(
+        complete(3, f64::NAN),
+        Err(FamilyError::Weight { .. })
+    ));
     assert!(matches!(paper7(-1.0), Err(FamilyError::Weight { .. })));
     // The messages name the family.
     let e = no_spanning_tree(4, 5, Extra::NONE, &w, &mut rng).unwrap_err();
@@ -462,25 +582,61 @@ fn same_seed_same_graph() {
                 spanning_tree(25, 3, Extra::Probability(0.1), &w, &mut rng).unwrap(),
                 no_spanning_tree(25, 3, Extra::Count(10), &w, &mut rng).unwrap(),
                 erdos_renyi(25, 0.1, &w, &mut rng).unwrap(),
-                layered(25, &Layers { sources: vec![4], block: 3 }, Extra::Count(5), &w, &mut rng).unwrap(),
+                layered(
+                    25,
+                    &Layers {
+                        sources: vec![4],
+                        block: 3,
+                    },
+                    Extra::Count(5),
+                    &w,
+                    &mut rng,
+                )
+                .unwrap(),
             )
         };
         assert_eq!(make(seed), make(seed));
         assert_ne!(make(seed), make(seed + 1000));
     }
-    // Pinned: a change of algorithm shows up here (update deliberately).
+    // Golden edge list: a change of generator algorithm (or of rand / rand_chacha's sampling)
+    // shows up here; update it deliberately. Cycle 0 -> 2 -> 1 -> 5 -> 4 -> 3 -> 0, extras
+    // 2 -> 0 and 3 -> 4.
     let mut rng = ChaCha8Rng::seed_from_u64(42);
     let g = strongly_connected(6, Extra::Count(2), &Weights::UNIT, &mut rng).unwrap();
-    let mut rng = ChaCha8Rng::seed_from_u64(42);
-    assert_eq!(g, strongly_connected(6, Extra::Count(2), &Weights::UNIT, &mut rng).unwrap());
+    let pairs: Vec<(usize, usize)> = g.edges().iter().map(|&(j, i, _)| (j, i)).collect();
+    assert_eq!(
+        pairs,
+        [
+            (3, 0),
+            (2, 0),
+            (2, 1),
+            (0, 2),
+            (4, 3),
+            (5, 4),
+            (3, 4),
+            (1, 5)
+        ]
+    );
 }
 
 #[test]
 fn fixed_shapes_have_the_documented_in_degrees() {
     let w = 0.5;
     let n = 6;
-    assert!(directed_ring(n, w).unwrap().in_degrees().iter().all(|&d| d == w));
-    assert!(bidirectional_ring(n, w).unwrap().in_degrees().iter().all(|&d| d == 2.0 * w));
+    assert!(
+        directed_ring(n, w)
+            .unwrap()
+            .in_degrees()
+            .iter()
+            .all(|&d| d == w)
+    );
+    assert!(
+        bidirectional_ring(n, w)
+            .unwrap()
+            .in_degrees()
+            .iter()
+            .all(|&d| d == 2.0 * w)
+    );
     let path = directed_path(n, w).unwrap();
     assert_eq!(path.in_degree(0), 0.0);
     assert!((1..n).all(|i| path.in_neighbours(i).collect::<Vec<_>>() == vec![(i - 1, w)]));
@@ -502,7 +658,18 @@ fn fixed_shapes_have_the_documented_in_degrees() {
             v
         })
         .collect();
-    assert_eq!(hears, vec![vec![6], vec![0, 4], vec![1], vec![0, 2], vec![3], vec![2, 4], vec![5]]);
+    assert_eq!(
+        hears,
+        vec![
+            vec![6],
+            vec![0, 4],
+            vec![1],
+            vec![0, 2],
+            vec![3],
+            vec![2, 4],
+            vec![5]
+        ]
+    );
     assert_eq!(p.in_degrees(), &[1.0, 2.0, 1.0, 2.0, 1.0, 2.0, 1.0]);
 
     // Structure of the shapes, against brute force.
@@ -531,10 +698,20 @@ fn perron_ordering_is_block_lower_triangular_with_source_first() {
     for draw in 0..1500 {
         let n = rng.random_range(2..=35);
         let g = match draw % 3 {
-            0 => spanning_tree(n, rng.random_range(1..n), Extra::Probability(0.15), &Weights::UNIT, &mut rng).unwrap(),
+            0 => spanning_tree(
+                n,
+                rng.random_range(1..n),
+                Extra::Probability(0.15),
+                &Weights::UNIT,
+                &mut rng,
+            )
+            .unwrap(),
             1 => layered(
                 n,
-                &Layers { sources: vec![rng.random_range(1..=n.min(6))], block: rng.random_range(1..=4) },
+                &Layers {
+                    sources: vec![rng.random_range(1..=n.min(6))],
+                    block: rng.random_range(1..=4),
+                },
                 Extra::Probability(0.1),
                 &Weights::UNIT,
                 &mut rng,
@@ -566,7 +743,11 @@ fn perron_ordering_is_block_lower_triangular_with_source_first() {
         for (pi, &i) in p.order.iter().enumerate() {
             for (pj, &j) in p.order.iter().enumerate() {
                 if blk[j] > blk[i] {
-                    assert_eq!(l[(i, j)], 0.0, "draw {draw}: L entry ({pi}, {pj}) above the block diagonal");
+                    assert_eq!(
+                        l[(i, j)],
+                        0.0,
+                        "draw {draw}: L entry ({pi}, {pj}) above the block diagonal"
+                    );
                 }
             }
         }
@@ -576,14 +757,22 @@ fn perron_ordering_is_block_lower_triangular_with_source_first() {
                 assert_eq!(blk[i] == blk[j], b.comp[i] == b.comp[j], "draw {draw}");
             }
         }
-        assert_eq!(p.block(0), b.sources[0].as_slice(), "draw {draw}: first block is not the source");
+        assert_eq!(
+            p.block(0),
+            b.sources[0].as_slice(),
+            "draw {draw}: first block is not the source"
+        );
     }
     // Without a spanning tree the general ordering is still block lower triangular.
     let g = in_star(5, 1.0).unwrap();
     assert!(perron_ordering(&g).is_none());
     let o = block_triangular_ordering(&g);
     assert_eq!(o.block_sizes, vec![1; 5]);
-    assert_eq!(*o.order.last().unwrap(), 0, "the centre hears the leaves, so it comes last");
+    assert_eq!(
+        *o.order.last().unwrap(),
+        0,
+        "the centre hears the leaves, so it comes last"
+    );
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -607,16 +796,17 @@ fn omega_by_elimination(g: &Digraph) -> Vec<f64> {
         })
         .collect();
     for c in 0..n {
-        let piv = (c..n).max_by(|&x, &y| a[x][c].abs().total_cmp(&a[y][c].abs())).unwrap();
+        let piv = (c..n)
+            .max_by(|&x, &y| a[x][c].abs().total_cmp(&a[y][c].abs()))
+            .unwrap();
         a.swap(c, piv);
         assert!(a[c][c].abs() > 1e-12, "singular system");
-        for r in 0..n {
-            if r != c {
-                let f = a[r][c] / a[c][c];
-                if f != 0.0 {
-                    for k in c..=n {
-                        a[r][k] -= f * a[c][k];
-                    }
+        let pivot_row = a[c].clone();
+        for (r, row) in a.iter_mut().enumerate() {
+            let f = row[c] / pivot_row[c];
+            if r != c && f != 0.0 {
+                for (x, y) in row[c..].iter_mut().zip(&pivot_row[c..]) {
+                    *x -= f * y;
                 }
             }
         }
@@ -634,7 +824,14 @@ fn omega_matches_gaussian_elimination() {
             strongly_connected(n, Extra::Probability(0.15), &w, &mut rng).unwrap()
         } else {
             let n = n.max(2);
-            spanning_tree(n, rng.random_range(1..n), Extra::Probability(0.15), &w, &mut rng).unwrap()
+            spanning_tree(
+                n,
+                rng.random_range(1..n),
+                Extra::Probability(0.15),
+                &w,
+                &mut rng,
+            )
+            .unwrap()
         };
         let got = left_null_vector(&g).unwrap();
         let want = omega_by_elimination(&g);
@@ -642,7 +839,11 @@ fn omega_matches_gaussian_elimination() {
             assert!((a - b).abs() <= 1e-10, "draw {draw}: omega[{i}] {a} vs {b}");
         }
         assert!((got.omega.iter().sum::<f64>() - 1.0).abs() < 1e-12);
-        assert!(got.residual < 1e-12, "draw {draw}: residual {}", got.residual);
+        assert!(
+            got.residual < 1e-12,
+            "draw {draw}: residual {}",
+            got.residual
+        );
         let f = facts(&g, 500);
         if draw % 2 == 0 {
             assert!(f.omega_min.unwrap() > 0.0, "Lemma 1: omega is positive");
@@ -652,7 +853,12 @@ fn omega_matches_gaussian_elimination() {
     // Hand example: 0 <-> 1 <-> 2 path with a_01 = 1, a_10 = 2, a_12 = 1, a_21 = 4.
     // omega L = 0 gives omega_0 a_01 = omega_1 a_10 and omega_1 a_12 = omega_2 a_21 (detailed
     // balance on a tree): omega proportional to (2, 1, 1/4), i.e. (8, 4, 1)/13.
-    let g = Digraph::from_edges(3, &[(1, 0, 1.0), (0, 1, 2.0), (2, 1, 1.0), (1, 2, 4.0)], "hand").unwrap();
+    let g = Digraph::from_edges(
+        3,
+        &[(1, 0, 1.0), (0, 1, 2.0), (2, 1, 1.0), (1, 2, 4.0)],
+        "hand",
+    )
+    .unwrap();
     let w = left_null_vector(&g).unwrap();
     for (a, b) in w.omega.iter().zip([8.0 / 13.0, 4.0 / 13.0, 1.0 / 13.0]) {
         assert!((a - b).abs() < 1e-15, "{a} vs {b}");
@@ -698,11 +904,18 @@ fn directed_cycle_eigenvalues_are_w_times_one_minus_roots_of_unity() {
             assert!(worst < 1e-12 * n as f64, "n = {n}, w = {w}: off by {worst}");
             assert_eq!(s.zero_eigenvalues, 1);
             let ac = w * (1.0 - (2.0 * std::f64::consts::PI / n as f64).cos());
-            assert!((s.algebraic_connectivity.unwrap() - ac).abs() < 1e-12, "n = {n}");
+            assert!(
+                (s.algebraic_connectivity.unwrap() - ac).abs() < 1e-12,
+                "n = {n}"
+            );
             // A ring agent placed elsewhere: relabelling agents does not change the spectrum.
             let mut rng = ChaCha8Rng::seed_from_u64(n as u64);
-            let shuffled = strongly_connected(n, Extra::NONE, &Weights::Constant(w), &mut rng).unwrap();
-            assert!(match_multisets(&spectrum(&shuffled).unwrap().eigenvalues, &want) < 1e-12 * n as f64);
+            let shuffled =
+                strongly_connected(n, Extra::NONE, &Weights::Constant(w), &mut rng).unwrap();
+            assert!(
+                match_multisets(&spectrum(&shuffled).unwrap().eigenvalues, &want)
+                    < 1e-12 * n as f64
+            );
         }
     }
 }
@@ -718,27 +931,51 @@ fn eigenvalues_satisfy_the_trace_identities() {
         let g = match draw % 3 {
             0 => erdos_renyi(n, 0.1, &w, &mut rng).unwrap(),
             1 => strongly_connected(n, Extra::Probability(0.1), &w, &mut rng).unwrap(),
-            _ => layered(n, &Layers { sources: vec![1.max(n / 3)], block: 3 }, Extra::Probability(0.2), &w, &mut rng)
-                .unwrap(),
+            _ => layered(
+                n,
+                &Layers {
+                    sources: vec![1.max(n / 3)],
+                    block: 3,
+                },
+                Extra::Probability(0.2),
+                &w,
+                &mut rng,
+            )
+            .unwrap(),
         };
         let s = spectrum(&g).unwrap();
         assert_eq!(s.eigenvalues.len(), n);
         let l = laplacian_dense(&g);
         let tr: f64 = (0..n).map(|i| l[(i, i)]).sum();
-        let tr2: f64 = (0..n).flat_map(|i| (0..n).map(move |j| (i, j))).map(|(i, j)| l[(i, j)] * l[(j, i)]).sum();
+        let tr2: f64 = (0..n)
+            .flat_map(|i| (0..n).map(move |j| (i, j)))
+            .map(|(i, j)| l[(i, j)] * l[(j, i)])
+            .sum();
         let sum: faer::c64 = s.eigenvalues.iter().sum();
         let sum2: faer::c64 = s.eigenvalues.iter().map(|z| z * z).sum();
         let scale = 1.0 + tr2.abs();
-        assert!((sum.re - tr).abs() < 1e-9 * scale && sum.im.abs() < 1e-9 * scale, "draw {draw}");
-        assert!((sum2.re - tr2).abs() < 1e-9 * scale && sum2.im.abs() < 1e-9 * scale, "draw {draw}");
+        assert!(
+            (sum.re - tr).abs() < 1e-9 * scale && sum.im.abs() < 1e-9 * scale,
+            "draw {draw}"
+        );
+        assert!(
+            (sum2.re - tr2).abs() < 1e-9 * scale && sum2.im.abs() < 1e-9 * scale,
+            "draw {draw}"
+        );
         // The block-wise spectrum agrees with one dense eigenvalue problem when the graph is
         // strongly connected (a single block, no large Jordan blocks of a path).
         if brute(&g).strongly_connected && n >= 2 {
             let dense = eigenvalues_dense(l.as_ref()).unwrap();
-            assert!(match_multisets(&s.eigenvalues, &dense) < 1e-8, "draw {draw}");
+            assert!(
+                match_multisets(&s.eigenvalues, &dense) < 1e-8,
+                "draw {draw}"
+            );
         }
         // Every eigenvalue of a Laplacian has Re >= 0 and the non-zero ones Re > 0.
-        assert!(s.eigenvalues.iter().all(|z| z.re > -1e-9 * scale), "draw {draw}");
+        assert!(
+            s.eigenvalues.iter().all(|z| z.re > -1e-9 * scale),
+            "draw {draw}"
+        );
     }
     // A directed path: all non-zero eigenvalues are exactly d_i = w (one Jordan block of size
     // n - 1 that a dense QR iteration would smear out).
@@ -764,7 +1001,10 @@ fn m_matrix_check_on_hand_examples() {
     // Complex pair with positive real part: 3x3 cyclic Z-matrix 2 I - P, eigenvalues 2 - 1,
     // 2 - exp(+-2 pi i / 3) = 2.5 -+ 0.866 i.
     assert!(
-        is_nonsingular_m_matrix(m(&[&[2.0, -1.0, 0.0], &[0.0, 2.0, -1.0], &[-1.0, 0.0, 2.0]]).as_ref()).unwrap()
+        is_nonsingular_m_matrix(
+            m(&[&[2.0, -1.0, 0.0], &[0.0, 2.0, -1.0], &[-1.0, 0.0, 2.0]]).as_ref()
+        )
+        .unwrap()
     );
 
     // Theorem 4 on a hand graph: root 0; block {1, 2} with 1 <-> 2 and 1 hearing 0.
@@ -779,7 +1019,10 @@ fn m_matrix_check_on_hand_examples() {
     assert_eq!(f.omega_max, Some(1.0));
     // Strongly connected: no block after the root, the condition is vacuous.
     let f = facts(&paper7(1.0).unwrap(), 500);
-    assert_eq!((f.thm4_blocks_m_matrix, f.thm4_min_block_re), (Some(true), None));
+    assert_eq!(
+        (f.thm4_blocks_m_matrix, f.thm4_min_block_re),
+        (Some(true), None)
+    );
     assert_eq!((f.max_in_degree, f.min_in_degree), (2.0, 1.0));
     assert!((f.mean_in_degree - 10.0 / 7.0).abs() < 1e-15);
 }
@@ -791,7 +1034,13 @@ fn spectra_are_skipped_above_the_limit() {
     assert!(!f.spectra_computed);
     assert!(f.strongly_connected && f.thm1_2_3_cor1 && f.thm4);
     assert_eq!(
-        (f.zero_eigenvalues, f.algebraic_connectivity, f.spectral_radius, f.omega_residual, f.thm4_blocks_m_matrix),
+        (
+            f.zero_eigenvalues,
+            f.algebraic_connectivity,
+            f.spectral_radius,
+            f.omega_residual,
+            f.thm4_blocks_m_matrix
+        ),
         (None, None, None, None, None)
     );
     let f = facts(&g, 50);

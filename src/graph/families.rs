@@ -78,22 +78,53 @@ impl fmt::Display for Family {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FamilyError {
     #[error("{family}: n = {n} is too small, the family needs at least {min} agents")]
-    TooFewAgents { family: Family, n: usize, min: usize },
+    TooFewAgents {
+        family: Family,
+        n: usize,
+        min: usize,
+    },
     #[error("{family}: edge probability {p} must lie in [0, 1]")]
     Probability { family: Family, p: f64 },
-    #[error("{family}: {requested} extra edges requested but only {free} admissible pairs are free")]
-    TooManyEdges { family: Family, requested: usize, free: usize },
-    #[error("{family}: {sources} source components are impossible with n = {n} (need 2 <= sources <= n)")]
-    Sources { family: Family, n: usize, sources: usize },
-    #[error("{family}: a root component of {root_size} agents is impossible with n = {n} (need 1 <= root_size < n)")]
-    RootSize { family: Family, n: usize, root_size: usize },
+    #[error(
+        "{family}: {requested} extra edges requested but only {free} admissible pairs are free"
+    )]
+    TooManyEdges {
+        family: Family,
+        requested: usize,
+        free: usize,
+    },
+    #[error(
+        "{family}: {sources} source components are impossible with n = {n} (need 2 <= sources <= n)"
+    )]
+    Sources {
+        family: Family,
+        n: usize,
+        sources: usize,
+    },
+    #[error(
+        "{family}: a root component of {root_size} agents is impossible with n = {n} (need 1 <= root_size < n)"
+    )]
+    RootSize {
+        family: Family,
+        n: usize,
+        root_size: usize,
+    },
     #[error(
         "{family}: layers need at least one source, every source size >= 1, sizes summing to at most n = {n} \
          and block >= 1; got sources {sources:?}, block {block}"
     )]
-    Layers { family: Family, n: usize, sources: Vec<usize>, block: usize },
+    Layers {
+        family: Family,
+        n: usize,
+        sources: Vec<usize>,
+        block: usize,
+    },
     #[error("{family}: weight {field} = {value} must be finite and > 0")]
-    Weight { family: Family, field: &'static str, value: f64 },
+    Weight {
+        family: Family,
+        field: &'static str,
+        value: f64,
+    },
     #[error("{family}: uniform weights need lo <= hi, got lo = {lo}, hi = {hi}")]
     WeightRange { family: Family, lo: f64, hi: f64 },
     /// The generated edge list was rejected by [`Digraph::from_edges`] (a bug, not bad input).
@@ -138,19 +169,38 @@ impl Weights {
 
     /// [`Weights::MaxInDegree`] without spelling the box.
     pub fn max_in_degree(target: f64, base: Weights) -> Self {
-        Weights::MaxInDegree { target, base: Box::new(base) }
+        Weights::MaxInDegree {
+            target,
+            base: Box::new(base),
+        }
     }
 
     fn check(&self, family: Family) -> Result<(), FamilyError> {
         let positive = |field, value: f64| {
-            if value.is_finite() && value > 0.0 { Ok(()) } else { Err(FamilyError::Weight { family, field, value }) }
+            if value.is_finite() && value > 0.0 {
+                Ok(())
+            } else {
+                Err(FamilyError::Weight {
+                    family,
+                    field,
+                    value,
+                })
+            }
         };
         match self {
             Weights::Constant(w) => positive("constant", *w),
             Weights::Uniform { lo, hi } => {
                 positive("uniform.lo", *lo)?;
                 positive("uniform.hi", *hi)?;
-                if lo > hi { Err(FamilyError::WeightRange { family, lo: *lo, hi: *hi }) } else { Ok(()) }
+                if lo > hi {
+                    Err(FamilyError::WeightRange {
+                        family,
+                        lo: *lo,
+                        hi: *hi,
+                    })
+                } else {
+                    Ok(())
+                }
             }
             Weights::MaxInDegree { target, base } => {
                 positive("max_in_degree.target", *target)?;
@@ -163,7 +213,9 @@ impl Weights {
     fn draw<R: Rng + ?Sized>(&self, n: usize, edges: &[(usize, usize)], rng: &mut R) -> Vec<f64> {
         match self {
             Weights::Constant(w) => vec![*w; edges.len()],
-            Weights::Uniform { lo, hi } => edges.iter().map(|_| rng.random_range(*lo..=*hi)).collect(),
+            Weights::Uniform { lo, hi } => {
+                edges.iter().map(|_| rng.random_range(*lo..=*hi)).collect()
+            }
             Weights::MaxInDegree { target, base } => {
                 let mut w = base.draw(n, edges, rng);
                 let mut d = vec![0.0; n];
@@ -189,16 +241,26 @@ fn build<R: Rng + ?Sized>(
     rng: &mut R,
 ) -> Result<Digraph, FamilyError> {
     let w = weights.draw(n, edges, rng);
-    let list: Vec<(usize, usize, f64)> = edges.iter().zip(w).map(|(&(j, i), a)| (j, i, a)).collect();
-    Digraph::from_edges(n, &list, family.name()).map_err(|source| FamilyError::Graph { family, source })
+    let list: Vec<(usize, usize, f64)> =
+        edges.iter().zip(w).map(|(&(j, i), a)| (j, i, a)).collect();
+    Digraph::from_edges(n, &list, family.name())
+        .map_err(|source| FamilyError::Graph { family, source })
 }
 
 fn check_probability(family: Family, p: f64) -> Result<(), FamilyError> {
-    if (0.0..=1.0).contains(&p) { Ok(()) } else { Err(FamilyError::Probability { family, p }) }
+    if (0.0..=1.0).contains(&p) {
+        Ok(())
+    } else {
+        Err(FamilyError::Probability { family, p })
+    }
 }
 
 fn check_n(family: Family, n: usize, min: usize) -> Result<(), FamilyError> {
-    if n >= min { Ok(()) } else { Err(FamilyError::TooFewAgents { family, n, min }) }
+    if n >= min {
+        Ok(())
+    } else {
+        Err(FamilyError::TooFewAgents { family, n, min })
+    }
 }
 
 /// The block structure every random family is an instance of, in "rank" space: ranks are
@@ -247,7 +309,13 @@ impl Plan {
         for b in 0..block_start.len() - 1 {
             block_of[block_start[b]..block_start[b + 1]].fill(b);
         }
-        Plan { n, perm, block_of, block_start, sources: sources.len() }
+        Plan {
+            n,
+            perm,
+            block_of,
+            block_start,
+            sources: sources.len(),
+        }
     }
 
     fn allowed(&self, a: usize, b: usize) -> bool {
@@ -286,11 +354,27 @@ impl Plan {
     }
 
     /// Skeleton plus extras, mapped from ranks to agents.
-    fn edges<R: Rng + ?Sized>(&self, family: Family, extra: Extra, rng: &mut R) -> Result<Vec<(usize, usize)>, FamilyError> {
+    fn edges<R: Rng + ?Sized>(
+        &self,
+        family: Family,
+        extra: Extra,
+        rng: &mut R,
+    ) -> Result<Vec<(usize, usize)>, FamilyError> {
         let mut edges = self.skeleton(rng);
         let allowed_count = self.allowed_count();
-        add_extra(family, self.n, &mut edges, |a, b| self.allowed(a, b), allowed_count, extra, rng)?;
-        Ok(edges.into_iter().map(|(a, b)| (self.perm[a], self.perm[b])).collect())
+        add_extra(
+            family,
+            self.n,
+            &mut edges,
+            |a, b| self.allowed(a, b),
+            allowed_count,
+            extra,
+            rng,
+        )?;
+        Ok(edges
+            .into_iter()
+            .map(|(a, b)| (self.perm[a], self.perm[b]))
+            .collect())
     }
 }
 
@@ -336,7 +420,11 @@ fn add_extra<R: Rng + ?Sized>(
         Extra::Count(c) => {
             let free = allowed_count - edges.len();
             if c > free {
-                return Err(FamilyError::TooManyEdges { family, requested: c, free });
+                return Err(FamilyError::TooManyEdges {
+                    family,
+                    requested: c,
+                    free,
+                });
             }
             if c == 0 {
                 return Ok(());
@@ -416,7 +504,11 @@ pub fn spanning_tree<R: Rng + ?Sized>(
     let family = Family::SpanningTree;
     check_n(family, n, 2)?;
     if root_size == 0 || root_size >= n {
-        return Err(FamilyError::RootSize { family, n, root_size });
+        return Err(FamilyError::RootSize {
+            family,
+            n,
+            root_size,
+        });
     }
     weights.check(family)?;
     let edges = Plan::new(n, &[root_size], 1, rng).edges(family, extra, rng)?;
@@ -473,7 +565,12 @@ pub fn layered<R: Rng + ?Sized>(
     check_n(family, n, 1)?;
     let total: usize = layers.sources.iter().sum();
     if layers.sources.is_empty() || layers.sources.contains(&0) || total > n || layers.block == 0 {
-        return Err(FamilyError::Layers { family, n, sources: layers.sources.clone(), block: layers.block });
+        return Err(FamilyError::Layers {
+            family,
+            n,
+            sources: layers.sources.clone(),
+            block: layers.block,
+        });
     }
     weights.check(family)?;
     let edges = Plan::new(n, &layers.sources, layers.block, rng).edges(family, extra, rng)?;
@@ -483,19 +580,36 @@ pub fn layered<R: Rng + ?Sized>(
 /// Directed Erdős-Rényi `G(n, p)`: every ordered pair `(j, i)`, `j != i`, is an edge
 /// independently with probability `p`. No property imposed (record it with
 /// [`super::structure::facts`]). `n >= 1`, `0 <= p <= 1`.
-pub fn erdos_renyi<R: Rng + ?Sized>(n: usize, p: f64, weights: &Weights, rng: &mut R) -> Result<Digraph, FamilyError> {
+pub fn erdos_renyi<R: Rng + ?Sized>(
+    n: usize,
+    p: f64,
+    weights: &Weights,
+    rng: &mut R,
+) -> Result<Digraph, FamilyError> {
     let family = Family::ErdosRenyi;
     check_n(family, n, 1)?;
     check_probability(family, p)?;
     weights.check(family)?;
     let mut edges = Vec::new();
-    add_extra(family, n, &mut edges, |_, _| true, n * (n - 1), Extra::Probability(p), rng)?;
+    add_extra(
+        family,
+        n,
+        &mut edges,
+        |_, _| true,
+        n * (n - 1),
+        Extra::Probability(p),
+        rng,
+    )?;
     build(family, n, &edges, weights, rng)
 }
 
 /// New weights drawn with `weights` on the edges of `g` (in [`Digraph::edges`] order), e.g. to
 /// give a fixed shape random weights.
-pub fn reweighted<R: Rng + ?Sized>(g: &Digraph, weights: &Weights, rng: &mut R) -> Result<Digraph, FamilyError> {
+pub fn reweighted<R: Rng + ?Sized>(
+    g: &Digraph,
+    weights: &Weights,
+    rng: &mut R,
+) -> Result<Digraph, FamilyError> {
     let family = Family::Reweighted;
     weights.check(family)?;
     let edges: Vec<(usize, usize)> = g.edges().into_iter().map(|(j, i, _)| (j, i)).collect();
@@ -508,21 +622,38 @@ pub fn reweighted<R: Rng + ?Sized>(g: &Digraph, weights: &Weights, rng: &mut R) 
 pub fn scale_to_max_in_degree(g: &Digraph, target: f64) -> Result<Digraph, FamilyError> {
     Weights::max_in_degree(target, Weights::UNIT).check(Family::Reweighted)?;
     let max = g.in_degrees().iter().copied().fold(0.0, f64::max);
-    Ok(if max > 0.0 { g.scaled(target / max) } else { g.clone() })
+    Ok(if max > 0.0 {
+        g.scaled(target / max)
+    } else {
+        g.clone()
+    })
 }
 
-fn fixed(family: Family, n: usize, min: usize, w: f64, edges: impl Iterator<Item = (usize, usize)>) -> Result<Digraph, FamilyError> {
+fn fixed(
+    family: Family,
+    n: usize,
+    min: usize,
+    w: f64,
+    edges: impl Iterator<Item = (usize, usize)>,
+) -> Result<Digraph, FamilyError> {
     check_n(family, n, min)?;
     let weights = Weights::Constant(w);
     weights.check(family)?;
     let list: Vec<(usize, usize, f64)> = edges.map(|(j, i)| (j, i, w)).collect();
-    Digraph::from_edges(n, &list, family.name()).map_err(|source| FamilyError::Graph { family, source })
+    Digraph::from_edges(n, &list, family.name())
+        .map_err(|source| FamilyError::Graph { family, source })
 }
 
 /// Directed ring: agent `i` hears `i - 1 (mod n)`, `d_i = w`. Strongly connected; its Laplacian
 /// eigenvalues are `w (1 - exp(2 pi i k / n))`. `n >= 2`.
 pub fn directed_ring(n: usize, w: f64) -> Result<Digraph, FamilyError> {
-    fixed(Family::DirectedRing, n, 2, w, (0..n).map(|i| ((i + n - 1) % n, i)))
+    fixed(
+        Family::DirectedRing,
+        n,
+        2,
+        w,
+        (0..n).map(|i| ((i + n - 1) % n, i)),
+    )
 }
 
 /// Bidirectional ring: agent `i` hears `i - 1` and `i + 1 (mod n)`, `d_i = 2 w`. `n >= 3`.
@@ -556,7 +687,13 @@ pub fn out_star(n: usize, w: f64) -> Result<Digraph, FamilyError> {
 
 /// Complete digraph: everyone hears everyone, `d_i = (n - 1) w`. `n >= 2`.
 pub fn complete(n: usize, w: f64) -> Result<Digraph, FamilyError> {
-    fixed(Family::Complete, n, 2, w, (0..n).flat_map(move |i| (0..n).filter(move |&j| j != i).map(move |j| (j, i))))
+    fixed(
+        Family::Complete,
+        n,
+        2,
+        w,
+        (0..n).flat_map(move |i| (0..n).filter(move |&j| j != i).map(move |j| (j, i))),
+    )
 }
 
 /// The 7-agent strongly connected digraph used to reproduce the paper's simulation (Fig. 1 of
@@ -565,5 +702,14 @@ pub fn complete(n: usize, w: f64) -> Result<Digraph, FamilyError> {
 /// `0 -> 1 -> ... -> 6 -> 0`; with weight `w` every `d_i` is `w` or `2 w`.
 pub fn paper7(w: f64) -> Result<Digraph, FamilyError> {
     const HEARS: [&[usize]; 7] = [&[6], &[0, 4], &[1], &[2, 0], &[3], &[4, 2], &[5]];
-    fixed(Family::Paper7, 7, 7, w, HEARS.iter().enumerate().flat_map(|(i, js)| js.iter().map(move |&j| (j, i))))
+    fixed(
+        Family::Paper7,
+        7,
+        7,
+        w,
+        HEARS
+            .iter()
+            .enumerate()
+            .flat_map(|(i, js)| js.iter().map(move |&j| (j, i))),
+    )
 }

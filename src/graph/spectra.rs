@@ -160,7 +160,10 @@ pub fn spectrum(g: &Digraph) -> Result<Spectrum, SpectrumError> {
 }
 
 /// [`spectrum`] for an ordering already computed (it must make `L` block lower triangular).
-pub(crate) fn spectrum_with(g: &Digraph, ordering: &PerronOrdering) -> Result<Spectrum, SpectrumError> {
+pub(crate) fn spectrum_with(
+    g: &Digraph,
+    ordering: &PerronOrdering,
+) -> Result<Spectrum, SpectrumError> {
     let mut pos = vec![usize::MAX; g.n()];
     let mut eigenvalues = Vec::with_capacity(g.n());
     let mut block_min_re = Vec::with_capacity(ordering.block_sizes.len());
@@ -170,7 +173,10 @@ pub(crate) fn spectrum_with(g: &Digraph, ordering: &PerronOrdering) -> Result<Sp
             vec![c64::new(g.in_degree(agents[0]), 0.0)]
         } else {
             let m = principal_block(g, agents, &mut pos);
-            eigenvalues_dense(m.as_ref()).map_err(|_| SpectrumError::NoConvergence { block: b, size: agents.len() })?
+            eigenvalues_dense(m.as_ref()).map_err(|_| SpectrumError::NoConvergence {
+                block: b,
+                size: agents.len(),
+            })?
         };
         block_min_re.push(eig.iter().map(|z| z.re).fold(f64::INFINITY, f64::min));
         eigenvalues.extend(eig);
@@ -179,7 +185,11 @@ pub(crate) fn spectrum_with(g: &Digraph, ordering: &PerronOrdering) -> Result<Sp
     let zero_tolerance = ZERO_REL_TOL * spectral_radius;
     let is_zero = |z: &c64| z.norm() <= zero_tolerance;
     let zero_eigenvalues = eigenvalues.iter().filter(|z| is_zero(z)).count();
-    let algebraic_connectivity = eigenvalues.iter().filter(|z| !is_zero(z)).map(|z| z.re).reduce(f64::min);
+    let algebraic_connectivity = eigenvalues
+        .iter()
+        .filter(|z| !is_zero(z))
+        .map(|z| z.re)
+        .reduce(f64::min);
     Ok(Spectrum {
         ordering: ordering.clone(),
         eigenvalues,
@@ -208,13 +218,20 @@ pub struct Thm4Blocks {
 /// computed with the same ordering). The off-diagonals `-a_ij` are `<= 0` because a
 /// [`Digraph`] only holds positive weights; the eigenvalues decide.
 pub fn thm4_blocks(g: &Digraph, perron: &PerronOrdering, spec: &Spectrum) -> Thm4Blocks {
-    assert_eq!(perron, &spec.ordering, "the spectrum was computed with another ordering");
+    assert_eq!(
+        perron, &spec.ordering,
+        "the spectrum was computed with another ordering"
+    );
     debug_assert!(g.weights().iter().all(|&w| w > 0.0));
     let rest = &spec.block_min_re[1.min(spec.block_min_re.len())..];
     let min_re = rest.iter().copied().reduce(f64::min);
     // Same threshold as "non-zero" in the spectrum, but on the real part.
     let tol = spec.zero_tolerance.max(ZERO_REL_TOL);
-    Thm4Blocks { blocks: rest.len(), all_nonsingular_m_matrices: min_re.is_none_or(|m| m > tol), min_re }
+    Thm4Blocks {
+        blocks: rest.len(),
+        all_nonsingular_m_matrices: min_re.is_none_or(|m| m > tol),
+        min_re,
+    }
 }
 
 /// The left null vector of Lemma 1: `omega L = 0`, `sum_i omega_i = 1`.
@@ -268,10 +285,17 @@ pub(crate) fn left_null_vector_ordered(g: &Digraph, perron: &PerronOrdering) -> 
         let mut rhs = Mat::<f64>::zeros(r, 1);
         rhs[(k, 0)] = 1.0;
         let par = Par::Seq;
-        let (mut rp, mut rpi, mut cp, mut cpi) = (vec![0usize; r], vec![0usize; r], vec![0usize; r], vec![0usize; r]);
+        let (mut rp, mut rpi, mut cp, mut cpi) = (
+            vec![0usize; r],
+            vec![0usize; r],
+            vec![0usize; r],
+            vec![0usize; r],
+        );
         let mut buf = MemBuffer::new(
             full_pivoting::factor::lu_in_place_scratch::<usize, f64>(r, r, par, Default::default())
-                .or(full_pivoting::solve::solve_in_place_scratch::<usize, f64>(r, 1, par)),
+                .or(full_pivoting::solve::solve_in_place_scratch::<usize, f64>(
+                    r, 1, par,
+                )),
         );
         let (_, row_perm, col_perm) = full_pivoting::factor::lu_in_place(
             m.as_mut(),

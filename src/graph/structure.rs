@@ -58,9 +58,17 @@ fn condense(g: &Digraph) -> Condensed {
         members.sort_unstable();
         block_sizes.push(members.len());
         order.extend(members);
-        is_source.push(cond.neighbors_directed(c, petgraph::Direction::Incoming).next().is_none());
+        is_source.push(
+            cond.neighbors_directed(c, petgraph::Direction::Incoming)
+                .next()
+                .is_none(),
+        );
     }
-    Condensed { order, block_sizes, is_source }
+    Condensed {
+        order,
+        block_sizes,
+        is_source,
+    }
 }
 
 impl Condensed {
@@ -145,7 +153,10 @@ impl PerronOrdering {
 /// blocks and they need not come first; [`perron_ordering`] is the spanning-tree case.
 pub fn block_triangular_ordering(g: &Digraph) -> PerronOrdering {
     let c = condense(g);
-    PerronOrdering { order: c.order, block_sizes: c.block_sizes }
+    PerronOrdering {
+        order: c.order,
+        block_sizes: c.block_sizes,
+    }
 }
 
 /// The Perron ordering, eq. (Perron), of a digraph that has a spanning tree (Theorem 4's
@@ -166,7 +177,10 @@ pub fn perron_ordering(g: &Digraph) -> Option<PerronOrdering> {
         // A topological order starts with a node of in-degree 0 of the condensation, and the
         // unique source component is the only such node.
         debug_assert!(c.is_source[0]);
-        Some(PerronOrdering { order: c.order, block_sizes: c.block_sizes })
+        Some(PerronOrdering {
+            order: c.order,
+            block_sizes: c.block_sizes,
+        })
     } else {
         None
     }
@@ -184,7 +198,10 @@ pub struct Theorems {
 impl Theorems {
     /// The theorems whose graph hypothesis `c` satisfies; none without a spanning tree.
     pub fn of(c: &Connectivity) -> Self {
-        Self { thm1_2_3_cor1: c.strongly_connected, thm4: c.has_spanning_tree }
+        Self {
+            thm1_2_3_cor1: c.strongly_connected,
+            thm4: c.has_spanning_tree,
+        }
     }
 }
 
@@ -244,7 +261,10 @@ pub struct GraphFacts {
 impl GraphFacts {
     /// The theorems whose graph hypothesis holds.
     pub fn theorems(&self) -> Theorems {
-        Theorems { thm1_2_3_cor1: self.thm1_2_3_cor1, thm4: self.thm4 }
+        Theorems {
+            thm1_2_3_cor1: self.thm1_2_3_cor1,
+            thm4: self.thm4,
+        }
     }
 }
 
@@ -290,7 +310,10 @@ pub fn facts(g: &Digraph, spectrum_limit: usize) -> GraphFacts {
     if n > spectrum_limit {
         return f;
     }
-    let ordering = PerronOrdering { order: c.order, block_sizes: c.block_sizes };
+    let ordering = PerronOrdering {
+        order: c.order,
+        block_sizes: c.block_sizes,
+    };
     let Ok(spec) = spectra::spectrum_with(g, &ordering) else {
         return f;
     };
@@ -304,7 +327,13 @@ pub fn facts(g: &Digraph, spectrum_limit: usize) -> GraphFacts {
         f.thm4_min_block_re = m.min_re;
         let omega = spectra::left_null_vector_ordered(g, &ordering);
         f.omega_min = Some(omega.omega.iter().copied().fold(f64::INFINITY, f64::min));
-        f.omega_max = Some(omega.omega.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+        f.omega_max = Some(
+            omega
+                .omega
+                .iter()
+                .copied()
+                .fold(f64::NEG_INFINITY, f64::max),
+        );
         f.omega_residual = Some(omega.residual);
     }
     f

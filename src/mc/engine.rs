@@ -88,9 +88,9 @@ pub struct Summary {
     pub seconds: f64,
 }
 
-/// Runs per record batch: about 1,024 rows.
+/// Runs per record batch: `batch_rows` (default 1,024) rows, in whole runs.
 pub fn runs_per_batch(s: &Sweep) -> usize {
-    (1024 / s.variants.len()).max(1)
+    (s.batch_rows / s.variants.len()).max(1)
 }
 
 /// Chunk `c` covers runs `[c B, min((c + 1) B, R))`; shard `k` of `n` takes chunks

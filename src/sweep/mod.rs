@@ -125,6 +125,8 @@ pub struct Sweep {
     pub sliding_tol: Option<f64>,
     pub spectrum_limit: usize,
     pub lyapunov: bool,
+    /// Rows per record batch (see [`spec::SweepSpec::batch_rows`]).
+    pub batch_rows: usize,
     pub manipulator: bool,
     pub phi: Option<Num>,
     pub g: Option<Num>,
@@ -188,6 +190,9 @@ impl Sweep {
         let mut p = Parser::new(text);
         if s.name.is_empty() || !s.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
             return Err(SpecError::new("name", format!("`{}` must be non-empty letters, digits, `_` or `-` (it names the output file)", s.name)));
+        }
+        if s.batch_rows == Some(0) {
+            return Err(SpecError::new("batch_rows", "must be >= 1"));
         }
         if s.runs == 0 {
             return Err(SpecError::new("runs", "must be >= 1"));
@@ -392,6 +397,7 @@ impl Sweep {
             sliding_tol: s.tolerances.sliding,
             spectrum_limit: s.spectrum_limit.unwrap_or(crate::graph::spectra::DEFAULT_SPECTRUM_LIMIT),
             lyapunov: s.lyapunov.unwrap_or(true),
+            batch_rows: s.batch_rows.unwrap_or(1024),
             manipulator,
             phi,
             g,

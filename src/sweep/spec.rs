@@ -25,6 +25,10 @@ pub struct SweepSpec {
     pub horizon: f64,
     #[serde(default)]
     pub tolerances: TolSpec,
+    /// Rows per record batch (rounded down to whole runs, at least one run). Default 1024.
+    /// Part of the output's bytes, so part of the sweep.
+    #[serde(default)]
+    pub batch_rows: Option<usize>,
     /// Dense spectra of `L` (O(n^3)) only up to this many agents. Default 500.
     #[serde(default)]
     pub spectrum_limit: Option<usize>,
