@@ -213,24 +213,22 @@ pub struct Thm4Blocks {
     pub min_re: Option<f64>,
 }
 
-/// Checks that every diagonal block `L_ll`, `l >= 2`, of the Perron ordering `perron` is a
-/// nonsingular M-matrix (Theorem 4), from the block eigenvalues of `spec` (which must have been
-/// computed with the same ordering). The off-diagonals `-a_ij` are `<= 0` because a
-/// [`Digraph`] only holds positive weights; the eigenvalues decide.
-pub fn thm4_blocks(g: &Digraph, perron: &PerronOrdering, spec: &Spectrum) -> Thm4Blocks {
-    assert_eq!(
-        perron, &spec.ordering,
-        "the spectrum was computed with another ordering"
-    );
-    debug_assert!(g.weights().iter().all(|&w| w > 0.0));
-    let rest = &spec.block_min_re[1.min(spec.block_min_re.len())..];
-    let min_re = rest.iter().copied().reduce(f64::min);
-    // Same threshold as "non-zero" in the spectrum, but on the real part.
-    let tol = spec.zero_tolerance.max(ZERO_REL_TOL);
-    Thm4Blocks {
-        blocks: rest.len(),
-        all_nonsingular_m_matrices: min_re.is_none_or(|m| m > tol),
-        min_re,
+impl Spectrum {
+    /// Theorem 4's condition: every diagonal block `L_ll`, `l >= 2`, of eq. (Perron) is a
+    /// nonsingular M-matrix, read from the block eigenvalues. Meaningful when the graph has a
+    /// spanning tree: then `ordering` starts with the unique source block and is the Perron
+    /// ordering. The off-diagonals `-a_ij` are `<= 0` because a [`Digraph`] only holds positive
+    /// weights, so the eigenvalues decide: real parts must exceed the zero tolerance (with an
+    /// absolute floor of [`ZERO_REL_TOL`]).
+    pub fn thm4_blocks(&self) -> Thm4Blocks {
+        let rest = &self.block_min_re[1.min(self.block_min_re.len())..];
+        let min_re = rest.iter().copied().reduce(f64::min);
+        let tol = self.zero_tolerance.max(ZERO_REL_TOL);
+        Thm4Blocks {
+            blocks: rest.len(),
+            all_nonsingular_m_matrices: min_re.is_none_or(|m| m > tol),
+            min_re,
+        }
     }
 }
 

@@ -322,7 +322,7 @@ pub fn facts(g: &Digraph, spectrum_limit: usize) -> GraphFacts {
     f.algebraic_connectivity = spec.algebraic_connectivity;
     f.spectral_radius = Some(spec.spectral_radius);
     if conn.has_spanning_tree {
-        let m = spectra::thm4_blocks(g, &ordering, &spec);
+        let m = spec.thm4_blocks();
         f.thm4_blocks_m_matrix = Some(m.all_nonsingular_m_matrices);
         f.thm4_min_block_re = m.min_re;
         let omega = spectra::left_null_vector_ordered(g, &ordering);
