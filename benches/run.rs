@@ -8,7 +8,9 @@ use consensus_mc::sim::{self, Workspace};
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 
 fn load(name: &str) -> scenario::Scenario {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/scenarios").join(format!("{name}.json"));
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("sweeps/scenarios")
+        .join(format!("{name}.json"));
     scenario::parse(&std::fs::read_to_string(&path).unwrap(), &path).unwrap()
 }
 
@@ -17,10 +19,22 @@ fn one_run(c: &mut Criterion) {
     let base = load("peer_sym");
     let variants = [
         ("tanh_sign", ReferenceKind::Tanh, SwitchingSpec::Sign),
-        ("filtered_sign", ReferenceKind::Filtered, SwitchingSpec::Sign),
+        (
+            "filtered_sign",
+            ReferenceKind::Filtered,
+            SwitchingSpec::Sign,
+        ),
         ("rho_sign", ReferenceKind::Rho, SwitchingSpec::Sign),
-        ("tanh_boundary_layer", ReferenceKind::Tanh, SwitchingSpec::BoundaryLayer { phi: 0.01 }),
-        ("tanh_implicit", ReferenceKind::Tanh, SwitchingSpec::Implicit),
+        (
+            "tanh_boundary_layer",
+            ReferenceKind::Tanh,
+            SwitchingSpec::BoundaryLayer { phi: 0.01 },
+        ),
+        (
+            "tanh_implicit",
+            ReferenceKind::Tanh,
+            SwitchingSpec::Implicit,
+        ),
     ];
     for (label, reference, switching) in variants {
         let mut sc = base.clone();
@@ -39,9 +53,11 @@ fn one_run(c: &mut Criterion) {
     let p = scenario::validate(&sc).unwrap();
     group.throughput(Throughput::Elements((p.n() * p.steps) as u64));
     let mut ws = Workspace::new();
-    group.bench_with_input(BenchmarkId::from_parameter("manipulator_rk4"), &p, |b, p| {
-        b.iter(|| sim::simulate(p, &mut ws, None))
-    });
+    group.bench_with_input(
+        BenchmarkId::from_parameter("manipulator_rk4"),
+        &p,
+        |b, p| b.iter(|| sim::simulate(p, &mut ws, None)),
+    );
     group.finish();
 }
 

@@ -30,8 +30,20 @@ impl Inequality {
     /// `0.09999999999999998` in floating point.
     fn new(name: &'static str, agent: Option<usize>, lhs: f64, rhs: f64, strict: bool) -> Self {
         let rounding = 8.0 * f64::EPSILON * lhs.abs().max(rhs.abs());
-        let holds = if strict { lhs < rhs } else { lhs <= rhs + rounding };
-        Self { name, agent, lhs, rhs, strict, holds, margin: rhs - lhs }
+        let holds = if strict {
+            lhs < rhs
+        } else {
+            lhs <= rhs + rounding
+        };
+        Self {
+            name,
+            agent,
+            lhs,
+            rhs,
+            strict,
+            holds,
+            margin: rhs - lhs,
+        }
     }
 }
 
@@ -115,21 +127,37 @@ pub fn evaluate(p: &Problem) -> Conditions {
 
     let (result, equations, mut proven) = match (manipulator, p.reference, symmetric) {
         (false, ReferenceKind::Tanh, true) => ("Theorem 1 (symmetric bounds)", "(parameter)", true),
-        (false, ReferenceKind::Tanh, false) => ("Theorem 2 (asymmetric bounds)", "(parameter_new)", true),
-        (false, ReferenceKind::Filtered, true) => ("Corollary 1 (filtered, graph-free gains)", "(E2)", true),
+        (false, ReferenceKind::Tanh, false) => {
+            ("Theorem 2 (asymmetric bounds)", "(parameter_new)", true)
+        }
+        (false, ReferenceKind::Filtered, true) => {
+            ("Corollary 1 (filtered, graph-free gains)", "(E2)", true)
+        }
         (false, ReferenceKind::Filtered, false) => {
             notes.push("the filtered reference with asymmetric bounds (drifting filter, NOTES.md) is not proven; (E2) with v_max - v_min in place of 2 v_max is shown for orientation");
-            ("Corollary 1, extended to asymmetric bounds (unproven)", "(E2)", false)
+            (
+                "Corollary 1, extended to asymmetric bounds (unproven)",
+                "(E2)",
+                false,
+            )
         }
         (false, ReferenceKind::Rho, _) => ("Theorem 4 (spanning tree)", "(parameter_new)", true),
         (true, ReferenceKind::Tanh, _) => ("Theorem 3 (manipulators)", "(parameter_new2)", true),
         (true, ReferenceKind::Filtered, _) => {
             notes.push("the paper proves the filtered reference only for eq. (agent); shown with (E2) and the manipulator's disturbance bound");
-            ("Corollary 1 on manipulators (unproven)", "(E2) with (parameter_new2)'s disturbance", false)
+            (
+                "Corollary 1 on manipulators (unproven)",
+                "(E2) with (parameter_new2)'s disturbance",
+                false,
+            )
         }
         (true, ReferenceKind::Rho, _) => {
             notes.push("the paper proves the rho reference only for eq. (agent); shown with (parameter_new2)");
-            ("Theorem 4 on manipulators (unproven)", "(parameter_new2)", false)
+            (
+                "Theorem 4 on manipulators (unproven)",
+                "(parameter_new2)",
+                false,
+            )
         }
     };
     if !matches!(p.switching, SwitchingSpec::Sign) {
@@ -158,17 +186,57 @@ pub fn evaluate(p: &Problem) -> Conditions {
             true,
         ));
     } else {
-        q.push(Inequality::new("tau_max < b_min u_max (Assumption 1)", None, l.tau_max, l.b_min * l.u_max, true));
+        q.push(Inequality::new(
+            "tau_max < b_min u_max (Assumption 1)",
+            None,
+            l.tau_max,
+            l.b_min * l.u_max,
+            true,
+        ));
     }
-    q.push(Inequality::new("m < (v_max - v_min)/2", None, g.m, delta, true));
+    q.push(Inequality::new(
+        "m < (v_max - v_min)/2",
+        None,
+        g.m,
+        delta,
+        true,
+    ));
     for i in 0..n {
-        q.push(Inequality::new("gamma_i > 1", Some(i), 1.0, g.gamma[i], true));
-        q.push(Inequality::new("tau_max/b_min < alpha_i", Some(i), d.tau_eff / l.b_min, g.alpha[i], true));
-        q.push(Inequality::new("alpha_i < u_max", Some(i), g.alpha[i], l.u_max, true));
-        q.push(Inequality::new("z_i <= (v_max - v_min)/2 - m", Some(i), g.z[i], delta - g.m, false));
+        q.push(Inequality::new(
+            "gamma_i > 1",
+            Some(i),
+            1.0,
+            g.gamma[i],
+            true,
+        ));
+        q.push(Inequality::new(
+            "tau_max/b_min < alpha_i",
+            Some(i),
+            d.tau_eff / l.b_min,
+            g.alpha[i],
+            true,
+        ));
+        q.push(Inequality::new(
+            "alpha_i < u_max",
+            Some(i),
+            g.alpha[i],
+            l.u_max,
+            true,
+        ));
+        q.push(Inequality::new(
+            "z_i <= (v_max - v_min)/2 - m",
+            Some(i),
+            g.z[i],
+            delta - g.m,
+            false,
+        ));
         let di = p.graph.in_degree(i);
         let c = if graph_free { 1.0 } else { di };
-        let rhs = if c > 0.0 { (l.b_min * g.alpha[i] - d.tau_eff) / (c * 2.0 * delta) } else { f64::INFINITY };
+        let rhs = if c > 0.0 {
+            (l.b_min * g.alpha[i] - d.tau_eff) / (c * 2.0 * delta)
+        } else {
+            f64::INFINITY
+        };
         let name = if graph_free {
             "k_i < (b_min alpha_i - tau_max)/(v_max - v_min)"
         } else {
@@ -213,10 +281,22 @@ pub fn fixed_time(p: &Problem) -> FixedTime {
     let (mut tb, mut tw) = (0.0f64, 0.0f64);
     for i in 0..n {
         let a = l.b_min * (l.u_max - g.alpha[i]);
-        let c = if graph_free { 1.0 } else { p.graph.in_degree(i) };
+        let c = if graph_free {
+            1.0
+        } else {
+            p.graph.in_degree(i)
+        };
         let mu = l.b_min * g.alpha[i] - tau_eff - 2.0 * g.k[i] * c * delta;
-        let t1i = if a > 0.0 { (e0[i].abs() - g.z[i]).max(0.0) / a } else { f64::INFINITY };
-        let t1w = if a > 0.0 { (delta + g.m - g.z[i]).max(0.0) / a } else { f64::INFINITY };
+        let t1i = if a > 0.0 {
+            (e0[i].abs() - g.z[i]).max(0.0) / a
+        } else {
+            f64::INFINITY
+        };
+        let t1w = if a > 0.0 {
+            (delta + g.m - g.z[i]).max(0.0) / a
+        } else {
+            f64::INFINITY
+        };
         let gm = g.gamma[i];
         let t2 = if a > 0.0 && mu > 0.0 && gm > 1.0 {
             g.lambda[i] / (2f64.powf((gm - 1.0) / 2.0) * a * (gm - 1.0)) + 2f64.sqrt() / mu
@@ -240,14 +320,32 @@ pub fn fixed_time(p: &Problem) -> FixedTime {
 pub fn render(c: &Conditions) -> String {
     use std::fmt::Write;
     let mut s = String::new();
-    let _ = writeln!(s, "result:     {} — conditions {}{}", c.result, c.equations, if c.proven { "" } else { " [unproven]" });
+    let _ = writeln!(
+        s,
+        "result:     {} — conditions {}{}",
+        c.result,
+        c.equations,
+        if c.proven { "" } else { " [unproven]" }
+    );
     for note in &c.notes {
         let _ = writeln!(s, "note:       {note}");
     }
-    let _ = writeln!(s, "graph:      {} — {}", c.graph_requirement, if c.graph_holds { "holds" } else { "FAILS" });
-    let _ = writeln!(s, "\n{:<58} {:>5} {:>12} {:>12} {:>12}  verdict", "condition", "agent", "lhs", "rhs", "margin");
+    let _ = writeln!(
+        s,
+        "graph:      {} — {}",
+        c.graph_requirement,
+        if c.graph_holds { "holds" } else { "FAILS" }
+    );
+    let _ = writeln!(
+        s,
+        "\n{:<58} {:>5} {:>12} {:>12} {:>12}  verdict",
+        "condition", "agent", "lhs", "rhs", "margin"
+    );
     for q in &c.inequalities {
-        let agent = q.agent.map(|a| a.to_string()).unwrap_or_else(|| "all".into());
+        let agent = q
+            .agent
+            .map(|a| a.to_string())
+            .unwrap_or_else(|| "all".into());
         let _ = writeln!(
             s,
             "{:<58} {:>5} {:>12.6} {:>12.6} {:>12.6}  {}",
@@ -259,9 +357,29 @@ pub fn render(c: &Conditions) -> String {
             if q.holds { "holds" } else { "FAILS" }
         );
     }
-    let fmt = |x: Option<f64>| x.map(|t| format!("{t:.4} s")).unwrap_or_else(|| "none (a margin is not positive)".into());
-    let _ = writeln!(s, "\nfixed-time bound T = max_i (T_i1 + T_i2): {} (this initial state), {} (worst case)", fmt(c.fixed_time.bound), fmt(c.fixed_time.bound_worst));
-    let _ = writeln!(s, "sampled-data allowance h a_max = {:.6} (a_max = {:.6})", c.allowance, c.a_max);
-    let _ = writeln!(s, "verdict:    {}", if c.all_hold() { "every condition holds" } else { "a condition FAILS" });
+    let fmt = |x: Option<f64>| {
+        x.map(|t| format!("{t:.4} s"))
+            .unwrap_or_else(|| "none (a margin is not positive)".into())
+    };
+    let _ = writeln!(
+        s,
+        "\nfixed-time bound T = max_i (T_i1 + T_i2): {} (this initial state), {} (worst case)",
+        fmt(c.fixed_time.bound),
+        fmt(c.fixed_time.bound_worst)
+    );
+    let _ = writeln!(
+        s,
+        "sampled-data allowance h a_max = {:.6} (a_max = {:.6})",
+        c.allowance, c.a_max
+    );
+    let _ = writeln!(
+        s,
+        "verdict:    {}",
+        if c.all_hold() {
+            "every condition holds"
+        } else {
+            "a condition FAILS"
+        }
+    );
     s
 }

@@ -52,7 +52,13 @@ fn gamma_default() -> f64 {
 
 impl Default for Fractions {
     fn default() -> Self {
-        Self { alpha: half(), m: m_default(), z: one(), k: k_default(), gamma: gamma_default() }
+        Self {
+            alpha: half(),
+            m: m_default(),
+            z: one(),
+            k: k_default(),
+            gamma: gamma_default(),
+        }
     }
 }
 
@@ -89,7 +95,13 @@ pub fn place(
             f.k * k_bound(b_min, alpha, tau_eff, c, delta)
         })
         .collect();
-    Placed { m, alpha: vec![alpha; n], z: vec![z; n], k, gamma: vec![f.gamma; n] }
+    Placed {
+        m,
+        alpha: vec![alpha; n],
+        z: vec![z; n],
+        k,
+        gamma: vec![f.gamma; n],
+    }
 }
 
 /// The right-hand side of the k condition, `(b_min alpha - tau_eff) / (c 2 Delta)`.

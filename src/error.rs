@@ -49,14 +49,27 @@ pub struct FieldError {
 
 impl FieldError {
     pub fn new(field: impl Into<String>, reason: impl Into<String>) -> Self {
-        Self { field: field.into(), agent: None, reason: reason.into() }
+        Self {
+            field: field.into(),
+            agent: None,
+            reason: reason.into(),
+        }
     }
     pub fn agent(field: impl Into<String>, agent: usize, reason: impl Into<String>) -> Self {
-        Self { field: field.into(), agent: Some(agent), reason: reason.into() }
+        Self {
+            field: field.into(),
+            agent: Some(agent),
+            reason: reason.into(),
+        }
     }
     /// Attach the file the field came from.
     pub fn in_file(self, path: impl Into<PathBuf>) -> InputError {
-        InputError::Invalid { path: path.into(), field: self.field, agent: self.agent, reason: self.reason }
+        InputError::Invalid {
+            path: path.into(),
+            field: self.field,
+            agent: self.agent,
+            reason: self.reason,
+        }
     }
 }
 

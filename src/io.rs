@@ -36,12 +36,19 @@ where
 pub fn write_text(path: &Path, text: &str) -> Result<(), OutputError> {
     write_atomically(path, |w| {
         use std::io::Write;
-        w.write_all(text.as_bytes()).map_err(|source| OutputError::Io { path: path.to_path_buf(), source })
+        w.write_all(text.as_bytes())
+            .map_err(|source| OutputError::Io {
+                path: path.to_path_buf(),
+                source,
+            })
     })
 }
 
 fn io(p: &Path) -> impl Fn(std::io::Error) -> OutputError + '_ {
-    move |source| OutputError::Io { path: p.to_path_buf(), source }
+    move |source| OutputError::Io {
+        path: p.to_path_buf(),
+        source,
+    }
 }
 
 fn tmp_name(path: &Path) -> PathBuf {

@@ -17,6 +17,7 @@
 //!
 //! See `ARCHITECTURE.md` for the data flow and where each kind of change goes.
 
+pub mod analysis;
 pub mod conditions;
 pub mod controller;
 pub mod design;

@@ -5,10 +5,14 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
-use consensus_mc::{conditions, mc, reproduce, scenario, sim, sweep};
+use consensus_mc::{analysis, conditions, mc, reproduce, scenario, sim, sweep};
 
 #[derive(Parser)]
-#[command(name = "consensus-mc", version, about = "Monte-Carlo engine for robust consensus controllers (Wang, Zuo & Wang, arXiv:2303.00505)")]
+#[command(
+    name = "consensus-mc",
+    version,
+    about = "Monte-Carlo engine for robust consensus controllers (Wang, Zuo & Wang, arXiv:2303.00505)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -89,6 +93,36 @@ enum Command {
         #[arg(long)]
         trace: Option<PathBuf>,
     },
+    /// Statistics per group (default: per variant) of a results file.
+    Summarize {
+        file: PathBuf,
+        /// Grouping columns, comma-separated (e.g. variant,graph_family).
+        #[arg(long, value_delimiter = ',', default_value = "variant")]
+        by: Vec<String>,
+        #[arg(long, conflicts_with = "csv")]
+        json: bool,
+        #[arg(long)]
+        csv: bool,
+    },
+    /// Every variant against a baseline, paired by run index.
+    Compare {
+        file: PathBuf,
+        #[arg(long)]
+        baseline: String,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Check a results file against a reference summary (exit 1 if anything got worse).
+    Check {
+        file: PathBuf,
+        #[arg(long)]
+        reference: PathBuf,
+        /// Write the reference from this file instead of checking.
+        #[arg(long)]
+        write_reference: bool,
+        #[arg(long)]
+        force: bool,
+    },
     /// Print the results schema (one row per run and variant) as Markdown.
     Schema,
     /// Reproduce the paper's simulation study (7 manipulators, symmetric and asymmetric bounds).
@@ -124,14 +158,23 @@ fn variant_index(s: &sweep::Sweep, label: Option<&str>) -> anyhow::Result<usize>
         None => Ok(0),
         Some(l) => s.variants.iter().position(|v| v.label == l).ok_or_else(|| {
             let all: Vec<_> = s.variants.iter().map(|v| v.label.as_str()).collect();
-            anyhow::anyhow!("no variant `{l}` in {}; the variants are {}", s.path.display(), all.join(", "))
+            anyhow::anyhow!(
+                "no variant `{l}` in {}; the variants are {}",
+                s.path.display(),
+                all.join(", ")
+            )
         }),
     }
 }
 
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
-        Command::Simulate { scenario, json, trace, trace_samples } => {
+        Command::Simulate {
+            scenario,
+            json,
+            trace,
+            trace_samples,
+        } => {
             let (_, mut p) = scenario::load(&scenario)?;
             sim::lyapunov::attach(&mut p, consensus_mc::graph::spectra::DEFAULT_SPECTRUM_LIMIT);
             let mut tr = trace.as_ref().map(|_| sim::Trace::new(trace_samples));
@@ -140,7 +183,10 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 tr.write_arrow(path)?;
             }
             if json {
-                println!("{}", serde_json::to_string_pretty(&m).context("metrics to JSON")?);
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&m).context("metrics to JSON")?
+                );
             } else {
                 print!("{}", sim::render(&m));
             }
@@ -150,13 +196,29 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             let (_, p) = scenario::load(&scenario)?;
             let c = conditions::evaluate(&p);
             if json {
-                println!("{}", serde_json::to_string_pretty(&c).context("conditions to JSON")?);
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&c).context("conditions to JSON")?
+                );
             } else {
                 print!("{}", conditions::render(&c));
             }
-            Ok(if c.all_hold() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+            Ok(if c.all_hold() {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            })
         }
-        Command::Run { sweep, out, threads, shard, format, force, resume, quiet } => {
+        Command::Run {
+            sweep,
+            out,
+            threads,
+            shard,
+            format,
+            force,
+            resume,
+            quiet,
+        } => {
             let s = sweep::Sweep::load(&sweep)?;
             let format = match format {
                 FormatArg::Arrow => mc::store::Format::Arrow,
@@ -167,7 +229,9 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             {
                 let stop = stop.clone();
                 let _ = ctrlc::set_handler(move || {
-                    eprintln!("\ninterrupt: finishing the runs in flight, then stopping (the partial file is kept)");
+                    eprintln!(
+                        "\ninterrupt: finishing the runs in flight, then stopping (the partial file is kept)"
+                    );
                     stop.store(true, std::sync::atomic::Ordering::SeqCst);
                 });
             }
@@ -190,7 +254,11 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 s.variants.len(),
                 sum.rows,
                 sum.seconds,
-                if sum.resumed_runs > 0 { format!(" ({} runs taken from the partial file)", sum.resumed_runs) } else { String::new() }
+                if sum.resumed_runs > 0 {
+                    format!(" ({} runs taken from the partial file)", sum.resumed_runs)
+                } else {
+                    String::new()
+                }
             );
             Ok(ExitCode::SUCCESS)
         }
@@ -199,21 +267,40 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             eprintln!("{}: merged {} shards", out.display(), shards.len());
             Ok(ExitCode::SUCCESS)
         }
-        Command::Scenario { sweep, run, variant } => {
+        Command::Scenario {
+            sweep,
+            run,
+            variant,
+        } => {
             let s = sweep::Sweep::load(&sweep)?;
-            anyhow::ensure!(run < s.total_runs(), "--run {run} is outside 0..{} of {}", s.total_runs(), sweep.display());
+            anyhow::ensure!(
+                run < s.total_runs(),
+                "--run {run} is outside 0..{} of {}",
+                s.total_runs(),
+                sweep.display()
+            );
             let v = variant_index(&s, variant.as_deref())?;
-            let drawn = sweep::sample::draw(&s, run).map_err(|m| anyhow::anyhow!("run {run} cannot be drawn: {m}"))?;
+            let drawn = sweep::sample::draw(&s, run)
+                .map_err(|m| anyhow::anyhow!("run {run} cannot be drawn: {m}"))?;
             let (sc, _) = sweep::sample::variant_scenario(&s, &drawn, v);
-            println!("{}", serde_json::to_string_pretty(&sc).context("scenario to JSON")?);
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&sc).context("scenario to JSON")?
+            );
             Ok(ExitCode::SUCCESS)
         }
-        Command::Replay { file, run, variant, trace } => {
+        Command::Replay {
+            file,
+            run,
+            variant,
+            trace,
+        } => {
             let mismatches = mc::replay::replay(&file, run, variant.as_deref())?;
             if let Some(path) = trace {
                 let s = mc::replay::embedded_sweep(&file)?;
                 let v = variant_index(&s, variant.as_deref())?;
-                let drawn = sweep::sample::draw(&s, run).map_err(|m| anyhow::anyhow!("run {run} cannot be drawn: {m}"))?;
+                let drawn = sweep::sample::draw(&s, run)
+                    .map_err(|m| anyhow::anyhow!("run {run} cannot be drawn: {m}"))?;
                 let (sc, _) = sweep::sample::variant_scenario(&s, &drawn, v);
                 let p = scenario::validate(&sc).map_err(|e| anyhow::anyhow!("run {run}: {e}"))?;
                 let mut tr = sim::Trace::new(2000);
@@ -225,10 +312,81 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 Ok(ExitCode::SUCCESS)
             } else {
                 for m in &mismatches {
-                    println!("run {run} variant {}: {} differs: file {} vs now {}", m.variant, m.column, m.file, m.now);
+                    println!(
+                        "run {run} variant {}: {} differs: file {} vs now {}",
+                        m.variant, m.column, m.file, m.now
+                    );
                 }
                 Ok(ExitCode::from(1))
             }
+        }
+        Command::Summarize {
+            file,
+            by,
+            json,
+            csv,
+        } => {
+            let t = analysis::table::Table::read(&file)?;
+            let s = analysis::summary::summarize(&t, &by)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&s)?);
+            } else if csv {
+                print!("{}", analysis::summary::csv(&s));
+            } else {
+                print!("{}", analysis::summary::render(&s));
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Compare {
+            file,
+            baseline,
+            json,
+        } => {
+            let t = analysis::table::Table::read(&file)?;
+            let c = analysis::compare::compare(&t, &baseline)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&c)?);
+            } else {
+                print!("{}", analysis::compare::render(&c));
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Check {
+            file,
+            reference,
+            write_reference,
+            force,
+        } => {
+            let t = analysis::table::Table::read(&file)?;
+            if write_reference {
+                anyhow::ensure!(
+                    force || !reference.exists(),
+                    "{}: exists; pass --force to overwrite",
+                    reference.display()
+                );
+                let r = analysis::check::reference_of(&t)?;
+                consensus_mc::io::write_text(
+                    &reference,
+                    &(serde_json::to_string_pretty(&r)? + "\n"),
+                )?;
+                eprintln!(
+                    "{}: reference written from {}",
+                    reference.display(),
+                    file.display()
+                );
+                return Ok(ExitCode::SUCCESS);
+            }
+            let text = std::fs::read_to_string(&reference)
+                .with_context(|| format!("{}: cannot read", reference.display()))?;
+            let r: analysis::check::Reference = serde_json::from_str(&text)
+                .with_context(|| format!("{}: not a reference file", reference.display()))?;
+            let c = analysis::check::check(&t, &r)?;
+            print!("{}", analysis::check::render(&c));
+            Ok(if c.passed() {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            })
         }
         Command::Schema => {
             print!("{}", mc::row::schema_markdown());

@@ -26,7 +26,9 @@ pub fn color(i: usize) -> RGBColor {
 }
 
 fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
     if !lo.is_finite() || !hi.is_finite() {
         return (-1.0, 1.0);
     }
@@ -36,14 +38,29 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
 
 /// Positions and velocities of every agent against time, in the manner of the paper's Fig. 2:
 /// two stacked panels, the velocity bounds drawn as dashed lines.
-pub fn trajectories(path: &Path, title: &str, trace: &Trace, n: usize, v_min: f64, v_max: f64) -> Result<(), OutputError> {
-    let err = |e: String| OutputError::Plot { path: path.to_path_buf(), message: e };
+pub fn trajectories(
+    path: &Path,
+    title: &str,
+    trace: &Trace,
+    n: usize,
+    v_min: f64,
+    v_max: f64,
+) -> Result<(), OutputError> {
+    let err = |e: String| OutputError::Plot {
+        path: path.to_path_buf(),
+        message: e,
+    };
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|source| OutputError::Io { path: dir.to_path_buf(), source })?;
+        std::fs::create_dir_all(dir).map_err(|source| OutputError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?;
     }
     let root = SVGBackend::new(path, (900, 720)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    let root = root.titled(title, ("sans-serif", 22)).map_err(|e| err(e.to_string()))?;
+    let root = root
+        .titled(title, ("sans-serif", 22))
+        .map_err(|e| err(e.to_string()))?;
     let panels = root.split_evenly((2, 1));
     let t_end = trace.t.last().copied().unwrap_or(1.0).max(1e-9);
 
@@ -63,10 +80,13 @@ pub fn trajectories(path: &Path, title: &str, trace: &Trace, n: usize, v_min: f6
         .map_err(|e| err(e.to_string()))?;
     for i in 0..n {
         let c = color(i);
-        cx.draw_series(LineSeries::new(trace.series(i, &trace.x), c.stroke_width(2)))
-            .map_err(|e| err(e.to_string()))?
-            .label(format!("agent {}", i + 1))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        cx.draw_series(LineSeries::new(
+            trace.series(i, &trace.x),
+            c.stroke_width(2),
+        ))
+        .map_err(|e| err(e.to_string()))?
+        .label(format!("agent {}", i + 1))
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
     }
     cx.configure_series_labels()
         .background_style(WHITE.mix(0.85))
@@ -91,14 +111,22 @@ pub fn trajectories(path: &Path, title: &str, trace: &Trace, n: usize, v_min: f6
         .draw()
         .map_err(|e| err(e.to_string()))?;
     for i in 0..n {
-        cv.draw_series(LineSeries::new(trace.series(i, &trace.v), color(i).stroke_width(2)))
-            .map_err(|e| err(e.to_string()))?;
+        cv.draw_series(LineSeries::new(
+            trace.series(i, &trace.v),
+            color(i).stroke_width(2),
+        ))
+        .map_err(|e| err(e.to_string()))?;
     }
     for (bound, name) in [(v_min, "v_min"), (v_max, "v_max")] {
-        cv.draw_series(DashedLineSeries::new(vec![(0.0, bound), (t_end, bound)], 8, 6, BLACK.stroke_width(2)))
-            .map_err(|e| err(e.to_string()))?
-            .label(format!("{name} = {bound}"))
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+        cv.draw_series(DashedLineSeries::new(
+            vec![(0.0, bound), (t_end, bound)],
+            8,
+            6,
+            BLACK.stroke_width(2),
+        ))
+        .map_err(|e| err(e.to_string()))?
+        .label(format!("{name} = {bound}"))
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
     }
     cv.configure_series_labels()
         .background_style(WHITE.mix(0.85))

@@ -19,14 +19,24 @@ use crate::error::OutputError;
 use crate::io::write_text;
 use crate::plot;
 use crate::scenario::{
-    ControllerSpec, GraphSpec, InitialState, Limits, OneOrEach, ParamSpec, PerAgent, PlantSpec, Realisation,
-    ReferenceKind, Scenario, SwitchingSpec, Tolerances, UncertaintySpec,
+    ControllerSpec, GraphSpec, InitialState, Limits, OneOrEach, ParamSpec, PerAgent, PlantSpec,
+    Realisation, ReferenceKind, Scenario, SwitchingSpec, Tolerances, UncertaintySpec,
 };
 use crate::sim::{self, RunMetrics, Trace, Workspace};
 
 /// In-neighbour lists of the chosen 7-node digraph, as edges `(j, i)`: agent `i` hears `j`.
-pub const PAPER7: [(usize, usize); 10] =
-    [(6, 0), (0, 1), (4, 1), (1, 2), (2, 3), (0, 3), (3, 4), (4, 5), (2, 5), (5, 6)];
+pub const PAPER7: [(usize, usize); 10] = [
+    (6, 0),
+    (0, 1),
+    (4, 1),
+    (1, 2),
+    (2, 3),
+    (0, 3),
+    (3, 4),
+    (4, 5),
+    (2, 5),
+    (5, 6),
+];
 /// Weight with which every condition of (parameter_new2) holds in both cases
 /// (largest in-degree 0.16 < 0.2).
 pub const SMALL_WEIGHT: f64 = 0.08;
@@ -54,10 +64,30 @@ pub struct Case {
 
 /// The four cases: both bounds, unit and small weights.
 pub const CASES: [Case; 4] = [
-    Case { bounds: "symmetric", weights: "unit", weight: 1.0, horizon: 30.0 },
-    Case { bounds: "symmetric", weights: "small", weight: SMALL_WEIGHT, horizon: 200.0 },
-    Case { bounds: "asymmetric", weights: "unit", weight: 1.0, horizon: 30.0 },
-    Case { bounds: "asymmetric", weights: "small", weight: SMALL_WEIGHT, horizon: 200.0 },
+    Case {
+        bounds: "symmetric",
+        weights: "unit",
+        weight: 1.0,
+        horizon: 30.0,
+    },
+    Case {
+        bounds: "symmetric",
+        weights: "small",
+        weight: SMALL_WEIGHT,
+        horizon: 200.0,
+    },
+    Case {
+        bounds: "asymmetric",
+        weights: "unit",
+        weight: 1.0,
+        horizon: 30.0,
+    },
+    Case {
+        bounds: "asymmetric",
+        weights: "small",
+        weight: SMALL_WEIGHT,
+        horizon: 200.0,
+    },
 ];
 
 impl Case {
@@ -68,15 +98,24 @@ impl Case {
     /// The concrete scenario of this case.
     pub fn scenario(&self) -> Scenario {
         let symmetric = self.bounds == "symmetric";
-        let (v_min, v_max, m, v0) =
-            if symmetric { (-1.0, 1.0, 0.9, V0_SYMMETRIC) } else { (0.5, 1.5, 0.4, V0_ASYMMETRIC) };
+        let (v_min, v_max, m, v0) = if symmetric {
+            (-1.0, 1.0, 0.9, V0_SYMMETRIC)
+        } else {
+            (0.5, 1.5, 0.4, V0_ASYMMETRIC)
+        };
         Scenario {
             name: Some(format!(
                 "paper's simulation study, {} bounds [{v_min}, {v_max}], {} weights a_ij = {}",
                 self.bounds, self.weights, self.weight
             )),
-            graph: GraphSpec { n: 7, edges: paper7_edges(self.weight) },
-            plant: PlantSpec::Manipulator { phi: PerAgent::All(0.8), g: PerAgent::All(0.5) },
+            graph: GraphSpec {
+                n: 7,
+                edges: paper7_edges(self.weight),
+            },
+            plant: PlantSpec::Manipulator {
+                phi: PerAgent::All(0.8),
+                g: PerAgent::All(0.5),
+            },
             limits: Limits {
                 v_min,
                 v_max,
@@ -102,7 +141,11 @@ impl Case {
                     gamma: PerAgent::All(1.5),
                 },
             },
-            initial: InitialState { x: X0.to_vec(), v: v0.to_vec(), xhat: None },
+            initial: InitialState {
+                x: X0.to_vec(),
+                v: v0.to_vec(),
+                xhat: None,
+            },
             step: STEP,
             horizon: self.horizon,
             tolerances: Tolerances::default(),
@@ -123,7 +166,12 @@ pub fn simulate_case(case: &Case) -> CaseResult {
     let p = crate::scenario::validate(&case.scenario()).expect("the study's scenarios are valid");
     let mut trace = Trace::new(1500);
     let metrics = sim::simulate(&p, &mut Workspace::new(), Some(&mut trace));
-    CaseResult { case: *case, conditions: conditions::evaluate(&p), metrics, trace }
+    CaseResult {
+        case: *case,
+        conditions: conditions::evaluate(&p),
+        metrics,
+        trace,
+    }
 }
 
 fn json<T: serde::Serialize>(x: &T) -> String {
@@ -158,23 +206,50 @@ RK4 under the held input. Written by `consensus-mc reproduce`.\n"
         let dir = out.join(case.name());
         let sc = case.scenario();
         write_text(&dir.join("scenario.json"), &json(&sc))?;
-        write_text(&dir.join("conditions.txt"), &conditions::render(&r.conditions))?;
+        write_text(
+            &dir.join("conditions.txt"),
+            &conditions::render(&r.conditions),
+        )?;
         write_text(&dir.join("metrics.json"), &json(&r.metrics))?;
         r.trace.write_arrow(&dir.join("trace.arrow"))?;
-        let verdict = if r.conditions.all_hold() { "every condition holds" } else { "a condition fails" };
+        let verdict = if r.conditions.all_hold() {
+            "every condition holds"
+        } else {
+            "a condition fails"
+        };
         let title = format!(
             "{} bounds [{}, {}], {} weights ({verdict})",
             case.bounds, sc.limits.v_min, sc.limits.v_max, case.weights
         );
-        plot::trajectories(&dir.join("trajectories.svg"), &title, &r.trace, 7, sc.limits.v_min, sc.limits.v_max)?;
+        plot::trajectories(
+            &dir.join("trajectories.svg"),
+            &title,
+            &r.trace,
+            7,
+            sc.limits.v_min,
+            sc.limits.v_max,
+        )?;
         let m = &r.metrics;
-        let opt = |x: Option<f64>| x.map(|v| format!("{v:.3}")).unwrap_or_else(|| "none".into());
+        let opt = |x: Option<f64>| {
+            x.map(|v| format!("{v:.3}"))
+                .unwrap_or_else(|| "none".into())
+        };
         let failing: Vec<&str> = {
-            let mut names: Vec<&str> = r.conditions.inequalities.iter().filter(|q| !q.holds).map(|q| q.name).collect();
+            let mut names: Vec<&str> = r
+                .conditions
+                .inequalities
+                .iter()
+                .filter(|q| !q.holds)
+                .map(|q| q.name)
+                .collect();
             names.dedup();
             names
         };
-        let cond = if failing.is_empty() { "all hold".to_string() } else { format!("fails: {}", failing.join("; ")) };
+        let cond = if failing.is_empty() {
+            "all hold".to_string()
+        } else {
+            format!("fails: {}", failing.join("; "))
+        };
         let _ = writeln!(
             summary,
             "| [{}]({}/trajectories.svg) | {} | {} | {:.2e} | [{:.4}, {:.4}] | {:.1e} | {:.4} | {} | {} |",

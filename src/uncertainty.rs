@@ -6,11 +6,20 @@
 pub enum Signal {
     Constant(f64),
     /// `offset + sum amplitude sin(frequency t + phase)`, terms as `(amplitude, frequency, phase)`.
-    Sines { offset: f64, terms: Vec<(f64, f64, f64)> },
+    Sines {
+        offset: f64,
+        terms: Vec<(f64, f64, f64)>,
+    },
     /// `levels[0]` before `times[0]`, `levels[k]` on `[times[k-1], times[k])`.
-    Switching { times: Vec<f64>, levels: Vec<f64> },
+    Switching {
+        times: Vec<f64>,
+        levels: Vec<f64>,
+    },
     /// `level * sgn(v - centre)`: the adversarial disturbance `tau_max sgn(v_i - v_r)`.
-    Outward { level: f64, centre: f64 },
+    Outward {
+        level: f64,
+        centre: f64,
+    },
 }
 
 impl Signal {
@@ -52,7 +61,9 @@ impl Signal {
             }
             Signal::Switching { levels, .. } => levels
                 .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &l| (lo.min(l), hi.max(l))),
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &l| {
+                    (lo.min(l), hi.max(l))
+                }),
             Signal::Outward { level, .. } => (-level.abs(), level.abs()),
         }
     }

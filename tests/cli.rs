@@ -10,13 +10,29 @@ fn bin() -> Command {
 
 #[test]
 fn conditions_exit_codes() {
-    let ok = bin().args(["conditions"]).arg(scenario_path("thm1_symmetric")).output().unwrap();
-    assert_eq!(ok.status.code(), Some(0), "{}", String::from_utf8_lossy(&ok.stdout));
+    let ok = bin()
+        .args(["conditions"])
+        .arg(scenario_path("thm1_symmetric"))
+        .output()
+        .unwrap();
+    assert_eq!(
+        ok.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&ok.stdout)
+    );
     assert!(String::from_utf8_lossy(&ok.stdout).contains("every condition holds"));
-    let fail = bin().args(["conditions"]).arg(scenario_path("no_spanning_tree")).output().unwrap();
+    let fail = bin()
+        .args(["conditions"])
+        .arg(scenario_path("no_spanning_tree"))
+        .output()
+        .unwrap();
     assert_eq!(fail.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&fail.stdout).contains("has a spanning tree — FAILS"));
-    let bad = bin().args(["conditions", "/nonexistent/scenario.json"]).output().unwrap();
+    let bad = bin()
+        .args(["conditions", "/nonexistent/scenario.json"])
+        .output()
+        .unwrap();
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("/nonexistent/scenario.json"));
 }
@@ -32,7 +48,11 @@ fn simulate_json_and_trace() {
         .arg(scenario_path("thm2_asymmetric"))
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["outcome"], "converged");
     assert!(v["consensus_time"].as_f64().unwrap() > 0.0);

@@ -44,7 +44,10 @@ fn law_is_proposition_1() {
     }
     // NOTES.md: unclamped, this case gives 2 + 4.4e-16 at saturation; the law clamps.
     let raw = -(c1 * (-lam) + c2 * (-1.0)) / lam;
-    assert!(raw > u_max, "the unclamped expression overshoots by an ulp: {raw}");
+    assert!(
+        raw > u_max,
+        "the unclamped expression overshoots by an ulp: {raw}"
+    );
     assert_eq!(law(c1, c2, lam, -lam, -1.0, u_max), u_max);
 }
 
@@ -55,11 +58,17 @@ fn rho_is_c1_with_the_papers_bounds() {
         for s0 in knots.iter().flat_map(|&s| [s, -s]) {
             let d = 1e-7 * s0.abs();
             // Value continuous at the knot.
-            assert!((rho(s0 - d, m, k) - rho(s0 + d, m, k)).abs() < 4.0 * k * d, "m={m} k={k} s={s0}");
+            assert!(
+                (rho(s0 - d, m, k) - rho(s0 + d, m, k)).abs() < 4.0 * k * d,
+                "m={m} k={k} s={s0}"
+            );
             // Slope continuous: one-sided difference quotients agree.
             let left = (rho(s0 - d, m, k) - rho(s0 - 2.0 * d, m, k)) / d;
             let right = (rho(s0 + 2.0 * d, m, k) - rho(s0 + d, m, k)) / d;
-            assert!((left - right).abs() < 1e-5 * k.max(1.0), "slope jump at {s0}: {left} vs {right}");
+            assert!(
+                (left - right).abs() < 1e-5 * k.max(1.0),
+                "slope jump at {s0}: {left} vs {right}"
+            );
         }
         // |rho| <= m, |rho'| <= k, odd, linear k s near 0, saturated at m.
         for i in -4000..=4000 {
@@ -69,7 +78,10 @@ fn rho_is_c1_with_the_papers_bounds() {
             assert_eq!(rho(-s, m, k), -r);
             let ds = 1e-6 * s.abs().max(m / k);
             let slope = (rho(s + ds, m, k) - r) / ds;
-            assert!(slope <= k * (1.0 + 1e-6) && slope >= -1e-9, "s = {s}: slope {slope}");
+            assert!(
+                slope <= k * (1.0 + 1e-6) && slope >= -1e-9,
+                "s = {s}: slope {slope}"
+            );
         }
         assert_eq!(rho(0.1 * m / k, m, k), 0.1 * m);
         assert_eq!(rho(5.0 * m / k, m, k), m);
@@ -90,7 +102,12 @@ fn conditions_of_the_papers_example_match_notes() {
         assert!((q.margin - (q.rhs - q.lhs)).abs() == 0.0);
     }
     // z = 0.1 sits exactly on its bound 1 - 0.9 (up to rounding): holds.
-    assert!(c.inequalities.iter().filter(|q| q.name.starts_with("z_i")).all(|q| q.holds));
+    assert!(
+        c.inequalities
+            .iter()
+            .filter(|q| q.name.starts_with("z_i"))
+            .all(|q| q.holds)
+    );
     // Asymmetric [0.5, 1.5]: vbar = 1.5, k < (1.8 - 0.5 - 1.2)/(d_i * 1) = 0.1 / d_i.
     let p = validate(&consensus_mc::reproduce::CASES[2].scenario());
     let c = conditions::evaluate(&p);
@@ -118,14 +135,22 @@ fn fixed_time_bound_matches_hand_computation() {
     }
     assert!((ft.bound_worst.unwrap() - (t1w + t2)).abs() < 1e-12);
     let e0 = conditions::initial_errors(&p);
-    let inst = (0..7).map(|i| (e0[i].abs() - 0.1).max(0.0) / a + t2).fold(0.0, f64::max);
+    let inst = (0..7)
+        .map(|i| (e0[i].abs() - 0.1).max(0.0) / a + t2)
+        .fold(0.0, f64::max);
     assert!((ft.bound.unwrap() - inst).abs() < 1e-12);
 }
 
 #[test]
 fn design_fractions_place_parameters_inside_and_outside() {
     let d = [0.5, 1.0, 0.0];
-    let f = Fractions { alpha: 0.5, m: 0.9, z: 1.0, k: 0.8, gamma: 1.5 };
+    let f = Fractions {
+        alpha: 0.5,
+        m: 0.9,
+        z: 1.0,
+        k: 0.8,
+        gamma: 1.5,
+    };
     let p = design::place(&f, &d, 1.0, 2.0, 0.8, 0.3, true);
     let alpha_lo = 0.3 / 0.8;
     assert!((p.alpha[0] - (alpha_lo + 0.5 * (2.0 - alpha_lo))).abs() < 1e-15);
@@ -134,11 +159,17 @@ fn design_fractions_place_parameters_inside_and_outside() {
     let kb = |c: f64| (0.8 * p.alpha[0] - 0.3) / (c * 2.0);
     assert!((p.k[0] - 0.8 * kb(0.5)).abs() < 1e-15);
     assert!((p.k[1] - 0.8 * kb(1.0)).abs() < 1e-15);
-    assert!((p.k[2] - 0.8 * kb(1.0)).abs() < 1e-15, "an agent with d_i = 0 gets the graph-free bound");
+    assert!(
+        (p.k[2] - 0.8 * kb(1.0)).abs() < 1e-15,
+        "an agent with d_i = 0 gets the graph-free bound"
+    );
     // Through a scenario: k at 80 % holds, k at 120 % fails, and the margins say by how much.
     for (frac, holds) in [(0.8, true), (1.2, false)] {
         let (mut sc, _) = load("thm2_asymmetric");
-        sc.controller.params = ParamSpec::Design(Fractions { k: frac, ..Fractions::default() });
+        sc.controller.params = ParamSpec::Design(Fractions {
+            k: frac,
+            ..Fractions::default()
+        });
         let p = validate(&sc);
         let c = conditions::evaluate(&p);
         for q in c.inequalities.iter().filter(|q| q.name.starts_with("k_i")) {

@@ -29,7 +29,11 @@ const INSIDE: [&str; 11] = [
 
 /// Proposition 1: `|u_i| <= u_max` exactly, at every control sample.
 fn assert_input_bound(name: &str, p: &Problem, m: &RunMetrics, tr: &Trace) {
-    assert!(m.peak_abs_u <= p.limits.u_max, "{name}: peak |u| = {} > u_max", m.peak_abs_u);
+    assert!(
+        m.peak_abs_u <= p.limits.u_max,
+        "{name}: peak |u| = {} > u_max",
+        m.peak_abs_u
+    );
     assert_eq!(m.u_excess, 0.0, "{name}");
     let worst = tr.u.iter().fold(0.0f64, |a, u| a.max(u.abs()));
     assert!(worst <= p.limits.u_max, "{name}: traced |u| = {worst}");
@@ -39,14 +43,27 @@ fn assert_input_bound(name: &str, p: &Problem, m: &RunMetrics, tr: &Trace) {
 fn assert_velocity_bound(name: &str, p: &Problem, m: &RunMetrics, tr: &Trace) {
     let l = &p.limits;
     let allow = p.derived.allowance;
-    assert!(m.v_within_allowance, "{name}: v_excess = {} beyond h a_max = {allow}", m.v_excess);
-    assert!(m.v_hi <= l.v_max + allow && m.v_lo >= l.v_min - allow, "{name}: [{}, {}]", m.v_lo, m.v_hi);
+    assert!(
+        m.v_within_allowance,
+        "{name}: v_excess = {} beyond h a_max = {allow}",
+        m.v_excess
+    );
+    assert!(
+        m.v_hi <= l.v_max + allow && m.v_lo >= l.v_min - allow,
+        "{name}: [{}, {}]",
+        m.v_lo,
+        m.v_hi
+    );
     let (v_r, mm) = (p.gains.v_r, p.gains.m);
     for (k, &v) in tr.v.iter().enumerate() {
         let i = tr.agent[k] as usize;
         let hi = p.v0[i].max(v_r + mm + allow);
         let lo = p.v0[i].min(v_r - mm - allow);
-        assert!(v <= hi && v >= lo, "{name}: agent {i} at t = {}: v = {v} outside [{lo}, {hi}]", tr.t[k]);
+        assert!(
+            v <= hi && v >= lo,
+            "{name}: agent {i} at t = {}: v = {v} outside [{lo}, {hi}]",
+            tr.t[k]
+        );
     }
 }
 
@@ -55,7 +72,11 @@ fn scenarios_inside_the_conditions_keep_every_promise() {
     for name in INSIDE {
         let (_, p) = load(name);
         let c = conditions::evaluate(&p);
-        assert!(c.all_hold(), "{name} should satisfy its conditions:\n{}", conditions::render(&c));
+        assert!(
+            c.all_hold(),
+            "{name} should satisfy its conditions:\n{}",
+            conditions::render(&c)
+        );
         let (m, tr) = run_traced(&p);
         assert_input_bound(name, &p, &m, &tr);
         assert_velocity_bound(name, &p, &m, &tr);
@@ -64,12 +85,23 @@ fn scenarios_inside_the_conditions_keep_every_promise() {
             // bounds and the fixed-time phase are checked there.
             assert_eq!(m.outcome, Outcome::NotConverged);
         } else {
-            assert_eq!(m.outcome, Outcome::Converged, "{name}: D(T) = {}", m.final_disagreement);
+            assert_eq!(
+                m.outcome,
+                Outcome::Converged,
+                "{name}: D(T) = {}",
+                m.final_disagreement
+            );
         }
         // Fixed-time phase: every |e_i| enters its band before the paper's bound.
         let (ts, tb) = (m.sliding_time.expect(name), m.fixed_time_bound.expect(name));
-        assert!(ts <= tb, "{name}: sliding at {ts} s after the fixed-time bound {tb} s");
-        assert!(m.fixed_time_bound.unwrap() <= m.fixed_time_bound_worst.unwrap(), "{name}");
+        assert!(
+            ts <= tb,
+            "{name}: sliding at {ts} s after the fixed-time bound {tb} s"
+        );
+        assert!(
+            m.fixed_time_bound.unwrap() <= m.fixed_time_bound_worst.unwrap(),
+            "{name}"
+        );
     }
 }
 
@@ -77,12 +109,25 @@ fn scenarios_inside_the_conditions_keep_every_promise() {
 fn velocity_converges_to_the_centre_of_the_bounds() {
     // v_i - v_r = e_i + (r_i - v_r); once sliding |e_i| <= delta, and for the eta-based
     // references |r_i - v_r| <= k_i |eta_i| <= k_i d_i D. So |v_i(T) - v_r| <= delta + k d D(T).
-    for name in ["thm1_symmetric", "thm2_asymmetric", "thm4_spanning_tree", "thm3_manipulator", "adversarial", "implicit"] {
+    for name in [
+        "thm1_symmetric",
+        "thm2_asymmetric",
+        "thm4_spanning_tree",
+        "thm3_manipulator",
+        "adversarial",
+        "implicit",
+    ] {
         let (_, p) = load(name);
         let m = run(&p);
-        let kd = (0..p.n()).map(|i| p.gains.k[i] * p.graph.in_degree(i)).fold(0.0, f64::max);
+        let kd = (0..p.n())
+            .map(|i| p.gains.k[i] * p.graph.in_degree(i))
+            .fold(0.0, f64::max);
         let allowed = m.sliding_band + kd * m.final_disagreement;
-        assert!(m.final_speed_error <= allowed, "{name}: |v - v_r| = {} > {allowed}", m.final_speed_error);
+        assert!(
+            m.final_speed_error <= allowed,
+            "{name}: |v - v_r| = {} > {allowed}",
+            m.final_speed_error
+        );
     }
 }
 
@@ -93,7 +138,13 @@ fn reproduce_study_keeps_bounds_and_reaches_consensus() {
         let p = validate(&sc);
         let c = conditions::evaluate(&p);
         // Unit weights are outside the paper's own k condition (NOTES.md); small ones inside.
-        assert_eq!(c.all_hold(), case.weights == "small", "{}:\n{}", case.name(), conditions::render(&c));
+        assert_eq!(
+            c.all_hold(),
+            case.weights == "small",
+            "{}:\n{}",
+            case.name(),
+            conditions::render(&c)
+        );
         let (m, tr) = run_traced(&p);
         assert_input_bound(&case.name(), &p, &m, &tr);
         assert_velocity_bound(&case.name(), &p, &m, &tr);
@@ -102,7 +153,11 @@ fn reproduce_study_keeps_bounds_and_reaches_consensus() {
             assert!(m.sliding_time.unwrap() <= tb, "{}", case.name());
         } else {
             // With unit weights mu_i < 0: the paper gives no bound, the run still slides.
-            assert!(case.weights == "unit" && m.sliding_time.is_some(), "{}", case.name());
+            assert!(
+                case.weights == "unit" && m.sliding_time.is_some(),
+                "{}",
+                case.name()
+            );
         }
     }
 }
@@ -115,7 +170,11 @@ fn no_spanning_tree_means_no_consensus() {
     let m = run(&p);
     assert_eq!(m.outcome, Outcome::NotConverged);
     // The two source components each agree internally but stay apart.
-    assert!(m.final_disagreement > 1.0, "D(T) = {}", m.final_disagreement);
+    assert!(
+        m.final_disagreement > 1.0,
+        "D(T) = {}",
+        m.final_disagreement
+    );
     // Proposition 1 and the velocity bound do not depend on the graph.
     assert!(m.peak_abs_u <= p.limits.u_max && m.v_within_allowance);
 }
@@ -146,10 +205,19 @@ fn m_above_its_bound_breaks_the_velocity_bound() {
     sc.initial.x = vec![-20.0, 15.0, -5.0, 25.0, 8.0, -12.0];
     let p = validate(&sc);
     let c = conditions::evaluate(&p);
-    let failed: Vec<_> = c.inequalities.iter().filter(|q| !q.holds).map(|q| q.name).collect();
+    let failed: Vec<_> = c
+        .inequalities
+        .iter()
+        .filter(|q| !q.holds)
+        .map(|q| q.name)
+        .collect();
     assert!(failed.contains(&"m < (v_max - v_min)/2"), "{failed:?}");
     let m = run(&p);
-    assert!(!m.v_within_allowance, "v_excess = {} should exceed h a_max = {}", m.v_excess, m.allowance);
+    assert!(
+        !m.v_within_allowance,
+        "v_excess = {} should exceed h a_max = {}",
+        m.v_excess, m.allowance
+    );
     assert!(m.v_excess > 0.1, "v_excess = {}", m.v_excess);
     // |u| <= u_max holds regardless of the parameters (Proposition 1).
     assert!(m.peak_abs_u <= p.limits.u_max);
@@ -172,7 +240,11 @@ fn z_above_its_bound_does_not_break_the_velocity_bound() {
     sc.horizon = 120.0;
     let p = validate(&sc);
     let c = conditions::evaluate(&p);
-    assert!(c.inequalities.iter().any(|q| q.name.starts_with("z_i") && !q.holds));
+    assert!(
+        c.inequalities
+            .iter()
+            .any(|q| q.name.starts_with("z_i") && !q.holds)
+    );
     let (m, tr) = run_traced(&p);
     assert_velocity_bound("z above bound", &p, &m, &tr);
     assert_eq!(m.outcome, Outcome::Converged);
@@ -181,8 +253,16 @@ fn z_above_its_bound_does_not_break_the_velocity_bound() {
 #[test]
 fn every_reference_and_switching_keeps_the_input_bound_exactly() {
     let (base, _) = load("adversarial");
-    for reference in [ReferenceKind::Tanh, ReferenceKind::Filtered, ReferenceKind::Rho] {
-        for switching in [SwitchingSpec::Sign, SwitchingSpec::BoundaryLayer { phi: 0.05 }, SwitchingSpec::Implicit] {
+    for reference in [
+        ReferenceKind::Tanh,
+        ReferenceKind::Filtered,
+        ReferenceKind::Rho,
+    ] {
+        for switching in [
+            SwitchingSpec::Sign,
+            SwitchingSpec::BoundaryLayer { phi: 0.05 },
+            SwitchingSpec::Implicit,
+        ] {
             let mut sc = base.clone();
             sc.controller.reference = reference;
             sc.controller.switching = switching;
@@ -202,10 +282,19 @@ fn chattering_remedies_remove_chattering_and_keep_consensus() {
     for name in ["boundary_layer", "implicit"] {
         let m = run(&load(name).1);
         assert_eq!(m.outcome, Outcome::Converged, "{name}");
-        assert!(m.chattering < sign.chattering / 100.0, "{name}: {} vs sign {}", m.chattering, sign.chattering);
+        assert!(
+            m.chattering < sign.chattering / 100.0,
+            "{name}: {} vs sign {}",
+            m.chattering,
+            sign.chattering
+        );
     }
     // The paper's sgn chatters at the sampling rate: roughly 2 alpha per switch.
-    assert!(sign.switch_rate > 0.5 / load("thm1_symmetric").1.h, "{}", sign.switch_rate);
+    assert!(
+        sign.switch_rate > 0.5 / load("thm1_symmetric").1.h,
+        "{}",
+        sign.switch_rate
+    );
 }
 
 #[test]
@@ -213,7 +302,10 @@ fn non_finite_state_is_an_outcome_not_a_crash() {
     // An (admissible but absurd) input gain of 1e308 overflows the acceleration b u to inf.
     let (mut sc, _) = load("thm1_symmetric");
     sc.limits.b_max = 1e308;
-    sc.uncertainty.b = consensus_mc::scenario::OneOrEach::All(consensus_mc::scenario::Realisation::Constant { value: 1e308 });
+    sc.uncertainty.b =
+        consensus_mc::scenario::OneOrEach::All(consensus_mc::scenario::Realisation::Constant {
+            value: 1e308,
+        });
     let p = validate(&sc);
     let m = run(&p);
     assert_eq!(m.outcome, Outcome::NonFinite);

@@ -23,28 +23,98 @@ fn error_of(base: &str, edit: impl Fn(&mut serde_json::Value)) -> String {
 fn malformed_scenarios_are_rejected_with_the_field_and_reason() {
     use serde_json::json;
     let cases: Vec<(&str, Box<dyn Fn(&mut serde_json::Value)>, &[&str])> = vec![
-        ("thm1_symmetric", Box::new(|v| v["controller"]["gain"] = json!(1.0)), &["unknown field `gain`", "controller"]),
-        ("thm1_symmetric", Box::new(|v| v["step"] = json!("fast")), &["step", "invalid type"]),
-        ("thm1_symmetric", Box::new(|v| v["step"] = json!(-1e-3)), &["step", "must be > 0"]),
-        ("thm1_symmetric", Box::new(|v| v["initial"]["v"][2] = json!(1.2)), &["initial.v", "agent 2", "outside the velocity bounds"]),
-        ("thm1_symmetric", Box::new(|v| v["initial"]["x"] = json!([0.0, 1.0])), &["initial.x", "has 2 values", "6 agents"]),
+        (
+            "thm1_symmetric",
+            Box::new(|v| v["controller"]["gain"] = json!(1.0)),
+            &["unknown field `gain`", "controller"],
+        ),
+        (
+            "thm1_symmetric",
+            Box::new(|v| v["step"] = json!("fast")),
+            &["step", "invalid type"],
+        ),
+        (
+            "thm1_symmetric",
+            Box::new(|v| v["step"] = json!(-1e-3)),
+            &["step", "must be > 0"],
+        ),
+        (
+            "thm1_symmetric",
+            Box::new(|v| v["initial"]["v"][2] = json!(1.2)),
+            &["initial.v", "agent 2", "outside the velocity bounds"],
+        ),
+        (
+            "thm1_symmetric",
+            Box::new(|v| v["initial"]["x"] = json!([0.0, 1.0])),
+            &["initial.x", "has 2 values", "6 agents"],
+        ),
         (
             "thm1_symmetric",
             Box::new(|v| v["uncertainty"]["b"][4]["terms"][0]["amplitude"] = json!(0.5)),
             &["uncertainty.b[4]", "agent 4", "[0.5, 1.5]", "b_min, b_max"],
         ),
-        ("thm1_symmetric", Box::new(|v| v["limits"]["tau_max"] = json!(2.0)), &["Assumption 1", "tau_max"]),
-        ("thm1_symmetric", Box::new(|v| v["graph"]["edges"][0] = json!([0, 0, 0.3])), &["graph.edges[0]", "self loop"]),
-        ("thm1_symmetric", Box::new(|v| v["graph"]["edges"][1] = json!([9, 1, 0.3])), &["graph.edges[1]", "outside 0..6"]),
-        ("thm1_symmetric", Box::new(|v| v["graph"]["edges"][1] = json!([0, 1, -0.3])), &["graph.edges[1]", "must be finite and > 0"]),
-        ("thm1_symmetric", Box::new(|v| v["horizon"] = json!(10.0005)), &["horizon", "multiple of step"]),
-        ("thm1_symmetric", Box::new(|v| v["controller"]["params"]["design"]["m"] = json!(1.0)), &["z", "must be finite and > 0"]),
-        ("thm1_symmetric", Box::new(|v| v["controller"]["switching"] = json!({"kind": "boundary_layer", "phi": 0.0})), &["controller.switching.phi", "> 0"]),
-        ("thm1_symmetric", Box::new(|v| v["controller"]["reference"] = json!("sliding")), &["controller.reference", "unknown variant"]),
-        ("thm1_symmetric", Box::new(|v| v["initial"]["xhat"] = json!([0, 0, 0, 0, 0, 0])), &["initial.xhat", "only the filtered"]),
-        ("thm1_symmetric", Box::new(|v| v["limits"]["phi_max"] = json!(0.5)), &["limits.phi_max", "only a manipulator"]),
-        ("thm3_manipulator", Box::new(|v| v["plant"]["phi"] = json!(0.9)), &["plant.phi", "agent 0", "phi_max"]),
-        ("thm3_manipulator", Box::new(|v| v["limits"]["g_max"] = json!(1.5)), &["Assumption 3"]),
+        (
+            "thm1_symmetric",
+            Box::new(|v| v["limits"]["tau_max"] = json!(2.0)),
+            &["Assumption 1", "tau_max"],
+        ),
+        (
+            "thm1_symmetric",
+            Box::new(|v| v["graph"]["edges"][0] = json!([0, 0, 0.3])),
+            &["graph.edges[0]", "self loop"],
+        ),
+        (
+            "thm1_symmetric",
+            Box::new(|v| v["graph"]["edges"][1] = json!([9, 1, 0.3])),
+            &["graph.edges[1]", "outside 0..6"],
+        ),
+        (
+            "thm1_symmetric",
+            Box::new(|v| v["graph"]["edges"][1] = json!([0, 1, -0.3])),
+            &["graph.edges[1]", "must be finite and > 0"],
+        ),
+        (
+            "thm1_symmetric",
+            Box::new(|v| v["horizon"] = json!(10.0005)),
+            &["horizon", "multiple of step"],
+        ),
+        (
+            "thm1_symmetric",
+            Box::new(|v| v["controller"]["params"]["design"]["m"] = json!(1.0)),
+            &["z", "must be finite and > 0"],
+        ),
+        (
+            "thm1_symmetric",
+            Box::new(|v| {
+                v["controller"]["switching"] = json!({"kind": "boundary_layer", "phi": 0.0})
+            }),
+            &["controller.switching.phi", "> 0"],
+        ),
+        (
+            "thm1_symmetric",
+            Box::new(|v| v["controller"]["reference"] = json!("sliding")),
+            &["controller.reference", "unknown variant"],
+        ),
+        (
+            "thm1_symmetric",
+            Box::new(|v| v["initial"]["xhat"] = json!([0, 0, 0, 0, 0, 0])),
+            &["initial.xhat", "only the filtered"],
+        ),
+        (
+            "thm1_symmetric",
+            Box::new(|v| v["limits"]["phi_max"] = json!(0.5)),
+            &["limits.phi_max", "only a manipulator"],
+        ),
+        (
+            "thm3_manipulator",
+            Box::new(|v| v["plant"]["phi"] = json!(0.9)),
+            &["plant.phi", "agent 0", "phi_max"],
+        ),
+        (
+            "thm3_manipulator",
+            Box::new(|v| v["limits"]["g_max"] = json!(1.5)),
+            &["Assumption 3"],
+        ),
         (
             "switching_uncertainty",
             Box::new(|v| v["uncertainty"]["tau"]["levels"] = json!([0.3, -0.3])),
@@ -53,7 +123,10 @@ fn malformed_scenarios_are_rejected_with_the_field_and_reason() {
     ];
     for (base, edit, needles) in cases {
         let msg = error_of(base, edit);
-        assert!(msg.contains("bad.json"), "the message names the file: {msg}");
+        assert!(
+            msg.contains("bad.json"),
+            "the message names the file: {msg}"
+        );
         for needle in needles {
             assert!(msg.contains(needle), "expected `{needle}` in: {msg}");
         }

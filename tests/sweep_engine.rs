@@ -12,7 +12,9 @@ fn bin() -> Command {
 }
 
 fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
 }
 
 fn tmpdir(tag: &str) -> PathBuf {
@@ -24,7 +26,11 @@ fn tmpdir(tag: &str) -> PathBuf {
 
 fn run(args: &[&str]) -> std::process::Output {
     let out = bin().args(args).output().unwrap();
-    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     out
 }
 
@@ -37,8 +43,24 @@ fn same_bytes_for_any_thread_count_and_sharding() {
     let d = tmpdir("bytes");
     let sweep = data("tiny.toml");
     let (one, two) = (d.join("one.arrow"), d.join("two.arrow"));
-    run(&["run", s(&sweep), "--quiet", "--threads", "1", "--out", s(&one)]);
-    run(&["run", s(&sweep), "--quiet", "--threads", "2", "--out", s(&two)]);
+    run(&[
+        "run",
+        s(&sweep),
+        "--quiet",
+        "--threads",
+        "1",
+        "--out",
+        s(&one),
+    ]);
+    run(&[
+        "run",
+        s(&sweep),
+        "--quiet",
+        "--threads",
+        "2",
+        "--out",
+        s(&two),
+    ]);
     let a = std::fs::read(&one).unwrap();
     assert!(a.len() > 1000);
     assert_eq!(a, std::fs::read(&two).unwrap(), "1 and 2 threads differ");
@@ -46,7 +68,15 @@ fn same_bytes_for_any_thread_count_and_sharding() {
     let mut shards = Vec::new();
     for k in 0..3 {
         let p = d.join(format!("shard{k}.arrow"));
-        run(&["run", s(&sweep), "--quiet", "--shard", &format!("{k}/3"), "--out", s(&p)]);
+        run(&[
+            "run",
+            s(&sweep),
+            "--quiet",
+            "--shard",
+            &format!("{k}/3"),
+            "--out",
+            s(&p),
+        ]);
         shards.push(p);
     }
     let merged = d.join("merged.arrow");
@@ -57,22 +87,37 @@ fn same_bytes_for_any_thread_count_and_sharding() {
     }
     args.extend(["--out".into(), s(&merged).into()]);
     run(&args.iter().map(|x| x.as_str()).collect::<Vec<_>>());
-    assert_eq!(a, std::fs::read(&merged).unwrap(), "3 shards merged differ from the unsharded run");
+    assert_eq!(
+        a,
+        std::fs::read(&merged).unwrap(),
+        "3 shards merged differ from the unsharded run"
+    );
 
     // Merging with a shard missing or repeated fails and writes nothing.
     let bad = d.join("bad.arrow");
-    for set in [vec![&shards[0], &shards[1]], vec![&shards[0], &shards[1], &shards[1]]] {
+    for set in [
+        vec![&shards[0], &shards[1]],
+        vec![&shards[0], &shards[1], &shards[1]],
+    ] {
         let mut c = bin();
         c.arg("merge");
         for p in set {
             c.arg(p);
         }
         let o = c.args(["--out", s(&bad)]).output().unwrap();
-        assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(
+            o.status.code(),
+            Some(2),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
         assert!(!bad.exists());
     }
     // Refuses to overwrite without --force.
-    let o = bin().args(["run", s(&sweep), "--quiet", "--out", s(&one)]).output().unwrap();
+    let o = bin()
+        .args(["run", s(&sweep), "--quiet", "--out", s(&one)])
+        .output()
+        .unwrap();
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--force"));
 }
 
@@ -84,8 +129,14 @@ fn wait_for_batches(partial: &Path, min_bytes: u64, child: &mut std::process::Ch
         {
             return;
         }
-        assert!(child.try_wait().unwrap().is_none(), "the sweep finished before it could be interrupted");
-        assert!(t0.elapsed() < Duration::from_secs(60), "no partial output after 60 s");
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the sweep finished before it could be interrupted"
+        );
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "no partial output after 60 s"
+        );
         std::thread::sleep(Duration::from_millis(5));
     }
 }
@@ -102,27 +153,51 @@ fn kill_9_then_resume_gives_the_uninterrupted_file() {
         let out = d.join(format!("cut{signal}.arrow"));
         let partial = PathBuf::from(format!("{}.partial", out.display()));
         let mut child = bin()
-            .args(["run", s(&sweep), "--quiet", "--threads", "1", "--out", s(&out)])
+            .args([
+                "run",
+                s(&sweep),
+                "--quiet",
+                "--threads",
+                "1",
+                "--out",
+                s(&out),
+            ])
             .stderr(Stdio::piped())
             .spawn()
             .unwrap();
         wait_for_batches(&partial, 20_000, &mut child);
-        let st = Command::new("kill").args([signal, &child.id().to_string()]).status().unwrap();
+        let st = Command::new("kill")
+            .args([signal, &child.id().to_string()])
+            .status()
+            .unwrap();
         assert!(st.success());
         let status = child.wait().unwrap();
         assert!(!status.success(), "{signal}: the run was not interrupted");
         if signal == "-INT" {
             assert_eq!(status.code(), Some(130), "Ctrl-C exits 130");
         }
-        assert!(partial.exists() && !out.exists(), "{signal}: the partial file is kept, no final file");
+        assert!(
+            partial.exists() && !out.exists(),
+            "{signal}: the partial file is kept, no final file"
+        );
         // Without --resume the partial file is not silently discarded.
-        let o = bin().args(["run", s(&sweep), "--quiet", "--out", s(&out)]).output().unwrap();
+        let o = bin()
+            .args(["run", s(&sweep), "--quiet", "--out", s(&out)])
+            .output()
+            .unwrap();
         assert_eq!(o.status.code(), Some(2));
         assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
         let o = run(&["run", s(&sweep), "--quiet", "--resume", "--out", s(&out)]);
-        assert!(String::from_utf8_lossy(&o.stderr).contains("taken from the partial file"), "{signal}: nothing was resumed");
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("taken from the partial file"),
+            "{signal}: nothing was resumed"
+        );
         assert!(!partial.exists());
-        assert_eq!(want, std::fs::read(&out).unwrap(), "{signal}: resumed file differs from the uninterrupted one");
+        assert_eq!(
+            want,
+            std::fs::read(&out).unwrap(),
+            "{signal}: resumed file differs from the uninterrupted one"
+        );
     }
 }
 
@@ -131,30 +206,72 @@ fn bad_sweep_files_give_clear_errors_and_no_output() {
     let d = tmpdir("badsweep");
     let base = std::fs::read_to_string(data("tiny.toml")).unwrap();
     let cases: [(&str, &str, &[&str]); 10] = [
-        ("step = 1e-3", "step = \"fast\"", &["step", "invalid type", ":5"]),
-        ("step = 1e-3", "step = -1e-3", &["step", "must be finite and > 0"]),
-        ("[plant]", "colour = \"red\"\n[plant]", &["unknown field `colour`"]),
-        ("n = { choice = [4, 6] }", "n = []", &["graph.n", "empty list", ":22"]),
-        ("tau_max = 0.3", "tau_max = 2.0", &["limits.tau_max", "Assumption 1", ":18"]),
-        ("amplitude = { uniform = [0.0, 1.0] }", "amplitude = { uniform = [0.5, 1.5] }", &["uncertainty.b.amplitude", "[0, 1]"]),
+        (
+            "step = 1e-3",
+            "step = \"fast\"",
+            &["step", "invalid type", ":5"],
+        ),
+        (
+            "step = 1e-3",
+            "step = -1e-3",
+            &["step", "must be finite and > 0"],
+        ),
+        (
+            "[plant]",
+            "colour = \"red\"\n[plant]",
+            &["unknown field `colour`"],
+        ),
+        (
+            "n = { choice = [4, 6] }",
+            "n = []",
+            &["graph.n", "empty list", ":22"],
+        ),
+        (
+            "tau_max = 0.3",
+            "tau_max = 2.0",
+            &["limits.tau_max", "Assumption 1", ":18"],
+        ),
+        (
+            "amplitude = { uniform = [0.0, 1.0] }",
+            "amplitude = { uniform = [0.5, 1.5] }",
+            &["uncertainty.b.amplitude", "[0, 1]"],
+        ),
         ("extra = 2", "extra = 2.5", &["graph.extra", "integer"]),
-        ("k = { uniform = [0.5, 1.5] }", "k = { gaussian = [0.5, 1.5] }", &["design.k", "unknown distribution `gaussian`"]),
-        ("label = \"rho_layer\"", "label = \"tanh\"", &["variants[1].label", "unique"]),
-        ("family = { choice = [\"strongly_connected\", \"spanning_tree\"] }", "family = \"tree\"", &["graph.family", "unknown value `tree`"]),
+        (
+            "k = { uniform = [0.5, 1.5] }",
+            "k = { gaussian = [0.5, 1.5] }",
+            &["design.k", "unknown distribution `gaussian`"],
+        ),
+        (
+            "label = \"rho_layer\"",
+            "label = \"tanh\"",
+            &["variants[1].label", "unique"],
+        ),
+        (
+            "family = { choice = [\"strongly_connected\", \"spanning_tree\"] }",
+            "family = \"tree\"",
+            &["graph.family", "unknown value `tree`"],
+        ),
     ];
     for (from, to, needles) in cases {
         assert!(base.contains(from), "{from}");
         let path = d.join("bad.toml");
         std::fs::write(&path, base.replacen(from, to, 1)).unwrap();
         let out_file = d.join("out.arrow");
-        let o = bin().args(["run", s(&path), "--quiet", "--out", s(&out_file)]).output().unwrap();
+        let o = bin()
+            .args(["run", s(&path), "--quiet", "--out", s(&out_file)])
+            .output()
+            .unwrap();
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{to}: {err}");
         assert!(err.contains("bad.toml"), "names the file: {err}");
         for n in needles {
             assert!(err.contains(n), "{to}: expected `{n}` in: {err}");
         }
-        assert!(!out_file.exists() && !PathBuf::from(format!("{}.partial", out_file.display())).exists());
+        assert!(
+            !out_file.exists()
+                && !PathBuf::from(format!("{}.partial", out_file.display())).exists()
+        );
     }
 }
 
@@ -165,30 +282,82 @@ fn scenario_of_a_run_simulates_to_its_row() {
     let file = d.join("tiny.arrow");
     run(&["run", s(&sweep), "--quiet", "--out", s(&file)]);
     for (i, variant) in [(0, "tanh"), (13, "rho_layer"), (19, "filtered_k_random")] {
-        let sc = run(&["scenario", s(&sweep), "--run", &i.to_string(), "--variant", variant]).stdout;
+        let sc = run(&[
+            "scenario",
+            s(&sweep),
+            "--run",
+            &i.to_string(),
+            "--variant",
+            variant,
+        ])
+        .stdout;
         let scen = d.join(format!("run{i}.json"));
         std::fs::write(&scen, &sc).unwrap();
-        let m: serde_json::Value = serde_json::from_slice(&run(&["simulate", "--json", s(&scen)]).stdout).unwrap();
+        let m: serde_json::Value =
+            serde_json::from_slice(&run(&["simulate", "--json", s(&scen)]).stdout).unwrap();
         // The row, via replay's exact comparison of every column, and via the file itself.
-        let o = run(&["replay", s(&file), "--run", &i.to_string(), "--variant", variant]);
+        let o = run(&[
+            "replay",
+            s(&file),
+            "--run",
+            &i.to_string(),
+            "--variant",
+            variant,
+        ]);
         assert!(String::from_utf8_lossy(&o.stdout).contains("every column matches"));
-        let reader = arrow_ipc::reader::FileReader::try_new(std::fs::File::open(&file).unwrap(), None).unwrap();
+        let reader =
+            arrow_ipc::reader::FileReader::try_new(std::fs::File::open(&file).unwrap(), None)
+                .unwrap();
         let mut seen = false;
         for b in reader {
             let b = b.unwrap();
-            let runs = b.column_by_name("run").unwrap().as_any().downcast_ref::<arrow_array::UInt64Array>().unwrap().clone();
-            let vars = b.column_by_name("variant").unwrap().as_any().downcast_ref::<arrow_array::StringArray>().unwrap().clone();
+            let runs = b
+                .column_by_name("run")
+                .unwrap()
+                .as_any()
+                .downcast_ref::<arrow_array::UInt64Array>()
+                .unwrap()
+                .clone();
+            let vars = b
+                .column_by_name("variant")
+                .unwrap()
+                .as_any()
+                .downcast_ref::<arrow_array::StringArray>()
+                .unwrap()
+                .clone();
             for r in 0..b.num_rows() {
                 if runs.value(r) as usize != i || vars.value(r) != variant {
                     continue;
                 }
                 seen = true;
-                for col in ["chattering", "final_disagreement", "v_lo", "v_hi", "control_energy", "sliding_time", "consensus_time"] {
-                    let a = b.column_by_name(col).unwrap().as_any().downcast_ref::<arrow_array::Float64Array>().unwrap().clone();
+                for col in [
+                    "chattering",
+                    "final_disagreement",
+                    "v_lo",
+                    "v_hi",
+                    "control_energy",
+                    "sliding_time",
+                    "consensus_time",
+                ] {
+                    let a = b
+                        .column_by_name(col)
+                        .unwrap()
+                        .as_any()
+                        .downcast_ref::<arrow_array::Float64Array>()
+                        .unwrap()
+                        .clone();
                     let file_v = if a.is_null(r) { None } else { Some(a.value(r)) };
                     assert_eq!(file_v, m[col].as_f64(), "run {i} {variant}: {col}");
                 }
-                assert_eq!(m["outcome"].as_str().unwrap(), b.column_by_name("outcome").unwrap().as_any().downcast_ref::<arrow_array::StringArray>().unwrap().value(r));
+                assert_eq!(
+                    m["outcome"].as_str().unwrap(),
+                    b.column_by_name("outcome")
+                        .unwrap()
+                        .as_any()
+                        .downcast_ref::<arrow_array::StringArray>()
+                        .unwrap()
+                        .value(r)
+                );
             }
         }
         assert!(seen, "row of run {i} {variant} not found");
@@ -197,6 +366,11 @@ fn scenario_of_a_run_simulates_to_its_row() {
 
 #[test]
 fn schema_doc_is_current() {
-    let doc = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/schema.md")).unwrap();
-    assert_eq!(doc, consensus_mc::mc::row::schema_markdown(), "docs/schema.md is stale: regenerate it with `consensus-mc schema > docs/schema.md`");
+    let doc = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/schema.md"))
+        .unwrap();
+    assert_eq!(
+        doc,
+        consensus_mc::mc::row::schema_markdown(),
+        "docs/schema.md is stale: regenerate it with `consensus-mc schema > docs/schema.md`"
+    );
 }

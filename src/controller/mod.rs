@@ -21,8 +21,11 @@ pub struct Information {
 
 impl Information {
     /// The paper's law: own velocity and in-neighbours' positions.
-    pub const PAPER: Information =
-        Information { own_velocity: true, neighbour_positions: true, neighbour_velocities: false };
+    pub const PAPER: Information = Information {
+        own_velocity: true,
+        neighbour_positions: true,
+        neighbour_velocities: false,
+    };
 
     /// A short description such as `own velocity + neighbour positions`.
     pub fn describe(&self) -> String {
@@ -77,7 +80,14 @@ pub fn law(c1: f64, c2: f64, lambda: f64, sig: f64, s: f64, u_max: f64) -> f64 {
 
 /// The control `u_i` and tracking error `e_i = v_i - r_i` of agent `i`, given `r_i`.
 #[inline(always)]
-pub fn control<S: switching::Switching>(sw: &S, g: &Gains, i: usize, v: f64, r: f64, u_max: f64) -> (f64, f64) {
+pub fn control<S: switching::Switching>(
+    sw: &S,
+    g: &Gains,
+    i: usize,
+    v: f64,
+    r: f64,
+    u_max: f64,
+) -> (f64, f64) {
     let e = v - r;
     let sig = sigma(e, g.z[i], g.gamma[i], g.lambda[i]);
     let s = sw.value(g, i, e, sig);

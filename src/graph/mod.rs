@@ -23,21 +23,34 @@ impl Digraph {
     /// Builds the graph from edges `(j, i, a_ij)` meaning "agent `i` hears agent `j`".
     /// Rejects self loops, out-of-range agents, non-positive or non-finite weights and
     /// repeated edges, naming the edge (`field` is the key path used in messages).
-    pub fn from_edges(n: usize, edges: &[(usize, usize, f64)], field: &str) -> Result<Self, FieldError> {
+    pub fn from_edges(
+        n: usize,
+        edges: &[(usize, usize, f64)],
+        field: &str,
+    ) -> Result<Self, FieldError> {
         if n == 0 {
-            return Err(FieldError::new(format!("{field}.n"), "a graph needs at least one agent"));
+            return Err(FieldError::new(
+                format!("{field}.n"),
+                "a graph needs at least one agent",
+            ));
         }
         let mut list: Vec<(usize, usize, f64)> = Vec::with_capacity(edges.len());
         for (e, &(j, i, w)) in edges.iter().enumerate() {
-            let at = format!("{field}.edges[{e}]");
+            let at = || format!("{field}.edges[{e}]");
             if i >= n || j >= n {
-                return Err(FieldError::new(at, format!("edge {j} -> {i} names an agent outside 0..{n}")));
+                return Err(FieldError::new(
+                    at(),
+                    format!("edge {j} -> {i} names an agent outside 0..{n}"),
+                ));
             }
             if i == j {
-                return Err(FieldError::new(at, format!("self loop on agent {i}")));
+                return Err(FieldError::new(at(), format!("self loop on agent {i}")));
             }
             if !(w.is_finite() && w > 0.0) {
-                return Err(FieldError::new(at, format!("weight {w} of edge {j} -> {i} must be finite and > 0")));
+                return Err(FieldError::new(
+                    at(),
+                    format!("weight {w} of edge {j} -> {i} must be finite and > 0"),
+                ));
             }
             list.push((i, j, w));
         }
@@ -63,8 +76,16 @@ impl Digraph {
         }
         let cols: Vec<usize> = list.iter().map(|e| e.1).collect();
         let weights: Vec<f64> = list.iter().map(|e| e.2).collect();
-        let in_degree = (0..n).map(|i| weights[row_ptr[i]..row_ptr[i + 1]].iter().sum()).collect();
-        Ok(Self { n, row_ptr, cols, weights, in_degree })
+        let in_degree = (0..n)
+            .map(|i| weights[row_ptr[i]..row_ptr[i + 1]].iter().sum())
+            .collect();
+        Ok(Self {
+            n,
+            row_ptr,
+            cols,
+            weights,
+            in_degree,
+        })
     }
 
     /// Number of agents.
@@ -98,11 +119,16 @@ impl Digraph {
     /// In-neighbours of `i` with weights.
     pub fn in_neighbours(&self, i: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
         let r = self.row_ptr[i]..self.row_ptr[i + 1];
-        self.cols[r.clone()].iter().copied().zip(self.weights[r].iter().copied())
+        self.cols[r.clone()]
+            .iter()
+            .copied()
+            .zip(self.weights[r].iter().copied())
     }
     /// Edges as `(j, i, a_ij)`.
     pub fn edges(&self) -> Vec<(usize, usize, f64)> {
-        (0..self.n).flat_map(|i| self.in_neighbours(i).map(move |(j, w)| (j, i, w))).collect()
+        (0..self.n)
+            .flat_map(|i| self.in_neighbours(i).map(move |(j, w)| (j, i, w)))
+            .collect()
     }
     /// `eta_i = sum_j a_ij (x_i - x_j)` for every agent (the paper's `eta`), written into `out`.
     #[inline]

@@ -30,11 +30,21 @@ pub struct Shard {
 impl std::str::FromStr for Shard {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        let (k, n) = s.split_once('/').ok_or_else(|| format!("`{s}`: expected K/N, e.g. 0/4"))?;
-        let k: usize = k.trim().parse().map_err(|_| format!("`{s}`: K is not a number"))?;
-        let n: usize = n.trim().parse().map_err(|_| format!("`{s}`: N is not a number"))?;
+        let (k, n) = s
+            .split_once('/')
+            .ok_or_else(|| format!("`{s}`: expected K/N, e.g. 0/4"))?;
+        let k: usize = k
+            .trim()
+            .parse()
+            .map_err(|_| format!("`{s}`: K is not a number"))?;
+        let n: usize = n
+            .trim()
+            .parse()
+            .map_err(|_| format!("`{s}`: N is not a number"))?;
         if n == 0 || k >= n {
-            return Err(format!("`{s}`: need 0 <= K < N (shards are numbered from 0)"));
+            return Err(format!(
+                "`{s}`: need 0 <= K < N (shards are numbered from 0)"
+            ));
         }
         Ok(Shard { k, n })
     }
@@ -66,12 +76,20 @@ pub enum EngineError {
     Output(#[from] OutputError),
     #[error("{path}: exists; pass --force to overwrite")]
     Exists { path: PathBuf },
-    #[error("{path}: a partial results file exists; pass --resume to continue it or --force to start again")]
+    #[error(
+        "{path}: a partial results file exists; pass --resume to continue it or --force to start again"
+    )]
     PartialExists { path: PathBuf },
     #[error("{path}: cannot resume: {reason}")]
     ResumeMismatch { path: PathBuf, reason: String },
-    #[error("interrupted after {done} of {total} runs; the complete batches are kept in {partial} (continue with --resume)")]
-    Interrupted { partial: PathBuf, done: usize, total: usize },
+    #[error(
+        "interrupted after {done} of {total} runs; the complete batches are kept in {partial} (continue with --resume)"
+    )]
+    Interrupted {
+        partial: PathBuf,
+        done: usize,
+        total: usize,
+    },
     #[error("cannot merge: {0}")]
     Merge(String),
     #[error("cannot start {threads} worker threads: {message}")]
@@ -115,8 +133,14 @@ pub fn schema_for(s: &Sweep, shard: Option<Shard>, command: &str) -> Schema {
     md.insert(keys::SWEEP_NAME.to_string(), s.name.clone());
     md.insert(keys::SEED.to_string(), s.seed.to_string());
     md.insert(keys::RUNS_TOTAL.to_string(), s.total_runs().to_string());
-    md.insert(keys::VERSION.to_string(), env!("CARGO_PKG_VERSION").to_string());
-    md.insert(keys::COMMIT.to_string(), env!("CONSENSUS_MC_COMMIT").to_string());
+    md.insert(
+        keys::VERSION.to_string(),
+        env!("CARGO_PKG_VERSION").to_string(),
+    );
+    md.insert(
+        keys::COMMIT.to_string(),
+        env!("CONSENSUS_MC_COMMIT").to_string(),
+    );
     md.insert(keys::COMMAND.to_string(), command.to_string());
     if let Some(Shard { k, n }) = shard {
         md.insert(keys::SHARD.to_string(), format!("{k}/{n}"));
@@ -137,13 +161,18 @@ pub fn default_out(s: &Sweep, shard: Option<Shard>, format: Format) -> PathBuf {
     };
     match shard {
         None => PathBuf::from(format!("results/{}.{ext}", s.name)),
-        Some(Shard { k, n }) => PathBuf::from(format!("results/shards/{}/shard-{k}-of-{n}.{ext}", s.name)),
+        Some(Shard { k, n }) => {
+            PathBuf::from(format!("results/shards/{}/shard-{k}-of-{n}.{ext}", s.name))
+        }
     }
 }
 
 /// Rows of a range of runs, computed in parallel, returned in run order.
 pub fn rows_of_runs(s: &Sweep, runs: std::ops::Range<usize>) -> Vec<Row> {
-    runs.into_par_iter().map_init(Workspace::new, |ws, i| rows_of_run(s, i, ws)).flatten_iter().collect()
+    runs.into_par_iter()
+        .map_init(Workspace::new, |ws, i| rows_of_run(s, i, ws))
+        .flatten_iter()
+        .collect()
 }
 
 /// Runs the sweep (or one shard) into `opts.out`.
@@ -179,20 +208,31 @@ pub fn run(s: &Sweep, opts: &Options) -> Result<Summary, EngineError> {
         (Partial::create(&partial, &schema)?, 0)
     };
 
-    let threads = opts.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let threads = opts.threads.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
-        .map_err(|e| EngineError::Pool { threads, message: e.to_string() })?;
+        .map_err(|e| EngineError::Pool {
+            threads,
+            message: e.to_string(),
+        })?;
 
     let total_runs: usize = chunks.clone().map(|c| runs_of_chunk(s, c).len()).sum();
     let first = chunks.start + done_chunks;
-    let resumed_runs: usize = (chunks.start..first.min(chunks.end)).map(|c| runs_of_chunk(s, c).len()).sum();
+    let resumed_runs: usize = (chunks.start..first.min(chunks.end))
+        .map(|c| runs_of_chunk(s, c).len())
+        .sum();
     let bar = if opts.progress && std::io::stderr().is_terminal() {
         let pb = indicatif::ProgressBar::new(total_runs as u64);
         pb.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} {pos}/{len} runs [{elapsed_precise}] {per_sec} ETA {eta}")
-                .expect("valid template"),
+            indicatif::ProgressStyle::with_template(
+                "{spinner} {pos}/{len} runs [{elapsed_precise}] {per_sec} ETA {eta}",
+            )
+            .expect("valid template"),
         );
         pb.set_position(resumed_runs as u64);
         Some(pb)
@@ -210,11 +250,18 @@ pub fn run(s: &Sweep, opts: &Options) -> Result<Summary, EngineError> {
             if let Some(b) = &bar {
                 b.abandon();
             }
-            return Err(EngineError::Interrupted { partial, done, total: total_runs });
+            return Err(EngineError::Interrupted {
+                partial,
+                done,
+                total: total_runs,
+            });
         }
         let runs = runs_of_chunk(s, c);
         let rows = pool.install(|| rows_of_runs(s, runs.clone()));
-        let batch = row::batch(&rows, schema.clone()).map_err(|source| OutputError::Arrow { path: partial.clone(), source })?;
+        let batch = row::batch(&rows, schema.clone()).map_err(|source| OutputError::Arrow {
+            path: partial.clone(),
+            source,
+        })?;
         writer.write(&batch)?;
         done += runs.len();
         rows_written += rows.len();
@@ -227,7 +274,13 @@ pub fn run(s: &Sweep, opts: &Options) -> Result<Summary, EngineError> {
         b.finish_and_clear();
     }
     store::finalize(&partial, out, opts.format)?;
-    Ok(Summary { out: out.clone(), runs: total_runs, rows: rows_written, resumed_runs, seconds: start.elapsed().as_secs_f64() })
+    Ok(Summary {
+        out: out.clone(),
+        runs: total_runs,
+        rows: rows_written,
+        resumed_runs,
+        seconds: start.elapsed().as_secs_f64(),
+    })
 }
 
 /// Merges shard files into one file identical to an unsharded run: same sweep, seed,
@@ -235,7 +288,9 @@ pub fn run(s: &Sweep, opts: &Options) -> Result<Summary, EngineError> {
 /// repeated.
 pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<(), EngineError> {
     if out.exists() && !force {
-        return Err(EngineError::Exists { path: out.to_path_buf() });
+        return Err(EngineError::Exists {
+            path: out.to_path_buf(),
+        });
     }
     if shards.is_empty() {
         return Err(EngineError::Merge("no shard files given".into()));
@@ -246,7 +301,13 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<(), EngineEr
         let md = store::metadata(&reader.schema());
         let shard: Shard = md
             .get(keys::SHARD)
-            .ok_or_else(|| EngineError::Merge(format!("{}: not a shard file (no {} metadata)", path.display(), keys::SHARD)))?
+            .ok_or_else(|| {
+                EngineError::Merge(format!(
+                    "{}: not a shard file (no {} metadata)",
+                    path.display(),
+                    keys::SHARD
+                ))
+            })?
             .parse()
             .map_err(|e| EngineError::Merge(format!("{}: {e}", path.display())))?;
         parts.push((shard, path.clone(), md));
@@ -256,25 +317,53 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<(), EngineEr
     let (_, first_path, first_md) = &parts[0];
     for (shard, path, md) in &parts {
         if shard.n != n {
-            return Err(EngineError::Merge(format!("{} is shard {}/{}, {} has N = {n}", path.display(), shard.k, shard.n, first_path.display())));
+            return Err(EngineError::Merge(format!(
+                "{} is shard {}/{}, {} has N = {n}",
+                path.display(),
+                shard.k,
+                shard.n,
+                first_path.display()
+            )));
         }
-        for key in [keys::SWEEP_TEXT, keys::SEED, keys::VERSION, keys::COMMIT, keys::COMMAND] {
+        for key in [
+            keys::SWEEP_TEXT,
+            keys::SEED,
+            keys::VERSION,
+            keys::COMMIT,
+            keys::COMMAND,
+        ] {
             if md.get(key) != first_md.get(key) {
-                return Err(EngineError::Merge(format!("{} and {} differ in {key}", path.display(), first_path.display())));
+                return Err(EngineError::Merge(format!(
+                    "{} and {} differ in {key}",
+                    path.display(),
+                    first_path.display()
+                )));
             }
         }
     }
     let ks: Vec<usize> = parts.iter().map(|p| p.0.k).collect();
     if ks != (0..n).collect::<Vec<_>>() {
-        return Err(EngineError::Merge(format!("need shards 0..{n} exactly once, got {ks:?}")));
+        return Err(EngineError::Merge(format!(
+            "need shards 0..{n} exactly once, got {ks:?}"
+        )));
     }
-    let total: usize = first_md.get(keys::RUNS_TOTAL).and_then(|t| t.parse().ok()).unwrap_or(0);
+    let total: usize = first_md
+        .get(keys::RUNS_TOTAL)
+        .and_then(|t| t.parse().ok())
+        .unwrap_or(0);
     let mut md = first_md.clone();
     md.remove(keys::SHARD);
-    let schema = row::schema().with_metadata(md.into_iter().collect::<std::collections::HashMap<_, _>>());
+    let schema =
+        row::schema().with_metadata(md.into_iter().collect::<std::collections::HashMap<_, _>>());
 
     // Stream every batch in shard order; row p must belong to run p / V (variants in order).
-    let sweep = Sweep::parse(first_md.get(keys::SWEEP_TEXT).map(|s| s.as_str()).unwrap_or(""), first_path)?;
+    let sweep = Sweep::parse(
+        first_md
+            .get(keys::SWEEP_TEXT)
+            .map(|s| s.as_str())
+            .unwrap_or(""),
+        first_path,
+    )?;
     let v = sweep.variants.len() as u64;
     let mut position = 0u64;
     let mut error: Option<String> = None;
@@ -284,19 +373,33 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<(), EngineEr
     }
     let checked = readers
         .into_iter()
-        .flat_map(|(path, reader)| reader.map(move |b| b.map_err(|source| OutputError::Arrow { path: path.clone(), source })))
+        .flat_map(|(path, reader)| {
+            reader.map(move |b| {
+                b.map_err(|source| OutputError::Arrow {
+                    path: path.clone(),
+                    source,
+                })
+            })
+        })
         .map(|b| {
             let b = b?;
             let runs = b
                 .column_by_name("run")
-                .and_then(|c| c.as_any().downcast_ref::<arrow_array::UInt64Array>().cloned())
+                .and_then(|c| {
+                    c.as_any()
+                        .downcast_ref::<arrow_array::UInt64Array>()
+                        .cloned()
+                })
                 .ok_or_else(|| OutputError::Arrow {
                     path: out.to_path_buf(),
                     source: arrow_schema::ArrowError::SchemaError("no UInt64 column `run`".into()),
                 })?;
             for r in runs.values().iter().copied() {
                 if r != position / v && error.is_none() {
-                    error = Some(format!("row {position} is run {r}, expected run {}: a run is missing or repeated", position / v));
+                    error = Some(format!(
+                        "row {position} is run {r}, expected run {}: a run is missing or repeated",
+                        position / v
+                    ));
                 }
                 position += 1;
             }
@@ -313,7 +416,12 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<(), EngineEr
         _ => Ok(()),
     };
     match check {
-        Ok(()) => std::fs::rename(&tmp, out).map_err(|source| EngineError::Output(OutputError::Io { path: out.to_path_buf(), source })),
+        Ok(()) => std::fs::rename(&tmp, out).map_err(|source| {
+            EngineError::Output(OutputError::Io {
+                path: out.to_path_buf(),
+                source,
+            })
+        }),
         Err(e) => {
             let _ = std::fs::remove_file(&tmp);
             Err(e)

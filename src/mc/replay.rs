@@ -3,7 +3,9 @@
 
 use std::path::Path;
 
-use arrow_array::{Array, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array};
+use arrow_array::{
+    Array, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
+};
 
 use super::engine::EngineError;
 use super::row;
@@ -48,17 +50,28 @@ pub fn embedded_sweep(file: &Path) -> Result<Sweep, EngineError> {
     let reader = store::open_file(file)?;
     let md = store::metadata(&reader.schema());
     let text = md.get(keys::SWEEP_TEXT).ok_or_else(|| {
-        EngineError::Merge(format!("{}: no embedded sweep ({} metadata)", file.display(), keys::SWEEP_TEXT))
+        EngineError::Merge(format!(
+            "{}: no embedded sweep ({} metadata)",
+            file.display(),
+            keys::SWEEP_TEXT
+        ))
     })?;
     Ok(Sweep::parse(text, file)?)
 }
 
 /// Re-simulates run `run` (all variants, or only `variant`) of the results file and
 /// returns the cells that differ (empty = the metrics match exactly).
-pub fn replay(file: &Path, run: usize, variant: Option<&str>) -> Result<Vec<Mismatch>, EngineError> {
+pub fn replay(
+    file: &Path,
+    run: usize,
+    variant: Option<&str>,
+) -> Result<Vec<Mismatch>, EngineError> {
     let sweep = embedded_sweep(file)?;
     if run >= sweep.total_runs() {
-        return Err(EngineError::Merge(format!("run {run} is outside 0..{}", sweep.total_runs())));
+        return Err(EngineError::Merge(format!(
+            "run {run} is outside 0..{}",
+            sweep.total_runs()
+        )));
     }
     if let Some(v) = variant
         && !sweep.variants.iter().any(|x| x.label == v)
@@ -67,12 +80,24 @@ pub fn replay(file: &Path, run: usize, variant: Option<&str>) -> Result<Vec<Mism
     }
     let rows = rows_of_run(&sweep, run, &mut Workspace::new());
     let schema = std::sync::Arc::new(row::schema());
-    let now = row::batch(&rows, schema).map_err(|source| EngineError::Output(crate::error::OutputError::Arrow { path: file.into(), source }))?;
+    let now = row::batch(&rows, schema).map_err(|source| {
+        EngineError::Output(crate::error::OutputError::Arrow {
+            path: file.into(),
+            source,
+        })
+    })?;
 
     let mut found: Vec<(RecordBatch, usize)> = Vec::new();
     for b in store::open_file(file)? {
-        let b = b.map_err(|source| EngineError::Output(crate::error::OutputError::Arrow { path: file.into(), source }))?;
-        let runs = b.column_by_name("run").and_then(|c| c.as_any().downcast_ref::<UInt64Array>().cloned());
+        let b = b.map_err(|source| {
+            EngineError::Output(crate::error::OutputError::Arrow {
+                path: file.into(),
+                source,
+            })
+        })?;
+        let runs = b
+            .column_by_name("run")
+            .and_then(|c| c.as_any().downcast_ref::<UInt64Array>().cloned());
         if let Some(runs) = runs {
             for (i, r) in runs.values().iter().enumerate() {
                 if *r as usize == run {
@@ -82,7 +107,12 @@ pub fn replay(file: &Path, run: usize, variant: Option<&str>) -> Result<Vec<Mism
         }
     }
     if found.len() != rows.len() {
-        return Err(EngineError::Merge(format!("{}: holds {} rows for run {run}, expected {}", file.display(), found.len(), rows.len())));
+        return Err(EngineError::Merge(format!(
+            "{}: holds {} rows for run {run}, expected {}",
+            file.display(),
+            found.len(),
+            rows.len()
+        )));
     }
     let mut mismatches = Vec::new();
     for (k, (b, i)) in found.iter().enumerate() {
@@ -92,12 +122,22 @@ pub fn replay(file: &Path, run: usize, variant: Option<&str>) -> Result<Vec<Mism
         }
         for (c, field) in now.schema().fields().iter().enumerate() {
             let Some(col) = b.column_by_name(field.name()) else {
-                mismatches.push(Mismatch { variant: label.clone(), column: field.name().clone(), file: "missing".into(), now: cell(now.column(c).as_ref(), k) });
+                mismatches.push(Mismatch {
+                    variant: label.clone(),
+                    column: field.name().clone(),
+                    file: "missing".into(),
+                    now: cell(now.column(c).as_ref(), k),
+                });
                 continue;
             };
             let (a, n) = (cell(col.as_ref(), *i), cell(now.column(c).as_ref(), k));
             if a != n {
-                mismatches.push(Mismatch { variant: label.clone(), column: field.name().clone(), file: a, now: n });
+                mismatches.push(Mismatch {
+                    variant: label.clone(),
+                    column: field.name().clone(),
+                    file: a,
+                    now: n,
+                });
             }
         }
     }

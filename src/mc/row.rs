@@ -5,7 +5,9 @@
 
 use std::sync::Arc;
 
-use arrow_array::{ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array};
+use arrow_array::{
+    ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
+};
 use arrow_schema::{ArrowError, DataType, Field, Schema};
 
 use crate::design::Fractions;
@@ -185,7 +187,10 @@ pub fn schema_markdown() -> String {
 (a test checks this file is current). Strings are plain `Utf8`.\n\n| column | type | nullable | meaning |\n|---|---|---|---|\n",
     );
     for (name, ty, null, doc) in COLUMNS {
-        s.push_str(&format!("| `{name}` | {ty} | {} | {doc} |\n", if *null { "yes" } else { "no" }));
+        s.push_str(&format!(
+            "| `{name}` | {ty} | {} | {doc} |\n",
+            if *null { "yes" } else { "no" }
+        ));
     }
     s
 }

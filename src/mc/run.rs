@@ -80,15 +80,29 @@ pub fn rows_of_run(s: &Sweep, run: usize, ws: &mut Workspace) -> Vec<Row> {
             }
         };
         if let SwitchingSpec::Implicit = var.switching {
-            row.switching_phi = Some(p.h * p.limits.b_min * p.gains.alpha.iter().cloned().fold(0.0, f64::max));
+            row.switching_phi =
+                Some(p.h * p.limits.b_min * p.gains.alpha.iter().cloned().fold(0.0, f64::max));
         }
         if s.lyapunov {
             sim::lyapunov::attach(&mut p, s.spectrum_limit);
         }
         let g = &p.gains;
-        let fold = |xs: &[f64]| xs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
-        let ((alpha_min, alpha_max), (z_min, _), (k_min, k_max)) = (fold(&g.alpha), fold(&g.z), fold(&g.k));
-        row.params = Some(Params { m: g.m, alpha_min, alpha_max, z_min, k_min, k_max });
+        let fold = |xs: &[f64]| {
+            xs.iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                    (a.min(x), b.max(x))
+                })
+        };
+        let ((alpha_min, alpha_max), (z_min, _), (k_min, k_max)) =
+            (fold(&g.alpha), fold(&g.z), fold(&g.k));
+        row.params = Some(Params {
+            m: g.m,
+            alpha_min,
+            alpha_max,
+            z_min,
+            k_min,
+            k_max,
+        });
         let c = conditions::evaluate(&p);
         row.conditions = Some(CondSummary {
             result: c.result.to_string(),
@@ -98,7 +112,13 @@ pub fn rows_of_run(s: &Sweep, run: usize, ws: &mut Workspace) -> Vec<Row> {
             min_rel_margin: c
                 .inequalities
                 .iter()
-                .map(|q| if q.rhs.is_finite() { q.margin / q.rhs.abs().max(f64::MIN_POSITIVE) } else { f64::INFINITY })
+                .map(|q| {
+                    if q.rhs.is_finite() {
+                        q.margin / q.rhs.abs().max(f64::MIN_POSITIVE)
+                    } else {
+                        f64::INFINITY
+                    }
+                })
                 .fold(f64::INFINITY, f64::min),
         });
         match catch_unwind(AssertUnwindSafe(|| sim::simulate(&p, ws, None))) {

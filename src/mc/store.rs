@@ -40,10 +40,16 @@ pub mod keys {
 }
 
 fn arrow_err(path: &Path) -> impl Fn(ArrowError) -> OutputError + '_ {
-    move |source| OutputError::Arrow { path: path.to_path_buf(), source }
+    move |source| OutputError::Arrow {
+        path: path.to_path_buf(),
+        source,
+    }
 }
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> OutputError + '_ {
-    move |source| OutputError::Io { path: path.to_path_buf(), source }
+    move |source| OutputError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
 }
 
 fn options() -> IpcWriteOptions {
@@ -65,8 +71,12 @@ impl Partial {
             std::fs::create_dir_all(dir).map_err(io_err(dir))?;
         }
         let file = File::create(path).map_err(io_err(path))?;
-        let writer = StreamWriter::try_new_with_options(BufWriter::new(file), schema, options()).map_err(arrow_err(path))?;
-        Ok(Self { path: path.to_path_buf(), writer })
+        let writer = StreamWriter::try_new_with_options(BufWriter::new(file), schema, options())
+            .map_err(arrow_err(path))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            writer,
+        })
     }
 
     /// Restarts the partial stream at `path` from the complete batches it already holds, so
@@ -122,13 +132,19 @@ pub fn open_file(path: &Path) -> Result<FileReader<BufReader<File>>, OutputError
 }
 
 /// Copies batches into the final file at `out` in `format`, atomically.
-pub fn write_final<I>(out: &Path, schema: &Schema, batches: I, format: Format) -> Result<(), OutputError>
+pub fn write_final<I>(
+    out: &Path,
+    schema: &Schema,
+    batches: I,
+    format: Format,
+) -> Result<(), OutputError>
 where
     I: IntoIterator<Item = Result<RecordBatch, OutputError>>,
 {
     crate::io::write_atomically(out, |w| match format {
         Format::Arrow => {
-            let mut fw = FileWriter::try_new_with_options(w, schema, options()).map_err(arrow_err(out))?;
+            let mut fw =
+                FileWriter::try_new_with_options(w, schema, options()).map_err(arrow_err(out))?;
             for b in batches {
                 fw.write(&b?).map_err(arrow_err(out))?;
             }
@@ -162,11 +178,20 @@ pub fn finalize(partial: &Path, out: &Path, format: Format) -> Result<(), Output
     let file = File::open(partial).map_err(io_err(partial))?;
     let reader = StreamReader::try_new(BufReader::new(file), None).map_err(arrow_err(partial))?;
     let schema = reader.schema();
-    write_final(out, &schema, reader.map(|b| b.map_err(arrow_err(partial))), format)?;
+    write_final(
+        out,
+        &schema,
+        reader.map(|b| b.map_err(arrow_err(partial))),
+        format,
+    )?;
     std::fs::remove_file(partial).map_err(io_err(partial))
 }
 
 /// The schema metadata as an ordered map.
 pub fn metadata(schema: &Schema) -> BTreeMap<String, String> {
-    schema.metadata().iter().map(|(k, v)| (k.clone(), v.clone())).collect()
+    schema
+        .metadata()
+        .iter()
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect()
 }

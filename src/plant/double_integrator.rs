@@ -8,7 +8,17 @@ pub struct DoubleIntegrator;
 
 impl Plant for DoubleIntegrator {
     #[inline(always)]
-    fn step(&self, _: usize, x: f64, v: f64, u: f64, b: f64, tau: f64, h: f64, hh: f64) -> (f64, f64) {
+    fn step(
+        &self,
+        _: usize,
+        x: f64,
+        v: f64,
+        u: f64,
+        b: f64,
+        tau: f64,
+        h: f64,
+        hh: f64,
+    ) -> (f64, f64) {
         let a = b * u + tau;
         // Evaluation order of the peers' canonical scheme: x <- (x + h v) + hh a.
         (x + h * v + hh * a, v + h * a)

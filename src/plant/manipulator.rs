@@ -13,7 +13,17 @@ pub struct Manipulator<'a> {
 
 impl Plant for Manipulator<'_> {
     #[inline(always)]
-    fn step(&self, i: usize, x: f64, v: f64, u: f64, b: f64, tau: f64, h: f64, _: f64) -> (f64, f64) {
+    fn step(
+        &self,
+        i: usize,
+        x: f64,
+        v: f64,
+        u: f64,
+        b: f64,
+        tau: f64,
+        h: f64,
+        _: f64,
+    ) -> (f64, f64) {
         let (phi, g) = (self.phi[i], self.g[i]);
         let f0 = b * u + tau;
         let acc = |x: f64, v: f64| f0 - phi * v - g * x.sin();

@@ -10,5 +10,15 @@ pub use manipulator::Manipulator;
 pub trait Plant: Copy + Send + Sync {
     /// Advances agent `i` from `(x, v)` over one step `h` with `u`, `b = b_i(t_k)` and
     /// `tau = tau_i(t_k)` held; `hh = h^2 / 2`.
-    fn step(&self, i: usize, x: f64, v: f64, u: f64, b: f64, tau: f64, h: f64, hh: f64) -> (f64, f64);
+    fn step(
+        &self,
+        i: usize,
+        x: f64,
+        v: f64,
+        u: f64,
+        b: f64,
+        tau: f64,
+        h: f64,
+        hh: f64,
+    ) -> (f64, f64);
 }

@@ -168,7 +168,13 @@ pub enum SwitchingSpec {
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum ParamSpec {
     /// Values as given: `m` common; `alpha, z, k, gamma` per agent.
-    Explicit { m: f64, alpha: PerAgent, z: PerAgent, k: PerAgent, gamma: PerAgent },
+    Explicit {
+        m: f64,
+        alpha: PerAgent,
+        z: PerAgent,
+        k: PerAgent,
+        gamma: PerAgent,
+    },
     /// Fractions of the bounds of the applicable theorem (see [`crate::design`]).
     Design(crate::design::Fractions),
 }
@@ -202,6 +208,9 @@ fn default_consensus() -> f64 {
 
 impl Default for Tolerances {
     fn default() -> Self {
-        Self { consensus: default_consensus(), sliding: None }
+        Self {
+            consensus: default_consensus(),
+            sliding: None,
+        }
     }
 }

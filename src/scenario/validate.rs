@@ -24,27 +24,49 @@ pub fn parse(text: &str, path: &Path) -> Result<Scenario, InputError> {
         if let Some(cut) = message.rfind(" at line ") {
             message.truncate(cut);
         }
-        let message = if field.is_empty() || field == "." { message } else { format!("{field}: {message}") };
-        InputError::Parse { path: path.to_path_buf(), line, column, message }
+        let message = if field.is_empty() || field == "." {
+            message
+        } else {
+            format!("{field}: {message}")
+        };
+        InputError::Parse {
+            path: path.to_path_buf(),
+            line,
+            column,
+            message,
+        }
     })
 }
 
 /// Reads, parses and validates a scenario file.
 pub fn load(path: &Path) -> Result<(Scenario, Problem), InputError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|source| InputError::Read { path: path.to_path_buf(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|source| InputError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
     let sc = parse(&text, path)?;
     let p = validate(&sc).map_err(|e| e.in_file(path))?;
     Ok((sc, p))
 }
 
 fn finite(field: &str, x: f64) -> Result<f64, FieldError> {
-    if x.is_finite() { Ok(x) } else { Err(FieldError::new(field, format!("{x} is not a finite number"))) }
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(FieldError::new(
+            field,
+            format!("{x} is not a finite number"),
+        ))
+    }
 }
 
 fn positive(field: &str, x: f64) -> Result<f64, FieldError> {
     finite(field, x)?;
-    if x > 0.0 { Ok(x) } else { Err(FieldError::new(field, format!("must be > 0, got {x}"))) }
+    if x > 0.0 {
+        Ok(x)
+    } else {
+        Err(FieldError::new(field, format!("must be > 0, got {x}")))
+    }
 }
 
 fn per_agent(field: &str, v: &PerAgent, n: usize) -> Result<Vec<f64>, FieldError> {
@@ -52,26 +74,38 @@ fn per_agent(field: &str, v: &PerAgent, n: usize) -> Result<Vec<f64>, FieldError
         PerAgent::All(x) => vec![*x; n],
         PerAgent::Each(xs) => {
             if xs.len() != n {
-                return Err(FieldError::new(field, format!("has {} values, the graph has {n} agents", xs.len())));
+                return Err(FieldError::new(
+                    field,
+                    format!("has {} values, the graph has {n} agents", xs.len()),
+                ));
             }
             xs.clone()
         }
     };
     for (i, &x) in out.iter().enumerate() {
         if !x.is_finite() {
-            return Err(FieldError::agent(field, i, format!("{x} is not a finite number")));
+            return Err(FieldError::agent(
+                field,
+                i,
+                format!("{x} is not a finite number"),
+            ));
         }
     }
     Ok(out)
 }
 
-fn one_or_each<'a, T>(field: &str, v: &'a OneOrEach<T>, n: usize) -> Result<Vec<&'a T>, FieldError> {
+fn one_or_each<'a, T>(
+    field: &str,
+    v: &'a OneOrEach<T>,
+    n: usize,
+) -> Result<Vec<&'a T>, FieldError> {
     match v {
         OneOrEach::All(x) => Ok(vec![x; n]),
         OneOrEach::Each(xs) if xs.len() == n => Ok(xs.iter().collect()),
-        OneOrEach::Each(xs) => {
-            Err(FieldError::new(field, format!("has {} entries, the graph has {n} agents", xs.len())))
-        }
+        OneOrEach::Each(xs) => Err(FieldError::new(
+            field,
+            format!("has {} entries, the graph has {n} agents", xs.len()),
+        )),
     }
 }
 
@@ -81,26 +115,42 @@ fn check_limits(l: &Limits, manipulator: bool, h: f64) -> Result<Derived, FieldE
     let v_min = finite("limits.v_min", l.v_min)?;
     let v_max = finite("limits.v_max", l.v_max)?;
     if v_min >= v_max {
-        return Err(FieldError::new("limits.v_min", format!("must be < v_max, got v_min = {v_min}, v_max = {v_max}")));
+        return Err(FieldError::new(
+            "limits.v_min",
+            format!("must be < v_max, got v_min = {v_min}, v_max = {v_max}"),
+        ));
     }
     let u_max = positive("limits.u_max", l.u_max)?;
     let b_min = positive("limits.b_min", l.b_min)?;
     let b_max = finite("limits.b_max", l.b_max)?;
     if b_max < b_min {
-        return Err(FieldError::new("limits.b_max", format!("must be >= b_min = {b_min}, got {b_max}")));
+        return Err(FieldError::new(
+            "limits.b_max",
+            format!("must be >= b_min = {b_min}, got {b_max}"),
+        ));
     }
     let tau_max = finite("limits.tau_max", l.tau_max)?;
     if tau_max < 0.0 {
-        return Err(FieldError::new("limits.tau_max", format!("must be >= 0, got {tau_max}")));
+        return Err(FieldError::new(
+            "limits.tau_max",
+            format!("must be >= 0, got {tau_max}"),
+        ));
     }
     let delta = (v_max - v_min) / 2.0;
     let vbar = v_max.abs().max(v_min.abs());
     let (tau_eff, a_max) = if manipulator {
-        let phi_max = l.phi_max.ok_or_else(|| FieldError::new("limits.phi_max", "required for a manipulator plant"))?;
-        let g_max = l.g_max.ok_or_else(|| FieldError::new("limits.g_max", "required for a manipulator plant"))?;
+        let phi_max = l
+            .phi_max
+            .ok_or_else(|| FieldError::new("limits.phi_max", "required for a manipulator plant"))?;
+        let g_max = l
+            .g_max
+            .ok_or_else(|| FieldError::new("limits.g_max", "required for a manipulator plant"))?;
         for (f, x) in [("limits.phi_max", phi_max), ("limits.g_max", g_max)] {
             if !(x.is_finite() && x >= 0.0) {
-                return Err(FieldError::new(f, format!("must be finite and >= 0, got {x}")));
+                return Err(FieldError::new(
+                    f,
+                    format!("must be finite and >= 0, got {x}"),
+                ));
             }
         }
         let tau_eff = g_max + tau_max + phi_max * vbar;
@@ -111,7 +161,12 @@ fn check_limits(l: &Limits, manipulator: bool, h: f64) -> Result<Derived, FieldE
                 "limits",
                 format!(
                     "Assumption 3 fails: b_min u_max - (g_max + tau_max) - phi_max vbar = {} * {} - {} - {} * {} = {} must be > 0",
-                    b_min, u_max, g_max + tau_max, phi_max, vbar, b_min * u_max - tau_eff
+                    b_min,
+                    u_max,
+                    g_max + tau_max,
+                    phi_max,
+                    vbar,
+                    b_min * u_max - tau_eff
                 ),
             ));
         }
@@ -119,21 +174,39 @@ fn check_limits(l: &Limits, manipulator: bool, h: f64) -> Result<Derived, FieldE
     } else {
         for (f, x) in [("limits.phi_max", l.phi_max), ("limits.g_max", l.g_max)] {
             if x.is_some() {
-                return Err(FieldError::new(f, "only a manipulator plant has this bound"));
+                return Err(FieldError::new(
+                    f,
+                    "only a manipulator plant has this bound",
+                ));
             }
         }
         if !(tau_max < b_min * u_max) {
             return Err(FieldError::new(
                 "limits.tau_max",
-                format!("Assumption 1 fails: tau_max = {tau_max} must be < b_min u_max = {}", b_min * u_max),
+                format!(
+                    "Assumption 1 fails: tau_max = {tau_max} must be < b_min u_max = {}",
+                    b_min * u_max
+                ),
             ));
         }
         (tau_max, b_max * u_max + tau_max)
     };
-    Ok(Derived { delta, vbar, tau_eff, a_max, allowance: h * a_max, sliding_band: 0.0 })
+    Ok(Derived {
+        delta,
+        vbar,
+        tau_eff,
+        a_max,
+        allowance: h * a_max,
+        sliding_band: 0.0,
+    })
 }
 
-fn compile_signal(field: &str, i: usize, r: &Realisation, adversarial: Signal) -> Result<Signal, FieldError> {
+fn compile_signal(
+    field: &str,
+    i: usize,
+    r: &Realisation,
+    adversarial: Signal,
+) -> Result<Signal, FieldError> {
     let sig = match r {
         Realisation::Constant { value } => Signal::Constant(finite(field, *value)?),
         Realisation::Sines { offset, terms } => {
@@ -141,40 +214,68 @@ fn compile_signal(field: &str, i: usize, r: &Realisation, adversarial: Signal) -
             let mut ts = Vec::with_capacity(terms.len());
             for (k, t) in terms.iter().enumerate() {
                 let f = format!("{field}.terms[{k}]");
-                ts.push((finite(&f, t.amplitude)?, finite(&f, t.frequency)?, finite(&f, t.phase)?));
+                ts.push((
+                    finite(&f, t.amplitude)?,
+                    finite(&f, t.frequency)?,
+                    finite(&f, t.phase)?,
+                ));
             }
-            Signal::Sines { offset: *offset, terms: ts }
+            Signal::Sines {
+                offset: *offset,
+                terms: ts,
+            }
         }
         Realisation::Switching { times, levels } => {
             if levels.len() != times.len() + 1 {
                 return Err(FieldError::agent(
                     field,
                     i,
-                    format!("needs one more level than switch times, got {} levels and {} times", levels.len(), times.len()),
+                    format!(
+                        "needs one more level than switch times, got {} levels and {} times",
+                        levels.len(),
+                        times.len()
+                    ),
                 ));
             }
             for w in times.windows(2) {
                 if !(w[0] < w[1]) {
-                    return Err(FieldError::agent(format!("{field}.times"), i, "switch times must increase strictly"));
+                    return Err(FieldError::agent(
+                        format!("{field}.times"),
+                        i,
+                        "switch times must increase strictly",
+                    ));
                 }
             }
             for &x in times.iter().chain(levels) {
                 finite(field, x)?;
             }
-            Signal::Switching { times: times.clone(), levels: levels.clone() }
+            Signal::Switching {
+                times: times.clone(),
+                levels: levels.clone(),
+            }
         }
         Realisation::Adversarial => adversarial,
     };
     Ok(sig)
 }
 
-fn check_range(field: &str, i: usize, s: &Signal, lo: f64, hi: f64, what: &str) -> Result<(), FieldError> {
+fn check_range(
+    field: &str,
+    i: usize,
+    s: &Signal,
+    lo: f64,
+    hi: f64,
+    what: &str,
+) -> Result<(), FieldError> {
     let (a, b) = s.range();
     if a < lo || b > hi {
         return Err(FieldError::agent(
             field,
             i,
-            format!("{} realisation takes values in [{a}, {b}], outside the declared bounds {what} = [{lo}, {hi}]", s.kind()),
+            format!(
+                "{} realisation takes values in [{a}, {b}], outside the declared bounds {what} = [{lo}, {hi}]",
+                s.kind()
+            ),
         ));
     }
     Ok(())
@@ -188,7 +289,13 @@ fn gains_from(
 ) -> Result<(f64, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>), FieldError> {
     let n = g.n();
     let (m, alpha, z, k, gamma) = match &c.params {
-        ParamSpec::Explicit { m, alpha, z, k, gamma } => (
+        ParamSpec::Explicit {
+            m,
+            alpha,
+            z,
+            k,
+            gamma,
+        } => (
             *m,
             per_agent("controller.params.explicit.alpha", alpha, n)?,
             per_agent("controller.params.explicit.z", z, n)?,
@@ -196,7 +303,13 @@ fn gains_from(
             per_agent("controller.params.explicit.gamma", gamma, n)?,
         ),
         ParamSpec::Design(f) => {
-            for (name, x) in [("alpha", f.alpha), ("m", f.m), ("z", f.z), ("k", f.k), ("gamma", f.gamma)] {
+            for (name, x) in [
+                ("alpha", f.alpha),
+                ("m", f.m),
+                ("z", f.z),
+                ("k", f.k),
+                ("gamma", f.gamma),
+            ] {
                 finite(&format!("controller.params.design.{name}"), x)?;
             }
             let p = design::place(
@@ -216,12 +329,19 @@ fn gains_from(
         ParamSpec::Design(_) => "controller.params.design (placed value)",
     };
     if !(m.is_finite() && m > 0.0) {
-        return Err(FieldError::new(format!("{base}.m"), format!("m must be finite and > 0, got {m}")));
+        return Err(FieldError::new(
+            format!("{base}.m"),
+            format!("m must be finite and > 0, got {m}"),
+        ));
     }
     for (name, xs) in [("alpha", &alpha), ("z", &z), ("k", &k), ("gamma", &gamma)] {
         for (i, &x) in xs.iter().enumerate() {
             if !(x.is_finite() && x > 0.0) {
-                return Err(FieldError::agent(format!("{base}.{name}"), i, format!("must be finite and > 0, got {x}")));
+                return Err(FieldError::agent(
+                    format!("{base}.{name}"),
+                    i,
+                    format!("must be finite and > 0, got {x}"),
+                ));
             }
         }
     }
@@ -234,7 +354,10 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
     let horizon = positive("horizon", sc.horizon)?;
     let steps = (horizon / h).round();
     if steps < 1.0 || ((steps * h - horizon).abs() > 1e-9 * horizon.max(1.0)) {
-        return Err(FieldError::new("horizon", format!("must be a positive multiple of step = {h}, got {horizon}")));
+        return Err(FieldError::new(
+            "horizon",
+            format!("must be a positive multiple of step = {h}, got {horizon}"),
+        ));
     }
     let steps = steps as usize;
 
@@ -254,10 +377,18 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
             let (phi_max, g_max) = (l.phi_max.unwrap_or(0.0), l.g_max.unwrap_or(0.0));
             for i in 0..n {
                 if !(0.0..=phi_max).contains(&phi[i]) {
-                    return Err(FieldError::agent("plant.phi", i, format!("phi = {} is outside [0, phi_max = {phi_max}]", phi[i])));
+                    return Err(FieldError::agent(
+                        "plant.phi",
+                        i,
+                        format!("phi = {} is outside [0, phi_max = {phi_max}]", phi[i]),
+                    ));
                 }
                 if !(0.0..=g_max).contains(&g_[i]) {
-                    return Err(FieldError::agent("plant.g", i, format!("g = {} is outside [0, g_max = {g_max}]", g_[i])));
+                    return Err(FieldError::agent(
+                        "plant.g",
+                        i,
+                        format!("g = {} is outside [0, g_max = {g_max}]", g_[i]),
+                    ));
                 }
             }
             PlantParams::Manipulator { phi, g: g_ }
@@ -269,11 +400,27 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
     let bs = one_or_each("uncertainty.b", &sc.uncertainty.b, n)?;
     let ts = one_or_each("uncertainty.tau", &sc.uncertainty.tau, n)?;
     for i in 0..n {
-        let fb = if matches!(sc.uncertainty.b, OneOrEach::All(_)) { "uncertainty.b".to_string() } else { format!("uncertainty.b[{i}]") };
-        let ft = if matches!(sc.uncertainty.tau, OneOrEach::All(_)) { "uncertainty.tau".to_string() } else { format!("uncertainty.tau[{i}]") };
+        let fb = if matches!(sc.uncertainty.b, OneOrEach::All(_)) {
+            "uncertainty.b".to_string()
+        } else {
+            format!("uncertainty.b[{i}]")
+        };
+        let ft = if matches!(sc.uncertainty.tau, OneOrEach::All(_)) {
+            "uncertainty.tau".to_string()
+        } else {
+            format!("uncertainty.tau[{i}]")
+        };
         let sb = compile_signal(&fb, i, bs[i], Signal::Constant(l.b_min))?;
         check_range(&fb, i, &sb, l.b_min, l.b_max, "[b_min, b_max]")?;
-        let st = compile_signal(&ft, i, ts[i], Signal::Outward { level: l.tau_max, centre: v_r })?;
+        let st = compile_signal(
+            &ft,
+            i,
+            ts[i],
+            Signal::Outward {
+                level: l.tau_max,
+                centre: v_r,
+            },
+        )?;
         check_range(&ft, i, &st, -l.tau_max, l.tau_max, "[-tau_max, tau_max]")?;
         b.push(sb);
         tau.push(st);
@@ -301,11 +448,18 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
     let InitialState { x, v, xhat } = &sc.initial;
     for (name, xs) in [("initial.x", x), ("initial.v", v)] {
         if xs.len() != n {
-            return Err(FieldError::new(name, format!("has {} values, the graph has {n} agents", xs.len())));
+            return Err(FieldError::new(
+                name,
+                format!("has {} values, the graph has {n} agents", xs.len()),
+            ));
         }
         for (i, &q) in xs.iter().enumerate() {
             if !q.is_finite() {
-                return Err(FieldError::agent(name, i, format!("{q} is not a finite number")));
+                return Err(FieldError::agent(
+                    name,
+                    i,
+                    format!("{q} is not a finite number"),
+                ));
             }
         }
     }
@@ -314,22 +468,35 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
             return Err(FieldError::agent(
                 "initial.v",
                 i,
-                format!("v = {q} is outside the velocity bounds [{}, {}] (the theorems assume it inside)", l.v_min, l.v_max),
+                format!(
+                    "v = {q} is outside the velocity bounds [{}, {}] (the theorems assume it inside)",
+                    l.v_min, l.v_max
+                ),
             ));
         }
     }
     let xhat0 = match xhat {
         None => x.clone(),
         Some(_) if c.reference != ReferenceKind::Filtered => {
-            return Err(FieldError::new("initial.xhat", "only the filtered reference has a filter state"));
+            return Err(FieldError::new(
+                "initial.xhat",
+                "only the filtered reference has a filter state",
+            ));
         }
         Some(xh) => {
             if xh.len() != n {
-                return Err(FieldError::new("initial.xhat", format!("has {} values, the graph has {n} agents", xh.len())));
+                return Err(FieldError::new(
+                    "initial.xhat",
+                    format!("has {} values, the graph has {n} agents", xh.len()),
+                ));
             }
             for (i, &q) in xh.iter().enumerate() {
                 if !q.is_finite() {
-                    return Err(FieldError::agent("initial.xhat", i, format!("{q} is not a finite number")));
+                    return Err(FieldError::agent(
+                        "initial.xhat",
+                        i,
+                        format!("{q} is not a finite number"),
+                    ));
                 }
             }
             xh.clone()
@@ -343,7 +510,9 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
             let layer = match c.switching {
                 SwitchingSpec::Sign => 0.0,
                 SwitchingSpec::BoundaryLayer { phi } => phi,
-                SwitchingSpec::Implicit => h * l.b_min * gains.alpha.iter().cloned().fold(0.0, f64::max),
+                SwitchingSpec::Implicit => {
+                    h * l.b_min * gains.alpha.iter().cloned().fold(0.0, f64::max)
+                }
             };
             (2.0 * derived.allowance).max(layer)
         }

@@ -18,10 +18,15 @@ pub fn ln_cosh(y: f64) -> f64 {
 /// Turns on tracking of `V` when it is defined: the `tanh` reference on a strongly connected
 /// graph with at most `limit` agents (`omega` comes from a dense solve). Returns whether it did.
 pub fn attach(p: &mut Problem, limit: usize) -> bool {
-    if p.reference != ReferenceKind::Tanh || p.n() > limit || !connectivity(&p.graph).strongly_connected {
+    if p.reference != ReferenceKind::Tanh
+        || p.n() > limit
+        || !connectivity(&p.graph).strongly_connected
+    {
         return false;
     }
-    let Some(w) = left_null_vector(&p.graph) else { return false };
+    let Some(w) = left_null_vector(&p.graph) else {
+        return false;
+    };
     p.lyapunov = Some(w.omega.iter().zip(&p.gains.k).map(|(o, k)| o / k).collect());
     true
 }
@@ -39,7 +44,12 @@ pub struct Tracker {
 
 impl Default for Tracker {
     fn default() -> Self {
-        Self { at_start: None, last: None, min: f64::INFINITY, max_rise: 0.0 }
+        Self {
+            at_start: None,
+            last: None,
+            min: f64::INFINITY,
+            max_rise: 0.0,
+        }
     }
 }
 

@@ -80,7 +80,10 @@ pub struct RunMetrics {
 /// The metrics as a readable two-column table.
 pub fn render(m: &RunMetrics) -> String {
     use std::fmt::Write;
-    let opt = |x: Option<f64>| x.map(|v| format!("{v:.6}")).unwrap_or_else(|| "none".into());
+    let opt = |x: Option<f64>| {
+        x.map(|v| format!("{v:.6}"))
+            .unwrap_or_else(|| "none".into())
+    };
     let mut s = String::new();
     let mut row = |k: &str, v: String| {
         let _ = writeln!(s, "{k:<26} {v}");
@@ -90,21 +93,54 @@ pub fn render(m: &RunMetrics) -> String {
         row("nonfinite_time (s)", format!("{t:.6}"));
     }
     row("consensus_time (s)", opt(m.consensus_time));
-    row("final_disagreement", format!("{:.6e}", m.final_disagreement));
+    row(
+        "final_disagreement",
+        format!("{:.6e}", m.final_disagreement),
+    );
     row("v_lo / v_hi", format!("{:.6} / {:.6}", m.v_lo, m.v_hi));
     row("peak_abs_v", format!("{:.6}", m.peak_abs_v));
-    row("v_excess", format!("{:.3e} ({} allowance h a_max = {:.3e})", m.v_excess, if m.v_within_allowance { "within" } else { "BEYOND" }, m.allowance));
-    row("peak_abs_u / u_excess", format!("{:.6} / {:.3e}", m.peak_abs_u, m.u_excess));
+    row(
+        "v_excess",
+        format!(
+            "{:.3e} ({} allowance h a_max = {:.3e})",
+            m.v_excess,
+            if m.v_within_allowance {
+                "within"
+            } else {
+                "BEYOND"
+            },
+            m.allowance
+        ),
+    );
+    row(
+        "peak_abs_u / u_excess",
+        format!("{:.6} / {:.3e}", m.peak_abs_u, m.u_excess),
+    );
     row("chattering (1/s)", format!("{:.3}", m.chattering));
     row("switch_rate (1/s)", format!("{:.3}", m.switch_rate));
-    row("sliding_time (s)", format!("{} (band {:.3e})", opt(m.sliding_time), m.sliding_band));
-    row("fixed_time_bound (s)", format!("{} (worst case {})", opt(m.fixed_time_bound), opt(m.fixed_time_bound_worst)));
+    row(
+        "sliding_time (s)",
+        format!("{} (band {:.3e})", opt(m.sliding_time), m.sliding_band),
+    );
+    row(
+        "fixed_time_bound (s)",
+        format!(
+            "{} (worst case {})",
+            opt(m.fixed_time_bound),
+            opt(m.fixed_time_bound_worst)
+        ),
+    );
     row("final_speed_error", format!("{:.3e}", m.final_speed_error));
     row("control_energy", format!("{:.6}", m.control_energy));
     if m.lyapunov_final.is_some() {
         row("lyapunov V at sliding", opt(m.lyapunov_at_sliding));
         row("lyapunov V final", opt(m.lyapunov_final));
-        row("lyapunov max rise", m.lyapunov_max_rise.map(|v| format!("{v:.3e}")).unwrap_or_else(|| "none".into()));
+        row(
+            "lyapunov max rise",
+            m.lyapunov_max_rise
+                .map(|v| format!("{v:.3e}"))
+                .unwrap_or_else(|| "none".into()),
+        );
     }
     row("steps", m.steps.to_string());
     s

@@ -14,9 +14,9 @@ pub use metrics::{Outcome, RunMetrics, render};
 pub use trace::Trace;
 
 use crate::conditions::fixed_time;
+use crate::controller::control;
 use crate::controller::reference::{Filtered, Reference, Rho, Tanh};
 use crate::controller::switching::{BoundaryLayer, Implicit, Sign, Switching};
-use crate::controller::control;
 use crate::plant::{DoubleIntegrator, Manipulator, Plant};
 use crate::problem::{PlantParams, Problem};
 use crate::scenario::{ReferenceKind, SwitchingSpec};
@@ -37,7 +37,11 @@ impl Workspace {
     }
     fn reset(&mut self, p: &Problem) {
         let n = p.n();
-        for (buf, src) in [(&mut self.x, &p.x0), (&mut self.v, &p.v0), (&mut self.xhat, &p.xhat0)] {
+        for (buf, src) in [
+            (&mut self.x, &p.x0),
+            (&mut self.v, &p.v0),
+            (&mut self.xhat, &p.xhat0),
+        ] {
             buf.clear();
             buf.extend_from_slice(src);
         }
@@ -73,7 +77,12 @@ pub fn simulate(p: &Problem, ws: &mut Workspace, trace: Option<&mut Trace>) -> R
     }
 }
 
-fn with_reference<P: Plant>(p: &Problem, plant: P, ws: &mut Workspace, trace: Option<&mut Trace>) -> RunMetrics {
+fn with_reference<P: Plant>(
+    p: &Problem,
+    plant: P,
+    ws: &mut Workspace,
+    trace: Option<&mut Trace>,
+) -> RunMetrics {
     match p.reference {
         ReferenceKind::Tanh => with_switching(p, plant, Tanh, ws, trace),
         ReferenceKind::Filtered => with_switching(p, plant, Filtered, ws, trace),
@@ -90,8 +99,24 @@ fn with_switching<P: Plant, R: Reference>(
 ) -> RunMetrics {
     match p.switching {
         SwitchingSpec::Sign => run(p, plant, reference, Sign, ws, trace),
-        SwitchingSpec::BoundaryLayer { phi } => run(p, plant, reference, BoundaryLayer { inv_phi: 1.0 / phi }, ws, trace),
-        SwitchingSpec::Implicit => run(p, plant, reference, Implicit { hb: p.h * p.limits.b_min }, ws, trace),
+        SwitchingSpec::BoundaryLayer { phi } => run(
+            p,
+            plant,
+            reference,
+            BoundaryLayer { inv_phi: 1.0 / phi },
+            ws,
+            trace,
+        ),
+        SwitchingSpec::Implicit => run(
+            p,
+            plant,
+            reference,
+            Implicit {
+                hb: p.h * p.limits.b_min,
+            },
+            ws,
+            trace,
+        ),
     }
 }
 
@@ -112,7 +137,10 @@ pub fn run<P: Plant, R: Reference, S: Switching>(
     let g = &p.gains;
     let eps = p.consensus_tol;
     let band = p.derived.sliding_band;
-    let stride = trace.as_ref().map(|t| t.stride_for(p.steps)).unwrap_or(usize::MAX);
+    let stride = trace
+        .as_ref()
+        .map(|t| t.stride_for(p.steps))
+        .unwrap_or(usize::MAX);
 
     let mut last_bad: Option<usize> = None; // last state sample with D > eps
     let mut last_out: Option<usize> = None; // last control sample with some |e_i| > delta
@@ -220,7 +248,11 @@ pub fn run<P: Plant, R: Reference, S: Switching>(
         outcome,
         nonfinite_time: nonfinite_at.map(|k| k as f64 * h),
         consensus_time,
-        final_disagreement: if nonfinite_at.is_some() { f64::NAN } else { d_last },
+        final_disagreement: if nonfinite_at.is_some() {
+            f64::NAN
+        } else {
+            d_last
+        },
         v_lo,
         v_hi,
         peak_abs_v: v_hi.abs().max(v_lo.abs()),

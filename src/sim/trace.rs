@@ -25,7 +25,10 @@ pub struct Trace {
 impl Trace {
     /// A trace that keeps at most `max_samples` time samples (at least 1).
     pub fn new(max_samples: usize) -> Self {
-        Self { max_samples: max_samples.max(1), ..Default::default() }
+        Self {
+            max_samples: max_samples.max(1),
+            ..Default::default()
+        }
     }
 
     /// Decimation stride for a run of `steps` control samples.
@@ -55,7 +58,11 @@ impl Trace {
     }
 
     /// The series of one column for one agent, as `(t, value)` pairs.
-    pub fn series<'a>(&'a self, agent: usize, col: &'a [f64]) -> impl Iterator<Item = (f64, f64)> + 'a {
+    pub fn series<'a>(
+        &'a self,
+        agent: usize,
+        col: &'a [f64],
+    ) -> impl Iterator<Item = (f64, f64)> + 'a {
         self.agent
             .iter()
             .zip(self.t.iter().zip(col))
@@ -89,7 +96,10 @@ impl Trace {
             Arc::new(Float64Array::from(self.e.clone())),
             Arc::new(Float64Array::from(self.r.clone())),
         ];
-        let arrow = |source| OutputError::Arrow { path: path.to_path_buf(), source };
+        let arrow = |source| OutputError::Arrow {
+            path: path.to_path_buf(),
+            source,
+        };
         let batch = RecordBatch::try_new(schema.clone(), cols).map_err(arrow)?;
         crate::io::write_atomically(path, |file| {
             let mut w = arrow_ipc::writer::FileWriter::try_new(file, &schema).map_err(arrow)?;

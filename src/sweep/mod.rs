@@ -32,10 +32,19 @@ pub struct SpecError {
 
 impl SpecError {
     fn new(key: impl Into<String>, reason: impl Into<String>) -> Self {
-        Self { key: key.into(), line: None, reason: reason.into() }
+        Self {
+            key: key.into(),
+            line: None,
+            reason: reason.into(),
+        }
     }
     pub fn in_file(self, path: &Path) -> InputError {
-        InputError::Spec { path: path.to_path_buf(), key: self.key, line: self.line, reason: self.reason }
+        InputError::Spec {
+            path: path.to_path_buf(),
+            key: self.key,
+            line: self.line,
+            reason: self.reason,
+        }
     }
 }
 
@@ -144,7 +153,10 @@ pub struct Sweep {
 impl Sweep {
     /// Reads and validates a sweep file.
     pub fn load(path: &Path) -> Result<Sweep, InputError> {
-        let text = std::fs::read_to_string(path).map_err(|source| InputError::Read { path: path.to_path_buf(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| InputError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
         Self::parse(&text, path)
     }
 
@@ -155,13 +167,19 @@ impl Sweep {
             let key = e.path().to_string();
             let inner = e.into_inner();
             let line = inner.span().map(|s| line_of(text, s.start));
-            InputError::Spec { path: path.to_path_buf(), key, line, reason: inner.message().to_string() }
+            InputError::Spec {
+                path: path.to_path_buf(),
+                key,
+                line,
+                reason: inner.message().to_string(),
+            }
         })?;
-        Self::from_spec(&spec, text).map(|mut s| {
-            s.path = path.to_path_buf();
-            s
-        })
-        .map_err(|e| e.in_file(path))
+        Self::from_spec(&spec, text)
+            .map(|mut s| {
+                s.path = path.to_path_buf();
+                s
+            })
+            .map_err(|e| e.in_file(path))
     }
 
     /// Number of grid points (product of the grid axes' lengths; 1 without axes).
@@ -188,8 +206,19 @@ impl Sweep {
     /// Validates the raw spec.
     pub fn from_spec(s: &SweepSpec, text: &str) -> Result<Sweep, SpecError> {
         let mut p = Parser::new(text);
-        if s.name.is_empty() || !s.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
-            return Err(SpecError::new("name", format!("`{}` must be non-empty letters, digits, `_` or `-` (it names the output file)", s.name)));
+        if s.name.is_empty()
+            || !s
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        {
+            return Err(SpecError::new(
+                "name",
+                format!(
+                    "`{}` must be non-empty letters, digits, `_` or `-` (it names the output file)",
+                    s.name
+                ),
+            ));
         }
         if s.batch_rows == Some(0) {
             return Err(SpecError::new("batch_rows", "must be >= 1"));
@@ -198,26 +227,51 @@ impl Sweep {
             return Err(SpecError::new("runs", "must be >= 1"));
         }
         if !(s.step.is_finite() && s.step > 0.0) {
-            return Err(SpecError::new("step", format!("must be finite and > 0, got {}", s.step)));
+            return Err(SpecError::new(
+                "step",
+                format!("must be finite and > 0, got {}", s.step),
+            ));
         }
         let k = (s.horizon / s.step).round();
-        if !(s.horizon.is_finite() && s.horizon > 0.0) || k < 1.0 || (k * s.step - s.horizon).abs() > 1e-9 * s.horizon.max(1.0) {
-            return Err(SpecError::new("horizon", format!("must be a positive multiple of step = {}, got {}", s.step, s.horizon)));
+        if !(s.horizon.is_finite() && s.horizon > 0.0)
+            || k < 1.0
+            || (k * s.step - s.horizon).abs() > 1e-9 * s.horizon.max(1.0)
+        {
+            return Err(SpecError::new(
+                "horizon",
+                format!(
+                    "must be a positive multiple of step = {}, got {}",
+                    s.step, s.horizon
+                ),
+            ));
         }
-        for (key, t) in [("tolerances.consensus", s.tolerances.consensus), ("tolerances.sliding", s.tolerances.sliding)] {
+        for (key, t) in [
+            ("tolerances.consensus", s.tolerances.consensus),
+            ("tolerances.sliding", s.tolerances.sliding),
+        ] {
             if let Some(t) = t
                 && !(t.is_finite() && t > 0.0)
             {
-                return Err(SpecError::new(key, format!("must be finite and > 0, got {t}")));
+                return Err(SpecError::new(
+                    key,
+                    format!("must be finite and > 0, got {t}"),
+                ));
             }
         }
 
         let manipulator = match s.plant.kind.as_str() {
             "double_integrator" => false,
             "manipulator" => true,
-            other => return Err(SpecError::new("plant.kind", format!("unknown plant `{other}`, expected double_integrator or manipulator"))),
+            other => {
+                return Err(SpecError::new(
+                    "plant.kind",
+                    format!("unknown plant `{other}`, expected double_integrator or manipulator"),
+                ));
+            }
         };
-        let opt = |p: &mut Parser, key: &str, v: &Option<V>| v.as_ref().map(|v| p.num(key, v)).transpose();
+        let opt = |p: &mut Parser, key: &str, v: &Option<V>| {
+            v.as_ref().map(|v| p.num(key, v)).transpose()
+        };
 
         // Limits.
         let l = &s.limits;
@@ -231,15 +285,25 @@ impl Sweep {
             phi_max: opt(&mut p, "limits.phi_max", &l.phi_max)?,
             g_max: opt(&mut p, "limits.g_max", &l.g_max)?,
         };
-        let (phi, g) = (opt(&mut p, "plant.phi", &s.plant.phi)?, opt(&mut p, "plant.g", &s.plant.g)?);
+        let (phi, g) = (
+            opt(&mut p, "plant.phi", &s.plant.phi)?,
+            opt(&mut p, "plant.g", &s.plant.g)?,
+        );
         let range = |n: &Num, axes: &[Axis]| bounds(n, axes);
         {
             let axes = &p.axes;
             let (vmin_hi, vmax_lo) = (range(&limits.v_min, axes).1, range(&limits.v_max, axes).0);
             if vmin_hi >= vmax_lo {
-                return Err(p.err("limits.v_min", &l.v_min, format!("v_min can reach {vmin_hi}, not below v_max (as low as {vmax_lo})")));
+                return Err(p.err(
+                    "limits.v_min",
+                    &l.v_min,
+                    format!("v_min can reach {vmin_hi}, not below v_max (as low as {vmax_lo})"),
+                ));
             }
-            for (key, n, v) in [("limits.u_max", &limits.u_max, &l.u_max), ("limits.b_min", &limits.b_min, &l.b_min)] {
+            for (key, n, v) in [
+                ("limits.u_max", &limits.u_max, &l.u_max),
+                ("limits.b_min", &limits.b_min, &l.b_min),
+            ] {
                 if range(n, axes).0 <= 0.0 {
                     return Err(p.err(key, v, "must be > 0 for every run"));
                 }
@@ -255,15 +319,31 @@ impl Sweep {
             let mut tau_hi = range(&limits.tau_max, axes).1;
             if manipulator {
                 let (Some(pm), Some(gm)) = (&limits.phi_max, &limits.g_max) else {
-                    return Err(SpecError::new("limits", "a manipulator plant needs phi_max and g_max"));
+                    return Err(SpecError::new(
+                        "limits",
+                        "a manipulator plant needs phi_max and g_max",
+                    ));
                 };
-                let vbar = range(&limits.v_min, axes).0.abs().max(range(&limits.v_max, axes).1.abs());
+                let vbar = range(&limits.v_min, axes)
+                    .0
+                    .abs()
+                    .max(range(&limits.v_max, axes).1.abs());
                 tau_hi += range(gm, axes).1 + range(pm, axes).1 * vbar;
                 if phi.is_none() || g.is_none() {
-                    return Err(SpecError::new("plant", "a manipulator plant needs phi and g"));
+                    return Err(SpecError::new(
+                        "plant",
+                        "a manipulator plant needs phi and g",
+                    ));
                 }
-            } else if limits.phi_max.is_some() || limits.g_max.is_some() || phi.is_some() || g.is_some() {
-                return Err(SpecError::new("plant", "phi, g, phi_max and g_max belong to the manipulator plant only"));
+            } else if limits.phi_max.is_some()
+                || limits.g_max.is_some()
+                || phi.is_some()
+                || g.is_some()
+            {
+                return Err(SpecError::new(
+                    "plant",
+                    "phi, g, phi_max and g_max belong to the manipulator plant only",
+                ));
             }
             if !(tau_hi < b_lo * u_lo) {
                 return Err(p.err(
@@ -310,7 +390,16 @@ impl Sweep {
         {
             return Err(p.err("graph.p", v, "a probability must stay in [0, 1]"));
         }
-        for (key, num, v) in [("graph.w", &graph.w, &gs.w), ("graph.w_lo", &graph.w_lo, &gs.w_lo), ("graph.w_hi", &graph.w_hi, &gs.w_hi), ("graph.max_in_degree", graph.max_in_degree.as_ref().unwrap_or(&Num::Fixed(1.0)), &gs.max_in_degree)] {
+        for (key, num, v) in [
+            ("graph.w", &graph.w, &gs.w),
+            ("graph.w_lo", &graph.w_lo, &gs.w_lo),
+            ("graph.w_hi", &graph.w_hi, &gs.w_hi),
+            (
+                "graph.max_in_degree",
+                graph.max_in_degree.as_ref().unwrap_or(&Num::Fixed(1.0)),
+                &gs.max_in_degree,
+            ),
+        ] {
             if bounds(num, &p.axes).0 <= 0.0 {
                 let e = match v {
                     Some(v) => p.err(key, v, "weights must be > 0"),
@@ -320,7 +409,10 @@ impl Sweep {
             }
         }
         if graph.family.values(&p.axes).contains(&"erdos_renyi") && graph.p.is_none() {
-            return Err(SpecError::new("graph.p", "erdos_renyi needs the edge probability p"));
+            return Err(SpecError::new(
+                "graph.p",
+                "erdos_renyi needs the edge probability p",
+            ));
         }
 
         // Uncertainty.
@@ -337,44 +429,71 @@ impl Sweep {
             gamma: Some(shared.gamma.unwrap_or(Num::Fixed(1.5))),
         };
         if s.variants.is_empty() {
-            return Err(SpecError::new("variants", "a sweep needs at least one [[variants]] entry"));
+            return Err(SpecError::new(
+                "variants",
+                "a sweep needs at least one [[variants]] entry",
+            ));
         }
         let mut labels = HashSet::new();
         let mut variants = Vec::new();
         for (i, v) in s.variants.iter().enumerate() {
             let key = format!("variants[{i}]");
             if v.label.is_empty() || !labels.insert(v.label.clone()) {
-                return Err(SpecError::new(format!("{key}.label"), format!("`{}` must be non-empty and unique", v.label)));
+                return Err(SpecError::new(
+                    format!("{key}.label"),
+                    format!("`{}` must be non-empty and unique", v.label),
+                ));
             }
             if let SwitchingSpec::BoundaryLayer { phi } = v.switching
                 && !(phi.is_finite() && phi > 0.0)
             {
-                return Err(SpecError::new(format!("{key}.switching.phi"), format!("must be finite and > 0, got {phi}")));
+                return Err(SpecError::new(
+                    format!("{key}.switching.phi"),
+                    format!("must be finite and > 0, got {phi}"),
+                ));
             }
             let before = p.axes.len();
             let d = design_of(&mut p, &format!("{key}.design"), &v.design)?;
             if p.axes.len() != before {
-                return Err(SpecError::new(format!("{key}.design"), "a variant's design cannot hold a grid axis (a list): make one variant per value"));
+                return Err(SpecError::new(
+                    format!("{key}.design"),
+                    "a variant's design cannot hold a grid axis (a list): make one variant per value",
+                ));
             }
-            variants.push(Variant { label: v.label.clone(), reference: v.reference, switching: v.switching, design: d });
+            variants.push(Variant {
+                label: v.label.clone(),
+                reference: v.reference,
+                switching: v.switching,
+                design: d,
+            });
         }
         // Every m fraction a run can see must leave room for z = z_frac (Delta - m) > 0.
-        for (key, m) in std::iter::once(("design.m", design.m.as_ref()))
-            .chain(variants.iter().map(|v| ("variants[].design.m", v.design.m.as_ref())))
-        {
+        for (key, m) in std::iter::once(("design.m", design.m.as_ref())).chain(
+            variants
+                .iter()
+                .map(|v| ("variants[].design.m", v.design.m.as_ref())),
+        ) {
             if let Some(m) = m
                 && !m.within(&p.axes, f64::MIN_POSITIVE, 1.0 - 1e-12)
             {
-                return Err(SpecError::new(key, "the m fraction must stay in (0, 1): z_i = z (Delta - m) needs m < Delta"));
+                return Err(SpecError::new(
+                    key,
+                    "the m fraction must stay in (0, 1): z_i = z (Delta - m) needs m < Delta",
+                ));
             }
         }
-        for (key, gm) in std::iter::once(("design.gamma", design.gamma.as_ref()))
-            .chain(variants.iter().map(|v| ("variants[].design.gamma", v.design.gamma.as_ref())))
-        {
+        for (key, gm) in std::iter::once(("design.gamma", design.gamma.as_ref())).chain(
+            variants
+                .iter()
+                .map(|v| ("variants[].design.gamma", v.design.gamma.as_ref())),
+        ) {
             if let Some(gm) = gm
                 && bounds(gm, &p.axes).0 <= 0.0
             {
-                return Err(SpecError::new(key, "gamma must be > 0 (the theorems need > 1)"));
+                return Err(SpecError::new(
+                    key,
+                    "gamma must be > 0 (the theorems need > 1)",
+                ));
             }
         }
 
@@ -383,7 +502,11 @@ impl Sweep {
         if bounds(&x_spread, &p.axes).0 < 0.0 {
             return Err(p.err("initial.x_spread", &s.initial.x_spread, "must be >= 0"));
         }
-        let velocity = p.text("initial.velocity", &s.initial.velocity, &["uniform", "at_bounds"])?;
+        let velocity = p.text(
+            "initial.velocity",
+            &s.initial.velocity,
+            &["uniform", "at_bounds"],
+        )?;
 
         let sweep = Sweep {
             path: PathBuf::new(),
@@ -395,7 +518,9 @@ impl Sweep {
             horizon: s.horizon,
             consensus_tol: s.tolerances.consensus,
             sliding_tol: s.tolerances.sliding,
-            spectrum_limit: s.spectrum_limit.unwrap_or(crate::graph::spectra::DEFAULT_SPECTRUM_LIMIT),
+            spectrum_limit: s
+                .spectrum_limit
+                .unwrap_or(crate::graph::spectra::DEFAULT_SPECTRUM_LIMIT),
             lyapunov: s.lyapunov.unwrap_or(true),
             batch_rows: s.batch_rows.unwrap_or(1024),
             manipulator,
@@ -420,7 +545,11 @@ impl Sweep {
 
 /// The smallest and largest value a parameter can take.
 pub fn bounds(n: &Num, axes: &[Axis]) -> (f64, f64) {
-    let fold = |xs: &mut dyn Iterator<Item = f64>| xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    let fold = |xs: &mut dyn Iterator<Item = f64>| {
+        xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        })
+    };
     match n {
         Num::Fixed(x) => (*x, *x),
         Num::Grid(a) => match &axes[*a] {
@@ -445,12 +574,26 @@ fn check_integer(p: &Parser, key: &str, n: &Num, v: &V, min: f64) -> Result<(), 
         Num::Uniform(a, _) | Num::LogUniform(a, _) => *a >= min,
         Num::Normal { lo, .. } => *lo >= min,
     };
-    if ok { Ok(()) } else { Err(p.err(key, v, format!("must be an integer >= {min}"))) }
+    if ok {
+        Ok(())
+    } else {
+        Err(p.err(key, v, format!("must be an integer >= {min}")))
+    }
 }
 
-fn realisation(p: &mut Parser, key: &str, r: &RealisationSweep, level_range: (f64, f64)) -> Result<RealisationDraw, SpecError> {
+fn realisation(
+    p: &mut Parser,
+    key: &str,
+    r: &RealisationSweep,
+    level_range: (f64, f64),
+) -> Result<RealisationDraw, SpecError> {
     let kind = p.text(&format!("{key}.kind"), &r.kind, &REALISATION_KINDS)?;
-    let mut num = |name: &str, v: &Option<V>, default: Num, lo: f64, hi: f64| -> Result<Num, SpecError> {
+    let mut num = |name: &str,
+                   v: &Option<V>,
+                   default: Num,
+                   lo: f64,
+                   hi: f64|
+     -> Result<Num, SpecError> {
         let k = format!("{key}.{name}");
         match v {
             None => Ok(default),
@@ -463,15 +606,31 @@ fn realisation(p: &mut Parser, key: &str, r: &RealisationSweep, level_range: (f6
             }
         }
     };
-    let level = num("level", &r.level, Num::Uniform(level_range.0, level_range.1), level_range.0, level_range.1)?;
+    let level = num(
+        "level",
+        &r.level,
+        Num::Uniform(level_range.0, level_range.1),
+        level_range.0,
+        level_range.1,
+    )?;
     let amplitude = num("amplitude", &r.amplitude, Num::Fixed(1.0), 0.0, 1.0)?;
     let frequency = num("frequency", &r.frequency, Num::Fixed(1.0), 0.0, f64::MAX)?;
     let switches = num("switches", &r.switches, Num::Fixed(3.0), 0.0, 1e6)?;
-    Ok(RealisationDraw { kind, level, amplitude, frequency, switches })
+    Ok(RealisationDraw {
+        kind,
+        level,
+        amplitude,
+        frequency,
+        switches,
+    })
 }
 
 fn design_of(p: &mut Parser, key: &str, d: &DesignSweep) -> Result<DesignDraw, SpecError> {
-    let mut num = |name: &str, v: &Option<V>| v.as_ref().map(|v| p.num(&format!("{key}.{name}"), v)).transpose();
+    let mut num = |name: &str, v: &Option<V>| {
+        v.as_ref()
+            .map(|v| p.num(&format!("{key}.{name}"), v))
+            .transpose()
+    };
     Ok(DesignDraw {
         alpha: num("alpha", &d.alpha)?,
         m: num("m", &d.m)?,
@@ -482,10 +641,19 @@ fn design_of(p: &mut Parser, key: &str, d: &DesignSweep) -> Result<DesignDraw, S
 }
 
 fn line_of(text: &str, offset: usize) -> usize {
-    text[..offset.min(text.len())].bytes().filter(|&b| b == b'\n').count() + 1
+    text[..offset.min(text.len())]
+        .bytes()
+        .filter(|&b| b == b'\n')
+        .count()
+        + 1
 }
 
 fn toml_error(e: toml::de::Error, text: &str, path: &Path) -> InputError {
     let line = e.span().map(|s| line_of(text, s.start));
-    InputError::Spec { path: path.to_path_buf(), key: String::new(), line, reason: e.message().to_string() }
+    InputError::Spec {
+        path: path.to_path_buf(),
+        key: String::new(),
+        line,
+        reason: e.message().to_string(),
+    }
 }

@@ -19,7 +19,12 @@ pub enum Num {
     Grid(usize),
     Uniform(f64, f64),
     LogUniform(f64, f64),
-    Normal { mean: f64, sd: f64, lo: f64, hi: f64 },
+    Normal {
+        mean: f64,
+        sd: f64,
+        lo: f64,
+        hi: f64,
+    },
     Choice(Vec<f64>),
 }
 
@@ -167,22 +172,50 @@ fn as_f64(v: &toml::Value) -> Option<f64> {
 
 impl<'a> Parser<'a> {
     pub fn new(src: &'a str) -> Self {
-        Self { src, axes: Vec::new() }
+        Self {
+            src,
+            axes: Vec::new(),
+        }
     }
 
     /// 1-based line of a byte offset.
     pub fn line_of(&self, offset: usize) -> usize {
-        self.src[..offset.min(self.src.len())].bytes().filter(|&b| b == b'\n').count() + 1
+        self.src[..offset.min(self.src.len())]
+            .bytes()
+            .filter(|&b| b == b'\n')
+            .count()
+            + 1
     }
 
     pub fn err(&self, key: &str, v: &Spanned<toml::Value>, reason: impl Into<String>) -> SpecError {
-        SpecError { key: key.to_string(), line: Some(self.line_of(v.span().start)), reason: reason.into() }
+        SpecError {
+            key: key.to_string(),
+            line: Some(self.line_of(v.span().start)),
+            reason: reason.into(),
+        }
     }
 
-    fn pair(&self, key: &str, v: &Spanned<toml::Value>, x: &toml::Value, what: &str) -> Result<(f64, f64), SpecError> {
-        match x.as_array().map(|a| a.iter().map(as_f64).collect::<Option<Vec<f64>>>()) {
-            Some(Some(xs)) if xs.len() == 2 && xs.iter().all(|x| x.is_finite()) && xs[0] <= xs[1] => Ok((xs[0], xs[1])),
-            _ => Err(self.err(key, v, format!("`{what}` takes [lo, hi] with finite lo <= hi"))),
+    fn pair(
+        &self,
+        key: &str,
+        v: &Spanned<toml::Value>,
+        x: &toml::Value,
+        what: &str,
+    ) -> Result<(f64, f64), SpecError> {
+        match x
+            .as_array()
+            .map(|a| a.iter().map(as_f64).collect::<Option<Vec<f64>>>())
+        {
+            Some(Some(xs))
+                if xs.len() == 2 && xs.iter().all(|x| x.is_finite()) && xs[0] <= xs[1] =>
+            {
+                Ok((xs[0], xs[1]))
+            }
+            _ => Err(self.err(
+                key,
+                v,
+                format!("`{what}` takes [lo, hi] with finite lo <= hi"),
+            )),
         }
     }
 
@@ -190,17 +223,26 @@ impl<'a> Parser<'a> {
     pub fn num(&mut self, key: &str, v: &Spanned<toml::Value>) -> Result<Num, SpecError> {
         let inner = v.get_ref();
         if let Some(x) = as_f64(inner) {
-            return if x.is_finite() { Ok(Num::Fixed(x)) } else { Err(self.err(key, v, "must be finite")) };
+            return if x.is_finite() {
+                Ok(Num::Fixed(x))
+            } else {
+                Err(self.err(key, v, "must be finite"))
+            };
         }
         match inner {
             toml::Value::Array(xs) => {
                 let vals: Option<Vec<f64>> = xs.iter().map(as_f64).collect();
                 match vals {
                     Some(vals) if !vals.is_empty() && vals.iter().all(|x| x.is_finite()) => {
-                        self.axes.push(Axis::Num { key: key.to_string(), values: vals });
+                        self.axes.push(Axis::Num {
+                            key: key.to_string(),
+                            values: vals,
+                        });
                         Ok(Num::Grid(self.axes.len() - 1))
                     }
-                    Some(vals) if vals.is_empty() => Err(self.err(key, v, "an empty list gives a grid axis with no value")),
+                    Some(vals) if vals.is_empty() => {
+                        Err(self.err(key, v, "an empty list gives a grid axis with no value"))
+                    }
                     _ => Err(self.err(key, v, "a list (grid axis) must hold finite numbers")),
                 }
             }
@@ -248,21 +290,42 @@ impl<'a> Parser<'a> {
                     )),
                 }
             }
-            other => Err(self.err(key, v, format!("expected a number, a list or a distribution, got {}", other.type_str()))),
+            other => Err(self.err(
+                key,
+                v,
+                format!(
+                    "expected a number, a list or a distribution, got {}",
+                    other.type_str()
+                ),
+            )),
         }
     }
 
     /// A string value (fixed, grid, or choice) that must be one of `allowed`.
-    pub fn text(&mut self, key: &str, v: &Spanned<toml::Value>, allowed: &[&str]) -> Result<Text, SpecError> {
+    pub fn text(
+        &mut self,
+        key: &str,
+        v: &Spanned<toml::Value>,
+        allowed: &[&str],
+    ) -> Result<Text, SpecError> {
         let check = |s: &str| -> Result<String, SpecError> {
             if allowed.contains(&s) {
                 Ok(s.to_string())
             } else {
-                Err(self.err(key, v, format!("unknown value `{s}`, expected one of {}", allowed.join(", "))))
+                Err(self.err(
+                    key,
+                    v,
+                    format!(
+                        "unknown value `{s}`, expected one of {}",
+                        allowed.join(", ")
+                    ),
+                ))
             }
         };
         let strings = |xs: &Vec<toml::Value>| -> Option<Vec<String>> {
-            xs.iter().map(|x| x.as_str().map(|s| s.to_string())).collect()
+            xs.iter()
+                .map(|x| x.as_str().map(|s| s.to_string()))
+                .collect()
         };
         match v.get_ref() {
             toml::Value::String(s) => Ok(Text::Fixed(check(s)?)),
@@ -271,7 +334,10 @@ impl<'a> Parser<'a> {
                     for s in &vals {
                         check(s)?;
                     }
-                    self.axes.push(Axis::Text { key: key.to_string(), values: vals });
+                    self.axes.push(Axis::Text {
+                        key: key.to_string(),
+                        values: vals,
+                    });
                     Ok(Text::Grid(self.axes.len() - 1))
                 }
                 Some(_) => Err(self.err(key, v, "an empty list gives a grid axis with no value")),
@@ -288,7 +354,14 @@ impl<'a> Parser<'a> {
                     _ => Err(self.err(key, v, "`choice` takes a non-empty list of strings")),
                 }
             }
-            other => Err(self.err(key, v, format!("expected a string, a list of strings or {{ choice = [...] }}, got {}", other.type_str()))),
+            other => Err(self.err(
+                key,
+                v,
+                format!(
+                    "expected a string, a list of strings or {{ choice = [...] }}, got {}",
+                    other.type_str()
+                ),
+            )),
         }
     }
 }

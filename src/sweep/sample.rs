@@ -10,8 +10,8 @@ use crate::design::Fractions;
 use crate::graph::Digraph;
 use crate::graph::families::{self, Extra, Weights};
 use crate::scenario::{
-    ControllerSpec, GraphSpec, InitialState, Limits, OneOrEach, ParamSpec, PerAgent, PlantSpec, Realisation, Scenario,
-    SineTerm, Tolerances, UncertaintySpec,
+    ControllerSpec, GraphSpec, InitialState, Limits, OneOrEach, ParamSpec, PerAgent, PlantSpec,
+    Realisation, Scenario, SineTerm, Tolerances, UncertaintySpec,
 };
 
 /// Components of a run's randomness, each its own ChaCha8 stream.
@@ -36,7 +36,9 @@ pub fn stream(seed: u64, replicate: usize, component: u64) -> ChaCha8Rng {
 
 /// FNV-1a of a label: the variant's own stream does not depend on the variant's position.
 fn label_hash(label: &str) -> u64 {
-    label.bytes().fold(0xcbf29ce484222325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))
+    label.bytes().fold(0xcbf29ce484222325u64, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x100000001b3)
+    })
 }
 
 /// What was drawn for one run (shared by every variant).
@@ -60,11 +62,21 @@ fn int(x: f64) -> usize {
 }
 
 fn kind_summary(kinds: &[String]) -> String {
-    if kinds.iter().all(|k| *k == kinds[0]) { kinds[0].clone() } else { "mixed".into() }
+    if kinds.iter().all(|k| *k == kinds[0]) {
+        kinds[0].clone()
+    } else {
+        "mixed".into()
+    }
 }
 
-fn fractions(d: &DesignDraw, point: &Point<'_>, rng: &mut ChaCha8Rng, base: &Fractions) -> Fractions {
-    let mut draw = |n: &Option<Num>, dflt: f64| n.as_ref().map(|n| n.draw(point, rng)).unwrap_or(dflt);
+fn fractions(
+    d: &DesignDraw,
+    point: &Point<'_>,
+    rng: &mut ChaCha8Rng,
+    base: &Fractions,
+) -> Fractions {
+    let mut draw =
+        |n: &Option<Num>, dflt: f64| n.as_ref().map(|n| n.draw(point, rng)).unwrap_or(dflt);
     Fractions {
         alpha: draw(&d.alpha, base.alpha),
         m: draw(&d.m, base.m),
@@ -90,12 +102,21 @@ fn realisations(
     for _ in 0..n {
         let kind = r.kind.draw(point, rng);
         let real = match kind.as_str() {
-            "constant" => Realisation::Constant { value: r.level.draw(point, rng) },
+            "constant" => Realisation::Constant {
+                value: r.level.draw(point, rng),
+            },
             "sines" => {
                 let amplitude = r.amplitude.draw(point, rng);
                 let frequency = r.frequency.draw(point, rng);
                 let phase = rng.random_range(0.0..std::f64::consts::TAU);
-                Realisation::Sines { offset: 0.0, terms: vec![SineTerm { amplitude, frequency, phase }] }
+                Realisation::Sines {
+                    offset: 0.0,
+                    terms: vec![SineTerm {
+                        amplitude,
+                        frequency,
+                        phase,
+                    }],
+                }
             }
             "switching" => {
                 let k = int(r.switches.draw(point, rng));
@@ -103,7 +124,9 @@ fn realisations(
                 times.sort_by(f64::total_cmp);
                 times.dedup();
                 let lo = if is_b { 0.0 } else { -1.0 };
-                let levels = (0..=times.len()).map(|_| rng.random_range(lo..=1.0)).collect();
+                let levels = (0..=times.len())
+                    .map(|_| rng.random_range(lo..=1.0))
+                    .collect();
                 Realisation::Switching { times, levels }
             }
             _ => Realisation::Adversarial,
@@ -120,22 +143,32 @@ fn scale(r: Realisation, is_b: bool, lo: f64, hi: f64) -> Realisation {
     let (mid, half) = ((lo + hi) / 2.0, (hi - lo) / 2.0);
     let level = |f: f64| if is_b { lo + f * (hi - lo) } else { f * hi };
     match r {
-        Realisation::Constant { value } => Realisation::Constant { value: level(value) },
+        Realisation::Constant { value } => Realisation::Constant {
+            value: level(value),
+        },
         Realisation::Sines { terms, .. } => Realisation::Sines {
             offset: if is_b { mid } else { 0.0 },
             terms: terms
                 .into_iter()
-                .map(|t| SineTerm { amplitude: t.amplitude * if is_b { half } else { hi }, ..t })
+                .map(|t| SineTerm {
+                    amplitude: t.amplitude * if is_b { half } else { hi },
+                    ..t
+                })
                 .collect(),
         },
-        Realisation::Switching { times, levels } => {
-            Realisation::Switching { times, levels: levels.into_iter().map(level).collect() }
-        }
+        Realisation::Switching { times, levels } => Realisation::Switching {
+            times,
+            levels: levels.into_iter().map(level).collect(),
+        },
         Realisation::Adversarial => Realisation::Adversarial,
     }
 }
 
-fn build_graph(s: &Sweep, point: &Point<'_>, rng: &mut ChaCha8Rng) -> Result<(String, Digraph), String> {
+fn build_graph(
+    s: &Sweep,
+    point: &Point<'_>,
+    rng: &mut ChaCha8Rng,
+) -> Result<(String, Digraph), String> {
     let g = &s.graph;
     let family = g.family.draw(point, rng);
     let n = int(g.n.draw(point, rng));
@@ -145,7 +178,10 @@ fn build_graph(s: &Sweep, point: &Point<'_>, rng: &mut ChaCha8Rng) -> Result<(St
         (None, None) => Extra::NONE,
     };
     let mut weights = match g.weights.draw(point, rng).as_str() {
-        "uniform" => Weights::Uniform { lo: g.w_lo.draw(point, rng), hi: g.w_hi.draw(point, rng) },
+        "uniform" => Weights::Uniform {
+            lo: g.w_lo.draw(point, rng),
+            hi: g.w_hi.draw(point, rng),
+        },
         _ => Weights::Constant(g.w.draw(point, rng)),
     };
     if let Some(t) = &g.max_in_degree {
@@ -186,7 +222,10 @@ pub fn draw(s: &Sweep, run: usize) -> Result<Drawn, String> {
     let grid_point = run / s.runs;
     let replicate = run % s.runs;
     let coords = s.coords(grid_point);
-    let point = Point { axes: &s.axes, coords: &coords };
+    let point = Point {
+        axes: &s.axes,
+        coords: &coords,
+    };
 
     let mut rng = stream(s.seed, replicate, Stream::Limits as u64);
     let l = &s.limits;
@@ -208,10 +247,16 @@ pub fn draw(s: &Sweep, run: usize) -> Result<Drawn, String> {
 
     let mut rng = stream(s.seed, replicate, Stream::Plant as u64);
     let plant = if s.manipulator {
-        let (phi, g) = (s.phi.as_ref().expect("validated"), s.g.as_ref().expect("validated"));
+        let (phi, g) = (
+            s.phi.as_ref().expect("validated"),
+            s.g.as_ref().expect("validated"),
+        );
         let phi: Vec<f64> = (0..n).map(|_| phi.draw(&point, &mut rng)).collect();
         let g: Vec<f64> = (0..n).map(|_| g.draw(&point, &mut rng)).collect();
-        PlantSpec::Manipulator { phi: PerAgent::Each(phi), g: PerAgent::Each(g) }
+        PlantSpec::Manipulator {
+            phi: PerAgent::Each(phi),
+            g: PerAgent::Each(g),
+        }
     } else {
         PlantSpec::DoubleIntegrator
     };
@@ -219,8 +264,14 @@ pub fn draw(s: &Sweep, run: usize) -> Result<Drawn, String> {
     let mut rng = stream(s.seed, replicate, Stream::Uncertainty as u64);
     let (b, b_kinds) = realisations(&s.b, n, true, s.horizon, &point, &mut rng);
     let (tau, tau_kinds) = realisations(&s.tau, n, false, s.horizon, &point, &mut rng);
-    let b = b.into_iter().map(|r| scale(r, true, limits.b_min, limits.b_max)).collect();
-    let tau = tau.into_iter().map(|r| scale(r, false, -limits.tau_max, limits.tau_max)).collect();
+    let b = b
+        .into_iter()
+        .map(|r| scale(r, true, limits.b_min, limits.b_max))
+        .collect();
+    let tau = tau
+        .into_iter()
+        .map(|r| scale(r, false, -limits.tau_max, limits.tau_max))
+        .collect();
 
     let mut rng = stream(s.seed, replicate, Stream::Design as u64);
     let fr = fractions(&s.design, &point, &mut rng, &Fractions::default());
@@ -228,7 +279,15 @@ pub fn draw(s: &Sweep, run: usize) -> Result<Drawn, String> {
     let mut rng = stream(s.seed, replicate, Stream::Initial as u64);
     let spread = s.x_spread.draw(&point, &mut rng);
     let velocity = s.velocity.draw(&point, &mut rng);
-    let x: Vec<f64> = (0..n).map(|_| if spread > 0.0 { rng.random_range(-spread..=spread) } else { 0.0 }).collect();
+    let x: Vec<f64> = (0..n)
+        .map(|_| {
+            if spread > 0.0 {
+                rng.random_range(-spread..=spread)
+            } else {
+                0.0
+            }
+        })
+        .collect();
     let v: Vec<f64> = (0..n)
         .map(|_| match velocity.as_str() {
             "at_bounds" => {
@@ -245,11 +304,21 @@ pub fn draw(s: &Sweep, run: usize) -> Result<Drawn, String> {
     let first = s.variants.first().expect("validated: at least one variant");
     let base = Scenario {
         name: Some(format!("{} run {run}", s.name)),
-        graph: GraphSpec { n, edges: graph.edges() },
+        graph: GraphSpec {
+            n,
+            edges: graph.edges(),
+        },
         plant,
         limits,
-        uncertainty: UncertaintySpec { b: OneOrEach::Each(b), tau: OneOrEach::Each(tau) },
-        controller: ControllerSpec { reference: first.reference, switching: first.switching, params: ParamSpec::Design(fr) },
+        uncertainty: UncertaintySpec {
+            b: OneOrEach::Each(b),
+            tau: OneOrEach::Each(tau),
+        },
+        controller: ControllerSpec {
+            reference: first.reference,
+            switching: first.switching,
+            params: ParamSpec::Design(fr),
+        },
         initial: InitialState { x, v, xhat: None },
         step: s.step,
         horizon: s.horizon,
@@ -275,11 +344,25 @@ pub fn draw(s: &Sweep, run: usize) -> Result<Drawn, String> {
 pub fn variant_scenario(s: &Sweep, drawn: &Drawn, v: usize) -> (Scenario, Fractions) {
     let var = &s.variants[v];
     let coords = s.coords(drawn.grid_point);
-    let point = Point { axes: &s.axes, coords: &coords };
-    let mut rng = stream(s.seed ^ label_hash(&var.label), drawn.replicate, 32 + label_hash(&var.label) % 32);
+    let point = Point {
+        axes: &s.axes,
+        coords: &coords,
+    };
+    let mut rng = stream(
+        s.seed ^ label_hash(&var.label),
+        drawn.replicate,
+        32 + label_hash(&var.label) % 32,
+    );
     let fr = fractions(&var.design, &point, &mut rng, &drawn.fractions);
     let mut sc = drawn.base.clone();
-    sc.name = Some(format!("{} run {} variant {}", s.name, drawn.run, var.label));
-    sc.controller = ControllerSpec { reference: var.reference, switching: var.switching, params: ParamSpec::Design(fr) };
+    sc.name = Some(format!(
+        "{} run {} variant {}",
+        s.name, drawn.run, var.label
+    ));
+    sc.controller = ControllerSpec {
+        reference: var.reference,
+        switching: var.switching,
+        params: ParamSpec::Design(fr),
+    };
     (sc, fr)
 }

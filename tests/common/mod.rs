@@ -8,7 +8,9 @@ use consensus_mc::scenario::{self, Scenario};
 use consensus_mc::sim::{self, RunMetrics, Trace, Workspace};
 
 pub fn scenario_path(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/scenarios").join(format!("{name}.json"))
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("sweeps/scenarios")
+        .join(format!("{name}.json"))
 }
 
 /// Loads and validates `sweeps/scenarios/<name>.json`.

@@ -1,0 +1,324 @@
+//! `check`: regression tracking of convergence metrics against a reference summary
+//! (`results/reference/*.json`), like a test.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use super::summary::{GroupSummary, summarize};
+use super::table::{Table, TableError};
+use crate::mc::store::keys;
+
+/// Which way is better for a statistic.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Better {
+    Higher,
+    Lower,
+    /// Neither: a difference is only "changed".
+    None,
+}
+
+/// One tracked statistic with its tolerance `|now - ref| <= abs + rel |ref|`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Tracked {
+    pub value: Option<f64>,
+    pub abs: f64,
+    pub rel: f64,
+    pub better: Better,
+}
+
+/// Per-variant statistics of the reference.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct VariantRef {
+    pub variant: String,
+    pub stats: BTreeMap<String, Tracked>,
+}
+
+/// A reference file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Reference {
+    pub sweep: String,
+    pub seed: String,
+    pub commit: String,
+    /// Why each kind of tolerance is what it is.
+    pub tolerances: BTreeMap<String, String>,
+    pub variants: Vec<VariantRef>,
+}
+
+/// Relative tolerance of continuous statistics: absorbs last-bit differences between math
+/// libraries (tanh, pow, sin) in quantiles and medians of per-run values.
+pub const CONTINUOUS_REL: f64 = 1e-9;
+
+fn why() -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    m.insert(
+        "exact (abs = 0, rel = 0)".into(),
+        "counts and rates (runs, converged, outcome counts, violation rates): the sweep is deterministic, so on any machine they \
+are identical unless the numerics changed; a last-bit difference could only flip one sgn(e) at e = 0 exactly, which the peers' \
+cross-check never saw"
+            .into(),
+    );
+    m.insert(
+        format!("continuous (rel = {CONTINUOUS_REL:e})"),
+        "quantiles of consensus time, medians of chattering and switch rate, worst sliding ratio, max u_excess: per-run values \
+agree to about 1e-14 between math libraries (the peers' README), so 1e-9 relative absorbs libm differences and still catches \
+any change of the numerics"
+            .into(),
+    );
+    m
+}
+
+fn stats_of(g: &GroupSummary) -> BTreeMap<String, Tracked> {
+    let exact = |v: f64, better| Tracked {
+        value: Some(v),
+        abs: 0.0,
+        rel: 0.0,
+        better,
+    };
+    let cont = |v: Option<f64>, better| Tracked {
+        value: v,
+        abs: 0.0,
+        rel: CONTINUOUS_REL,
+        better,
+    };
+    let mut m = BTreeMap::new();
+    m.insert("runs".into(), exact(g.runs as f64, Better::None));
+    m.insert(
+        "converged".into(),
+        exact(g.converged as f64, Better::Higher),
+    );
+    m.insert(
+        "consensus_rate".into(),
+        exact(g.consensus_rate, Better::Higher),
+    );
+    m.insert(
+        "consensus_time_median".into(),
+        cont(g.consensus_time_median, Better::Lower),
+    );
+    m.insert(
+        "consensus_time_q1".into(),
+        cont(g.consensus_time_q1, Better::Lower),
+    );
+    m.insert(
+        "consensus_time_q3".into(),
+        cont(g.consensus_time_q3, Better::Lower),
+    );
+    m.insert(
+        "consensus_time_p95".into(),
+        cont(g.consensus_time_p95, Better::Lower),
+    );
+    m.insert(
+        "v_beyond_allowance_rate".into(),
+        exact(g.v_beyond_allowance_rate, Better::Lower),
+    );
+    m.insert(
+        "v_any_excess_rate".into(),
+        exact(g.v_any_excess_rate, Better::Lower),
+    );
+    m.insert(
+        "max_u_excess".into(),
+        cont(Some(g.max_u_excess), Better::Lower),
+    );
+    m.insert(
+        "chattering_median".into(),
+        cont(g.chattering_median, Better::Lower),
+    );
+    m.insert(
+        "switch_rate_median".into(),
+        cont(g.switch_rate_median, Better::Lower),
+    );
+    m.insert(
+        "worst_sliding_ratio".into(),
+        cont(g.worst_sliding_ratio, Better::Lower),
+    );
+    for (k, v) in &g.outcomes {
+        let better = match k.as_str() {
+            "converged" => Better::Higher,
+            "non_finite" | "panicked" | "invalid_scenario" => Better::Lower,
+            _ => Better::None,
+        };
+        m.insert(format!("outcome_{k}"), exact(*v as f64, better));
+    }
+    m
+}
+
+/// Builds the reference of a results table.
+pub fn reference_of(t: &Table) -> Result<Reference, TableError> {
+    let groups = summarize(t, &["variant".to_string()])?;
+    Ok(Reference {
+        sweep: t
+            .metadata
+            .get(keys::SWEEP_NAME)
+            .cloned()
+            .unwrap_or_default(),
+        seed: t.metadata.get(keys::SEED).cloned().unwrap_or_default(),
+        commit: t.metadata.get(keys::COMMIT).cloned().unwrap_or_default(),
+        tolerances: why(),
+        variants: groups
+            .iter()
+            .map(|g| VariantRef {
+                variant: g.group.trim_start_matches("variant=").to_string(),
+                stats: stats_of(g),
+            })
+            .collect(),
+    })
+}
+
+/// Verdict of one statistic.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    Same,
+    Better,
+    Worse,
+    Changed,
+}
+
+/// One line of a check.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Line {
+    pub variant: String,
+    pub statistic: String,
+    pub reference: Option<f64>,
+    pub now: Option<f64>,
+    pub verdict: Verdict,
+}
+
+/// The result of a check.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Check {
+    /// Problems that fail the check by themselves (sweep or seed mismatch, missing variant).
+    pub mismatches: Vec<String>,
+    pub lines: Vec<Line>,
+}
+
+impl Check {
+    /// Passes: no mismatch and nothing worse beyond its tolerance.
+    pub fn passed(&self) -> bool {
+        self.mismatches.is_empty() && self.lines.iter().all(|l| l.verdict != Verdict::Worse)
+    }
+}
+
+fn verdict(t: &Tracked, now: Option<f64>) -> Verdict {
+    match (t.value, now) {
+        (None, None) => Verdict::Same,
+        (Some(r), Some(n)) if (n - r).abs() <= t.abs + t.rel * r.abs() => Verdict::Same,
+        (Some(r), Some(n)) => match t.better {
+            Better::Higher if n > r => Verdict::Better,
+            Better::Lower if n < r => Verdict::Better,
+            Better::None => Verdict::Changed,
+            _ => Verdict::Worse,
+        },
+        // A statistic appearing or disappearing (e.g. no run converged any more).
+        (Some(_), None) => match t.better {
+            Better::None => Verdict::Changed,
+            _ => Verdict::Worse,
+        },
+        (None, Some(_)) => Verdict::Changed,
+    }
+}
+
+/// Compares a results table with a reference.
+pub fn check(t: &Table, r: &Reference) -> Result<Check, TableError> {
+    let now = reference_of(t)?;
+    let mut c = Check {
+        mismatches: vec![],
+        lines: vec![],
+    };
+    if now.sweep != r.sweep {
+        c.mismatches.push(format!(
+            "sweep `{}` differs from the reference's `{}`",
+            now.sweep, r.sweep
+        ));
+    }
+    if now.seed != r.seed {
+        c.mismatches.push(format!(
+            "seed {} differs from the reference's {}",
+            now.seed, r.seed
+        ));
+    }
+    for vr in &r.variants {
+        let Some(vn) = now.variants.iter().find(|v| v.variant == vr.variant) else {
+            c.mismatches.push(format!(
+                "variant `{}` of the reference is missing",
+                vr.variant
+            ));
+            continue;
+        };
+        for (name, tr) in &vr.stats {
+            let n = vn.stats.get(name).and_then(|s| s.value);
+            // An outcome that no longer occurs counts as 0.
+            let n = if n.is_none() && name.starts_with("outcome_") {
+                Some(0.0)
+            } else {
+                n
+            };
+            c.lines.push(Line {
+                variant: vr.variant.clone(),
+                statistic: name.clone(),
+                reference: tr.value,
+                now: n,
+                verdict: verdict(tr, n),
+            });
+        }
+        for (name, tn) in &vn.stats {
+            if !vr.stats.contains_key(name) {
+                let zero = Tracked {
+                    value: name.starts_with("outcome_").then_some(0.0),
+                    ..tn.clone()
+                };
+                c.lines.push(Line {
+                    variant: vr.variant.clone(),
+                    statistic: name.clone(),
+                    reference: zero.value,
+                    now: tn.value,
+                    verdict: verdict(&zero, tn.value),
+                });
+            }
+        }
+    }
+    Ok(c)
+}
+
+/// A readable report of a check.
+pub fn render(c: &Check) -> String {
+    let f = |x: Option<f64>| {
+        x.map(|v| format!("{v:.10}"))
+            .unwrap_or_else(|| "null".into())
+    };
+    let mut s = String::new();
+    for m in &c.mismatches {
+        s.push_str(&format!("MISMATCH: {m}\n"));
+    }
+    s.push_str(&format!(
+        "{:<22} {:<26} {:>18} {:>18} {:>14}  verdict\n",
+        "variant", "statistic", "reference", "now", "difference"
+    ));
+    for l in &c.lines {
+        let d = match (l.reference, l.now) {
+            (Some(a), Some(b)) => format!("{:+.3e}", b - a),
+            _ => "-".into(),
+        };
+        let v = match l.verdict {
+            Verdict::Same => "same",
+            Verdict::Better => "better",
+            Verdict::Worse => "WORSE",
+            Verdict::Changed => "changed",
+        };
+        s.push_str(&format!(
+            "{:<22} {:<26} {:>18} {:>18} {:>14}  {v}\n",
+            l.variant,
+            l.statistic,
+            f(l.reference),
+            f(l.now),
+            d
+        ));
+    }
+    s.push_str(if c.passed() {
+        "check passed\n"
+    } else {
+        "check FAILED\n"
+    });
+    s
+}

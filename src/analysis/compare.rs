@@ -1,0 +1,198 @@
+//! `compare`: every variant against a baseline, paired by run index (the variants share
+//! their scenarios). Runs where one side did not converge are counted, never dropped
+//! silently.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use super::stats::{bootstrap_ci, median};
+use super::table::{Table, TableError};
+
+/// Seed of the bootstrap, fixed so that reports are reproducible.
+pub const BOOTSTRAP_SEED: u64 = 0x00C0_FFEE;
+/// Bootstrap resamples.
+pub const RESAMPLES: usize = 2000;
+
+/// One variant against the baseline.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Comparison {
+    pub variant: String,
+    pub baseline: String,
+    /// Runs present for both.
+    pub pairs: usize,
+    pub both_converged: usize,
+    pub only_variant_converged: usize,
+    pub only_baseline_converged: usize,
+    pub neither_converged: usize,
+    /// Median of `t_variant - t_baseline` over runs where both converged, s, with a
+    /// bootstrap 95 % interval.
+    pub time_diff_median: Option<f64>,
+    pub time_diff_ci: Option<(f64, f64)>,
+    /// Median of `t_variant / t_baseline`, with a bootstrap 95 % interval.
+    pub time_ratio_median: Option<f64>,
+    pub time_ratio_ci: Option<(f64, f64)>,
+    /// Share of both-converged runs where the variant is faster.
+    pub share_faster: Option<f64>,
+    /// Rate of `v_excess > h a_max`, variant minus baseline (over pairs).
+    pub violation_rate_diff: f64,
+    /// Median paired difference of chattering and of control energy.
+    pub chattering_diff_median: Option<f64>,
+    pub energy_diff_median: Option<f64>,
+}
+
+struct Rec {
+    converged: bool,
+    time: Option<f64>,
+    violation: bool,
+    chattering: Option<f64>,
+    energy: Option<f64>,
+}
+
+/// Compares every variant with `baseline`.
+pub fn compare(t: &Table, baseline: &str) -> Result<Vec<Comparison>, TableError> {
+    let run = t.u64("run")?;
+    let variant = t.str("variant")?;
+    let outcome = t.str("outcome")?;
+    let ct = t.f64("consensus_time")?;
+    let vx = t.f64("v_excess")?;
+    let allow = t.f64("allowance")?;
+    let chat = t.f64("chattering")?;
+    let energy = t.f64("control_energy")?;
+    let mut order = Vec::new();
+    let mut by: BTreeMap<String, BTreeMap<u64, Rec>> = BTreeMap::new();
+    for i in 0..t.rows {
+        let v = variant[i].clone().unwrap_or_default();
+        if !by.contains_key(&v) {
+            order.push(v.clone());
+        }
+        by.entry(v).or_default().insert(
+            run[i].unwrap_or(0),
+            Rec {
+                converged: outcome[i].as_deref() == Some("converged"),
+                time: ct[i],
+                violation: vx[i].unwrap_or(0.0) > allow[i].unwrap_or(f64::INFINITY),
+                chattering: chat[i],
+                energy: energy[i],
+            },
+        );
+    }
+    let Some(base) = by.get(baseline) else {
+        return Err(TableError::Column {
+            path: t.path.clone(),
+            column: format!("variant = {baseline}"),
+            ty: "a variant label",
+        });
+    };
+    let mut out = Vec::new();
+    for v in order.iter().filter(|v| *v != baseline) {
+        let rows = &by[v];
+        let mut c = Comparison {
+            variant: v.clone(),
+            baseline: baseline.into(),
+            pairs: 0,
+            both_converged: 0,
+            only_variant_converged: 0,
+            only_baseline_converged: 0,
+            neither_converged: 0,
+            time_diff_median: None,
+            time_diff_ci: None,
+            time_ratio_median: None,
+            time_ratio_ci: None,
+            share_faster: None,
+            violation_rate_diff: 0.0,
+            chattering_diff_median: None,
+            energy_diff_median: None,
+        };
+        let (mut diffs, mut ratios, mut chat_d, mut en_d) = (vec![], vec![], vec![], vec![]);
+        let (mut faster, mut viol) = (0usize, 0i64);
+        for (r, a) in rows {
+            let Some(b) = base.get(r) else { continue };
+            c.pairs += 1;
+            viol += a.violation as i64 - b.violation as i64;
+            match (a.converged, b.converged) {
+                (true, true) => {
+                    c.both_converged += 1;
+                    if let (Some(ta), Some(tb)) = (a.time, b.time) {
+                        diffs.push(ta - tb);
+                        if tb > 0.0 {
+                            ratios.push(ta / tb);
+                        }
+                        faster += (ta < tb) as usize;
+                    }
+                }
+                (true, false) => c.only_variant_converged += 1,
+                (false, true) => c.only_baseline_converged += 1,
+                (false, false) => c.neither_converged += 1,
+            }
+            if let (Some(x), Some(y)) = (a.chattering, b.chattering) {
+                chat_d.push(x - y);
+            }
+            if let (Some(x), Some(y)) = (a.energy, b.energy) {
+                en_d.push(x - y);
+            }
+        }
+        c.time_diff_median = median(&diffs);
+        c.time_diff_ci = bootstrap_ci(&diffs, median, RESAMPLES, BOOTSTRAP_SEED);
+        c.time_ratio_median = median(&ratios);
+        c.time_ratio_ci = bootstrap_ci(&ratios, median, RESAMPLES, BOOTSTRAP_SEED);
+        c.share_faster = (c.both_converged > 0).then(|| faster as f64 / c.both_converged as f64);
+        c.violation_rate_diff = if c.pairs > 0 {
+            viol as f64 / c.pairs as f64
+        } else {
+            0.0
+        };
+        c.chattering_diff_median = median(&chat_d);
+        c.energy_diff_median = median(&en_d);
+        out.push(c);
+    }
+    Ok(out)
+}
+
+/// A readable table.
+pub fn render(cs: &[Comparison]) -> String {
+    let f = |x: Option<f64>| x.map(|v| format!("{v:.3}")).unwrap_or_else(|| "-".into());
+    let ci = |x: Option<(f64, f64)>| {
+        x.map(|(a, b)| format!("[{a:.3}, {b:.3}]"))
+            .unwrap_or_else(|| "-".into())
+    };
+    let mut s = format!(
+        "{:<24} {:>6} {:>15} {:>10} {:>20} {:>8} {:>18} {:>8} {:>10} {:>12} {:>12}\n",
+        "variant vs baseline",
+        "pairs",
+        "both/only v/only b/neither",
+        "dt med",
+        "dt 95% CI",
+        "ratio",
+        "ratio 95% CI",
+        "faster",
+        "d viol",
+        "d chatter",
+        "d energy"
+    );
+    for c in cs {
+        s.push_str(&format!(
+            "{:<24} {:>6} {:>15} {:>10} {:>20} {:>8} {:>18} {:>8} {:>+9.1}% {:>12} {:>12}\n",
+            format!("{} vs {}", c.variant, c.baseline),
+            c.pairs,
+            format!(
+                "{}/{}/{}/{}",
+                c.both_converged,
+                c.only_variant_converged,
+                c.only_baseline_converged,
+                c.neither_converged
+            ),
+            f(c.time_diff_median),
+            ci(c.time_diff_ci),
+            f(c.time_ratio_median),
+            ci(c.time_ratio_ci),
+            c.share_faster
+                .map(|x| format!("{:.1}%", 100.0 * x))
+                .unwrap_or_else(|| "-".into()),
+            100.0 * c.violation_rate_diff,
+            f(c.chattering_diff_median),
+            f(c.energy_diff_median),
+        ));
+    }
+    s
+}

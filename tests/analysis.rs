@@ -1,0 +1,284 @@
+//! `summarize`, `compare` and `check` on small hand-made tables with known answers.
+
+use std::collections::BTreeMap;
+
+use consensus_mc::analysis::check::{self, Verdict};
+use consensus_mc::analysis::compare::compare;
+use consensus_mc::analysis::summary::summarize;
+use consensus_mc::analysis::table::{Col, Table};
+
+struct R {
+    run: u64,
+    variant: &'static str,
+    ct: Option<f64>,
+    v_excess: f64,
+    chat: f64,
+    energy: f64,
+}
+
+fn table(rows: &[R]) -> Table {
+    let mut c: BTreeMap<String, Col> = BTreeMap::new();
+    let n = rows.len();
+    c.insert(
+        "run".into(),
+        Col::U64(rows.iter().map(|r| Some(r.run)).collect()),
+    );
+    c.insert(
+        "variant".into(),
+        Col::Str(rows.iter().map(|r| Some(r.variant.to_string())).collect()),
+    );
+    c.insert(
+        "outcome".into(),
+        Col::Str(
+            rows.iter()
+                .map(|r| {
+                    Some(
+                        if r.ct.is_some() {
+                            "converged"
+                        } else {
+                            "not_converged"
+                        }
+                        .to_string(),
+                    )
+                })
+                .collect(),
+        ),
+    );
+    c.insert(
+        "consensus_time".into(),
+        Col::F64(rows.iter().map(|r| r.ct).collect()),
+    );
+    c.insert(
+        "v_excess".into(),
+        Col::F64(rows.iter().map(|r| Some(r.v_excess)).collect()),
+    );
+    c.insert("allowance".into(), Col::F64(vec![Some(0.01); n]));
+    c.insert("u_excess".into(), Col::F64(vec![Some(0.0); n]));
+    c.insert(
+        "chattering".into(),
+        Col::F64(rows.iter().map(|r| Some(r.chat)).collect()),
+    );
+    c.insert(
+        "switch_rate".into(),
+        Col::F64(rows.iter().map(|r| Some(r.chat / 2.0)).collect()),
+    );
+    c.insert(
+        "control_energy".into(),
+        Col::F64(rows.iter().map(|r| Some(r.energy)).collect()),
+    );
+    c.insert("sliding_time".into(), Col::F64(vec![Some(1.0); n]));
+    c.insert(
+        "fixed_time_bound".into(),
+        Col::F64((0..n).map(|i| Some(2.0 + i as f64)).collect()),
+    );
+    c.insert("conditions_hold".into(), Col::Bool(vec![Some(true); n]));
+    let mut metadata = BTreeMap::new();
+    metadata.insert("consensus_mc.sweep_name".into(), "hand".into());
+    metadata.insert("consensus_mc.seed".into(), "1".into());
+    metadata.insert("consensus_mc.commit".into(), "abc".into());
+    Table {
+        path: "hand.arrow".into(),
+        rows: n,
+        columns: c,
+        metadata,
+    }
+}
+
+/// Baseline `a` and variant `b` on four runs; run 3 converges for neither, run 2 only for a.
+fn hand() -> Vec<R> {
+    vec![
+        R {
+            run: 0,
+            variant: "a",
+            ct: Some(10.0),
+            v_excess: 0.0,
+            chat: 100.0,
+            energy: 5.0,
+        },
+        R {
+            run: 0,
+            variant: "b",
+            ct: Some(8.0),
+            v_excess: 0.02,
+            chat: 10.0,
+            energy: 4.0,
+        },
+        R {
+            run: 1,
+            variant: "a",
+            ct: Some(20.0),
+            v_excess: 0.0,
+            chat: 110.0,
+            energy: 6.0,
+        },
+        R {
+            run: 1,
+            variant: "b",
+            ct: Some(30.0),
+            v_excess: 0.005,
+            chat: 12.0,
+            energy: 7.0,
+        },
+        R {
+            run: 2,
+            variant: "a",
+            ct: Some(30.0),
+            v_excess: 0.0,
+            chat: 120.0,
+            energy: 7.0,
+        },
+        R {
+            run: 2,
+            variant: "b",
+            ct: None,
+            v_excess: 0.0,
+            chat: 14.0,
+            energy: 8.0,
+        },
+        R {
+            run: 3,
+            variant: "a",
+            ct: None,
+            v_excess: 0.0,
+            chat: 130.0,
+            energy: 8.0,
+        },
+        R {
+            run: 3,
+            variant: "b",
+            ct: None,
+            v_excess: 0.0,
+            chat: 16.0,
+            energy: 9.0,
+        },
+    ]
+}
+
+#[test]
+fn summarize_known_answers() {
+    let s = summarize(&table(&hand()), &["variant".to_string()]).unwrap();
+    assert_eq!(s.len(), 2);
+    let (a, b) = (&s[0], &s[1]);
+    assert_eq!((a.group.as_str(), a.runs, a.converged), ("variant=a", 4, 3));
+    assert_eq!(a.consensus_rate, 0.75);
+    assert_eq!(a.consensus_time_median, Some(20.0));
+    assert_eq!(a.consensus_time_q1, Some(15.0)); // type-7 quantile of [10, 20, 30]
+    assert_eq!(a.consensus_time_p95, Some(29.0));
+    assert_eq!(a.chattering_median, Some(115.0));
+    assert_eq!(a.v_any_excess_rate, 0.0);
+    assert_eq!((b.converged, b.consensus_rate), (2, 0.5));
+    assert_eq!(b.consensus_time_median, Some(19.0));
+    assert_eq!(b.v_any_excess_rate, 0.5); // 0.02 and 0.005 > 0
+    assert_eq!(b.v_beyond_allowance_rate, 0.25); // only 0.02 > 0.01
+    assert_eq!(b.max_v_excess, 0.02);
+    assert_eq!(b.outcomes["not_converged"], 2);
+    // sliding / bound: rows 0, 2, 4, 6 of a have bounds 2, 4, 6, 8 -> worst 1 / 2.
+    assert_eq!(a.worst_sliding_ratio, Some(0.5));
+}
+
+#[test]
+fn compare_known_answers_counts_non_converged() {
+    let c = compare(&table(&hand()), "a").unwrap();
+    assert_eq!(c.len(), 1);
+    let c = &c[0];
+    assert_eq!(
+        (
+            c.pairs,
+            c.both_converged,
+            c.only_variant_converged,
+            c.only_baseline_converged,
+            c.neither_converged
+        ),
+        (4, 2, 0, 1, 1)
+    );
+    assert_eq!(c.time_diff_median, Some(4.0)); // median of [-2, +10]
+    assert_eq!(c.time_ratio_median, Some((0.8 + 1.5) / 2.0));
+    assert_eq!(c.share_faster, Some(0.5));
+    assert_eq!(c.violation_rate_diff, 0.25);
+    assert_eq!(c.chattering_diff_median, Some(-102.0)); // diffs -90, -98, -106, -114
+    assert_eq!(c.energy_diff_median, Some(1.0)); // diffs -1, 1, 1, 1
+    let (lo, hi) = c.time_diff_ci.unwrap();
+    assert!(
+        lo >= -2.0 && hi <= 10.0 && lo <= 4.0 && hi >= 4.0,
+        "{lo} {hi}"
+    );
+    // Seeded: the same interval every time.
+    assert_eq!(
+        compare(&table(&hand()), "a").unwrap()[0].time_diff_ci,
+        c.time_diff_ci
+    );
+    assert!(compare(&table(&hand()), "zzz").is_err());
+}
+
+fn line<'a>(c: &'a check::Check, variant: &str, stat: &str) -> &'a check::Line {
+    c.lines
+        .iter()
+        .find(|l| l.variant == variant && l.statistic == stat)
+        .unwrap()
+}
+
+#[test]
+fn check_verdicts_and_exit() {
+    let base = table(&hand());
+    let reference = check::reference_of(&base).unwrap();
+    let same = check::check(&base, &reference).unwrap();
+    assert!(
+        same.passed() && same.lines.iter().all(|l| l.verdict == Verdict::Same),
+        "{}",
+        check::render(&same)
+    );
+
+    // Worse: b's run 1 no longer converges.
+    let mut rows = hand();
+    rows[3].ct = None;
+    let c = check::check(&table(&rows), &reference).unwrap();
+    assert_eq!(line(&c, "b", "converged").verdict, Verdict::Worse);
+    assert_eq!(line(&c, "b", "consensus_rate").verdict, Verdict::Worse);
+    assert!(!c.passed());
+
+    // Better: a's consensus is faster (lower median), and lower chattering.
+    let mut rows = hand();
+    rows[2].ct = Some(15.0);
+    rows[2].chat = 50.0;
+    let c = check::check(&table(&rows), &reference).unwrap();
+    assert_eq!(
+        line(&c, "a", "consensus_time_median").verdict,
+        Verdict::Better
+    );
+    assert_eq!(line(&c, "a", "chattering_median").verdict, Verdict::Better);
+    assert!(c.passed(), "{}", check::render(&c));
+
+    // Tolerance edge: a relative change of 0.5e-9 is the same, 2e-9 is worse.
+    for (factor, verdict) in [(1.0 + 0.5e-9, Verdict::Same), (1.0 + 2e-9, Verdict::Worse)] {
+        let mut rows = hand();
+        rows[2].ct = Some(20.0 * factor);
+        let c = check::check(&table(&rows), &reference).unwrap();
+        assert_eq!(
+            line(&c, "a", "consensus_time_median").verdict,
+            verdict,
+            "factor {factor}"
+        );
+        assert_eq!(c.passed(), verdict == Verdict::Same);
+    }
+
+    // Sweep or seed mismatch fails by itself.
+    let mut other = table(&hand());
+    other
+        .metadata
+        .insert("consensus_mc.seed".into(), "2".into());
+    let c = check::check(&other, &reference).unwrap();
+    assert!(!c.passed() && c.mismatches.iter().any(|m| m.contains("seed")));
+    let mut other = table(&hand());
+    other
+        .metadata
+        .insert("consensus_mc.sweep_name".into(), "else".into());
+    assert!(!check::check(&other, &reference).unwrap().passed());
+
+    // A new outcome category (a non-finite run) is worse.
+    let mut t = table(&hand());
+    if let Some(Col::Str(o)) = t.columns.get_mut("outcome") {
+        o[7] = Some("non_finite".into());
+    }
+    let c = check::check(&t, &reference).unwrap();
+    assert_eq!(line(&c, "b", "outcome_non_finite").verdict, Verdict::Worse);
+}
