@@ -38,7 +38,7 @@ fn one_run(c: &mut Criterion) {
     ];
     for (label, reference, switching) in variants {
         let mut sc = base.clone();
-        sc.controller.reference = reference;
+        sc.controller.reference = Some(reference);
         sc.controller.switching = switching;
         let p = scenario::validate(&sc).unwrap();
         group.throughput(Throughput::Elements((p.n() * p.steps) as u64));

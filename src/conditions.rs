@@ -117,6 +117,9 @@ fn opt(x: f64) -> Option<f64> {
 
 /// Evaluates the conditions of the result that covers `p`.
 pub fn evaluate(p: &Problem) -> Conditions {
+    if !p.law.is_paper() {
+        return baseline(p);
+    }
     let l = &p.limits;
     let d = &p.derived;
     let g = &p.gains;
@@ -261,8 +264,39 @@ pub fn evaluate(p: &Problem) -> Conditions {
     }
 }
 
-/// The fixed-time bound of the proof of Theorem 1 (NOTES.md), per agent and overall.
+/// A baseline law: no theorem of the paper. Only Assumption 1 (or 3) and "has a spanning
+/// tree" (without which no law reaches consensus) are reported; the velocity bound is not
+/// promised.
+fn baseline(p: &Problem) -> Conditions {
+    let l = &p.limits;
+    let d = &p.derived;
+    let conn = connectivity(&p.graph);
+    Conditions {
+        result: "baseline (no theorem of the paper; the velocity bound is not promised)",
+        equations: "-",
+        proven: false,
+        notes: vec!["baselines keep |u| <= u_max by construction; only the graph and Assumption 1/3 are checked"],
+        graph_requirement: "has a spanning tree",
+        graph_holds: conn.has_spanning_tree,
+        inequalities: vec![Inequality::new(
+            "tau_max < b_min u_max (Assumption 1, or 3 with the manipulator's terms)",
+            None,
+            d.tau_eff,
+            l.b_min * l.u_max,
+            true,
+        )],
+        fixed_time: FixedTime { t1_instance: vec![], t1_worst: vec![], t2: vec![], mu: vec![], bound: None, bound_worst: None },
+        a_max: d.a_max,
+        allowance: d.allowance,
+    }
+}
+
+/// The fixed-time bound of the proof of Theorem 1 (NOTES.md), per agent and overall
+/// (empty, without a bound, for a baseline law).
 pub fn fixed_time(p: &Problem) -> FixedTime {
+    if !p.law.is_paper() {
+        return FixedTime { t1_instance: vec![], t1_worst: vec![], t2: vec![], mu: vec![], bound: None, bound_worst: None };
+    }
     let l = &p.limits;
     let g = &p.gains;
     let n = p.n();

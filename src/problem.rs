@@ -3,7 +3,7 @@
 //! loop relies on (lengths, signs, bounds) holds.
 
 use crate::graph::Digraph;
-use crate::scenario::{Limits, ReferenceKind, SwitchingSpec};
+use crate::scenario::{LawSpec, Limits, ReferenceKind, SwitchingSpec};
 use crate::uncertainty::Signal;
 
 /// Plant parameters per agent.
@@ -72,6 +72,9 @@ pub struct Problem {
     pub limits: Limits,
     pub b: Vec<Signal>,
     pub tau: Vec<Signal>,
+    /// The control law; everything below about the reference, switching and gains describes
+    /// the paper's law (for a baseline: the default design on tanh, only `gains.v_r` is used).
+    pub law: LawSpec,
     pub reference: ReferenceKind,
     pub switching: SwitchingSpec,
     pub gains: Gains,

@@ -130,17 +130,17 @@ impl Case {
                 b: OneOrEach::All(Realisation::Constant { value: 1.0 }),
                 tau: OneOrEach::All(Realisation::Constant { value: 0.0 }),
             },
-            controller: ControllerSpec {
-                reference: ReferenceKind::Tanh,
-                switching: SwitchingSpec::Sign,
-                params: ParamSpec::Explicit {
+            controller: ControllerSpec::paper(
+                ReferenceKind::Tanh,
+                SwitchingSpec::Sign,
+                ParamSpec::Explicit {
                     m,
                     alpha: PerAgent::All(1.8),
                     z: PerAgent::All(0.1),
                     k: PerAgent::All(0.5),
                     gamma: PerAgent::All(1.5),
                 },
-            },
+            ),
             initial: InitialState {
                 x: X0.to_vec(),
                 v: v0.to_vec(),

@@ -194,13 +194,13 @@ fn rho_reaches_consensus_on_a_spanning_tree_that_is_not_strongly_connected() {
 #[test]
 fn m_above_its_bound_breaks_the_velocity_bound() {
     let (mut sc, _) = load("thm1_symmetric");
-    sc.controller.params = ParamSpec::Explicit {
+    sc.controller.params = Some(ParamSpec::Explicit {
         m: 1.3,
         alpha: PerAgent::All(1.0),
         z: PerAgent::All(0.1),
         k: PerAgent::All(0.3),
         gamma: PerAgent::All(1.5),
-    };
+    });
     // A spread large enough that tanh saturates and |r_i| approaches m = 1.3 > v_max = 1.
     sc.initial.x = vec![-20.0, 15.0, -5.0, 25.0, 8.0, -12.0];
     let p = validate(&sc);
@@ -230,13 +230,13 @@ fn m_above_its_bound_breaks_the_velocity_bound() {
 #[test]
 fn z_above_its_bound_does_not_break_the_velocity_bound() {
     let (mut sc, _) = load("adversarial");
-    sc.controller.params = ParamSpec::Explicit {
+    sc.controller.params = Some(ParamSpec::Explicit {
         m: 0.9,
         alpha: PerAgent::All(1.0),
         z: PerAgent::All(0.3),
         k: PerAgent::All(0.2),
         gamma: PerAgent::All(1.5),
-    };
+    });
     sc.horizon = 120.0;
     let p = validate(&sc);
     let c = conditions::evaluate(&p);
@@ -264,7 +264,7 @@ fn every_reference_and_switching_keeps_the_input_bound_exactly() {
             SwitchingSpec::Implicit,
         ] {
             let mut sc = base.clone();
-            sc.controller.reference = reference;
+            sc.controller.reference = Some(reference);
             sc.controller.switching = switching;
             sc.horizon = 10.0;
             let p = validate(&sc);

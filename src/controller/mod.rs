@@ -6,6 +6,8 @@
 //! reference), never a neighbour's velocity. [`Information`] states this for every law so that
 //! reports can say which measurements each law uses.
 
+pub mod baseline;
+pub mod law;
 pub mod reference;
 pub mod switching;
 

@@ -22,6 +22,7 @@ pub struct Row {
     pub grid_point: u32,
     pub replicate: u32,
     pub variant: String,
+    pub law: String,
     pub reference: String,
     pub switching: String,
     pub switching_phi: Option<f64>,
@@ -109,7 +110,8 @@ columns! {
     grid_point: U32 = |r| r.grid_point, "grid point (product of the sweep's list-valued keys, first key slowest)";
     replicate: U32 = |r| r.replicate, "replicate within the grid point; keys the random streams";
     variant: Str = |r| r.variant.as_str(), "variant label from the sweep file";
-    reference: Str = |r| r.reference.as_str(), "reference velocity: tanh, filtered, rho";
+    law: Str = |r| r.law.as_str(), "control law: paper, saturated_pd, ren2008_bounded, ren2008_relative, velocity_free_bounded";
+    reference: Str = |r| r.reference.as_str(), "reference velocity of the paper's law: tanh, filtered, rho (- for a baseline)";
     switching: Str = |r| r.switching.as_str(), "switching term: sign, boundary_layer, implicit";
     switching_phi: OF64 = |r| r.switching_phi, "boundary-layer width phi (implicit: h b_min max alpha_i)";
     information: Str = |r| r.information.as_str(), "measurements the law uses";

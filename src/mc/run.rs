@@ -6,7 +6,6 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use super::row::{CondSummary, Params, Row};
 use crate::conditions;
-use crate::controller::Information;
 use crate::graph::structure::facts;
 use crate::scenario::{self, SwitchingSpec};
 use crate::sim::{self, Workspace};
@@ -34,13 +33,14 @@ fn skeleton(s: &Sweep, run: usize, v: &Variant) -> Row {
         grid_point: (run / s.runs) as u32,
         replicate: (run % s.runs) as u32,
         variant: v.label.clone(),
-        reference: reference_name(v.reference).into(),
+        reference: v.reference.map(reference_name).unwrap_or("-").into(),
         switching: switching_name(&v.switching).into(),
         switching_phi: match v.switching {
             SwitchingSpec::BoundaryLayer { phi } => Some(phi),
             _ => None,
         },
-        information: Information::PAPER.describe(),
+        law: v.law.name().into(),
+        information: v.law.information().describe(),
         ..Row::default()
     }
 }

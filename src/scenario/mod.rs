@@ -127,14 +127,122 @@ pub struct SineTerm {
     pub phase: f64,
 }
 
-/// The paper's controller, eqs. (u) and (sigma), with a reference velocity and switching term.
+/// The controller: the paper's law, eqs. (u) and (sigma), with a reference velocity, a
+/// switching term and its parameters (the default), or a baseline law (`law`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerSpec {
-    pub reference: ReferenceKind,
+    /// `paper` (default) or a baseline with its gains.
+    #[serde(default, skip_serializing_if = "LawSpec::is_paper")]
+    pub law: LawSpec,
+    /// The paper's law only: the reference velocity.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<ReferenceKind>,
+    /// The paper's law only: the switching term (default `sign`).
     #[serde(default)]
     pub switching: SwitchingSpec,
-    pub params: ParamSpec,
+    /// The paper's law only: its parameters.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub params: Option<ParamSpec>,
+}
+
+impl ControllerSpec {
+    /// The paper's law with `reference`, `switching` and `params`.
+    pub fn paper(reference: ReferenceKind, switching: SwitchingSpec, params: ParamSpec) -> Self {
+        Self { law: LawSpec::Paper, reference: Some(reference), switching, params: Some(params) }
+    }
+}
+
+/// Which control law runs. Baselines (NOTES.md) never promise the velocity bound; each keeps
+/// `|u_i| <= u_max` by construction. `v_r = (v_max + v_min)/2` is the velocity they steer to.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum LawSpec {
+    /// The paper's law, eqs. (u) and (sigma).
+    #[default]
+    Paper,
+    /// `u_i = sat_{u_max}(-k_p eta_i - k_d (v_i - v_r))`: what a practitioner tries first.
+    SaturatedPd {
+        #[serde(default = "one")]
+        k_p: f64,
+        #[serde(default = "two")]
+        k_d: f64,
+    },
+    /// Ren 2008 bounded, own velocity only (Ren & Beard 2008, eq. 4.21):
+    /// `u_i = -c_i [sum_j a_ij tanh(k_r (x_i - x_j)) + tanh(k_v (v_i - v_r))]`,
+    /// `c_i = u_max / (d_i + 1)`.
+    Ren2008Bounded {
+        #[serde(default = "one")]
+        k_r: f64,
+        #[serde(default = "two")]
+        k_v: f64,
+    },
+    /// Ren 2008 bounded with relative velocities (eq. 4.13), needs neighbours' velocities:
+    /// `u_i = -c_i sum_j a_ij [tanh(k_r (x_i - x_j)) + tanh(k_v (v_i - v_j))]`,
+    /// `c_i = u_max / (2 d_i)`.
+    Ren2008Relative {
+        #[serde(default = "one")]
+        k_r: f64,
+        #[serde(default = "two")]
+        k_v: f64,
+    },
+    /// Velocity-free bounded law of the Abdessameud–Tayebi type, as reconstructed in NOTES.md
+    /// (not checked against their paper): `dpsi_i/dt = -a (psi_i + b x_i) - b v_r`,
+    /// `theta_i = psi_i + b x_i`, `u_i = -c_i [sum_j a_ij tanh(k_r (x_i - x_j)) + tanh(theta_i)]`,
+    /// `c_i = u_max / (d_i + 1)`. The `- b v_r` term (ours) centres `theta` on `v - v_r`.
+    VelocityFreeBounded {
+        #[serde(default = "one")]
+        k_r: f64,
+        #[serde(default = "two")]
+        a: f64,
+        #[serde(default = "two")]
+        b: f64,
+    },
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn two() -> f64 {
+    2.0
+}
+
+impl LawSpec {
+    pub fn is_paper(&self) -> bool {
+        matches!(self, LawSpec::Paper)
+    }
+    /// The law's name as in output columns.
+    pub fn name(&self) -> &'static str {
+        match self {
+            LawSpec::Paper => "paper",
+            LawSpec::SaturatedPd { .. } => "saturated_pd",
+            LawSpec::Ren2008Bounded { .. } => "ren2008_bounded",
+            LawSpec::Ren2008Relative { .. } => "ren2008_relative",
+            LawSpec::VelocityFreeBounded { .. } => "velocity_free_bounded",
+        }
+    }
+    /// Which measurements the law uses.
+    pub fn information(&self) -> crate::controller::Information {
+        use crate::controller::Information;
+        match self {
+            LawSpec::Paper | LawSpec::SaturatedPd { .. } | LawSpec::Ren2008Bounded { .. } => Information::PAPER,
+            LawSpec::Ren2008Relative { .. } => {
+                Information { own_velocity: true, neighbour_positions: true, neighbour_velocities: true }
+            }
+            LawSpec::VelocityFreeBounded { .. } => {
+                Information { own_velocity: false, neighbour_positions: true, neighbour_velocities: false }
+            }
+        }
+    }
+    /// The gains as `(name, value)` pairs.
+    pub fn gains(&self) -> Vec<(&'static str, f64)> {
+        match *self {
+            LawSpec::Paper => vec![],
+            LawSpec::SaturatedPd { k_p, k_d } => vec![("k_p", k_p), ("k_d", k_d)],
+            LawSpec::Ren2008Bounded { k_r, k_v } | LawSpec::Ren2008Relative { k_r, k_v } => vec![("k_r", k_r), ("k_v", k_v)],
+            LawSpec::VelocityFreeBounded { k_r, a, b } => vec![("k_r", k_r), ("a", a), ("b", b)],
+        }
+    }
 }
 
 /// Reference velocity `r_i`.

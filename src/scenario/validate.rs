@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use super::{
-    ControllerSpec, InitialState, Limits, OneOrEach, ParamSpec, PerAgent, PlantSpec, Realisation,
+    ControllerSpec, InitialState, LawSpec, Limits, OneOrEach, ParamSpec, PerAgent, PlantSpec, Realisation,
     ReferenceKind, Scenario, SwitchingSpec,
 };
 use crate::design;
@@ -282,13 +282,14 @@ fn check_range(
 }
 
 fn gains_from(
-    c: &ControllerSpec,
+    params: &ParamSpec,
+    reference: ReferenceKind,
     g: &Digraph,
     l: &Limits,
     d: &Derived,
 ) -> Result<(f64, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>), FieldError> {
     let n = g.n();
-    let (m, alpha, z, k, gamma) = match &c.params {
+    let (m, alpha, z, k, gamma) = match params {
         ParamSpec::Explicit {
             m,
             alpha,
@@ -319,12 +320,12 @@ fn gains_from(
                 l.u_max,
                 l.b_min,
                 d.tau_eff,
-                c.reference != ReferenceKind::Filtered,
+                reference != ReferenceKind::Filtered,
             );
             (p.m, p.alpha, p.z, p.k, p.gamma)
         }
     };
-    let base = match c.params {
+    let base = match params {
         ParamSpec::Explicit { .. } => "controller.params.explicit",
         ParamSpec::Design(_) => "controller.params.design (placed value)",
     };
@@ -346,6 +347,36 @@ fn gains_from(
         }
     }
     Ok((m, alpha, z, k, gamma))
+}
+
+/// The paper's law needs `reference` and `params`; a baseline has neither (nor a switching
+/// term). Returns the reference and parameters the problem carries (for a baseline, the
+/// default design on the tanh reference: only `v_r` is read from them).
+fn check_law(c: &ControllerSpec) -> Result<(ReferenceKind, ParamSpec), FieldError> {
+    match c.law {
+        LawSpec::Paper => {
+            let r = c.reference.ok_or_else(|| FieldError::new("controller.reference", "required by the paper's law (tanh, filtered or rho)"))?;
+            let p = c.params.clone().ok_or_else(|| FieldError::new("controller.params", "required by the paper's law (explicit or design)"))?;
+            Ok((r, p))
+        }
+        law => {
+            for (name, given) in [
+                ("controller.reference", c.reference.is_some()),
+                ("controller.params", c.params.is_some()),
+                ("controller.switching", c.switching != SwitchingSpec::Sign),
+            ] {
+                if given {
+                    return Err(FieldError::new(name, format!("the baseline {} has no such setting; give its gains in controller.law", law.name())));
+                }
+            }
+            for (g, v) in law.gains() {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(FieldError::new(format!("controller.law.{g}"), format!("must be finite and > 0, got {v}")));
+                }
+            }
+            Ok((ReferenceKind::Tanh, ParamSpec::Design(design::Fractions::default())))
+        }
+    }
 }
 
 /// Validates a scenario and compiles it into a [`Problem`].
@@ -430,7 +461,8 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
     if let SwitchingSpec::BoundaryLayer { phi } = c.switching {
         positive("controller.switching.phi", phi)?;
     }
-    let (m, alpha, z, k, gamma) = gains_from(c, &graph, l, &derived)?;
+    let (reference, params) = check_law(c)?;
+    let (m, alpha, z, k, gamma) = gains_from(&params, reference, &graph, l, &derived)?;
     let lambda: Vec<f64> = z.iter().zip(&gamma).map(|(z, g)| z.powf(*g)).collect();
     let gains = Gains {
         m,
@@ -477,7 +509,7 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
     }
     let xhat0 = match xhat {
         None => x.clone(),
-        Some(_) if c.reference != ReferenceKind::Filtered => {
+        Some(_) if reference != ReferenceKind::Filtered || !c.law.is_paper() => {
             return Err(FieldError::new(
                 "initial.xhat",
                 "only the filtered reference has a filter state",
@@ -525,7 +557,8 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
         limits: l.clone(),
         b,
         tau,
-        reference: c.reference,
+        law: c.law,
+        reference,
         switching: c.switching,
         gains,
         x0: x.clone(),

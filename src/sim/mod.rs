@@ -14,12 +14,13 @@ pub use metrics::{Outcome, RunMetrics, render};
 pub use trace::Trace;
 
 use crate::conditions::fixed_time;
-use crate::controller::control;
+use crate::controller::baseline::{Ren2008Bounded, Ren2008Relative, SaturatedPd, VelocityFreeBounded};
+use crate::controller::law::{Law, PaperLaw};
 use crate::controller::reference::{Filtered, Reference, Rho, Tanh};
-use crate::controller::switching::{BoundaryLayer, Implicit, Sign, Switching};
+use crate::controller::switching::{BoundaryLayer, Implicit, Sign};
 use crate::plant::{DoubleIntegrator, Manipulator, Plant};
 use crate::problem::{PlantParams, Problem};
-use crate::scenario::{ReferenceKind, SwitchingSpec};
+use crate::scenario::{LawSpec, ReferenceKind, SwitchingSpec};
 
 /// Scratch buffers of one worker, reused across runs (no allocation per step).
 #[derive(Debug, Default, Clone)]
@@ -72,21 +73,22 @@ impl Workspace {
 /// ```
 pub fn simulate(p: &Problem, ws: &mut Workspace, trace: Option<&mut Trace>) -> RunMetrics {
     match &p.plant {
-        PlantParams::DoubleIntegrator => with_reference(p, DoubleIntegrator, ws, trace),
-        PlantParams::Manipulator { phi, g } => with_reference(p, Manipulator { phi, g }, ws, trace),
+        PlantParams::DoubleIntegrator => with_law(p, DoubleIntegrator, ws, trace),
+        PlantParams::Manipulator { phi, g } => with_law(p, Manipulator { phi, g }, ws, trace),
     }
 }
 
-fn with_reference<P: Plant>(
-    p: &Problem,
-    plant: P,
-    ws: &mut Workspace,
-    trace: Option<&mut Trace>,
-) -> RunMetrics {
-    match p.reference {
-        ReferenceKind::Tanh => with_switching(p, plant, Tanh, ws, trace),
-        ReferenceKind::Filtered => with_switching(p, plant, Filtered, ws, trace),
-        ReferenceKind::Rho => with_switching(p, plant, Rho, ws, trace),
+fn with_law<P: Plant>(p: &Problem, plant: P, ws: &mut Workspace, trace: Option<&mut Trace>) -> RunMetrics {
+    match p.law {
+        LawSpec::Paper => match p.reference {
+            ReferenceKind::Tanh => with_switching(p, plant, Tanh, ws, trace),
+            ReferenceKind::Filtered => with_switching(p, plant, Filtered, ws, trace),
+            ReferenceKind::Rho => with_switching(p, plant, Rho, ws, trace),
+        },
+        LawSpec::SaturatedPd { k_p, k_d } => run(p, plant, SaturatedPd { k_p, k_d }, ws, trace),
+        LawSpec::Ren2008Bounded { k_r, k_v } => run(p, plant, Ren2008Bounded { k_r, k_v }, ws, trace),
+        LawSpec::Ren2008Relative { k_r, k_v } => run(p, plant, Ren2008Relative { k_r, k_v }, ws, trace),
+        LawSpec::VelocityFreeBounded { k_r, a, b } => run(p, plant, VelocityFreeBounded { k_r, a, b }, ws, trace),
     }
 }
 
@@ -98,38 +100,20 @@ fn with_switching<P: Plant, R: Reference>(
     trace: Option<&mut Trace>,
 ) -> RunMetrics {
     match p.switching {
-        SwitchingSpec::Sign => run(p, plant, reference, Sign, ws, trace),
-        SwitchingSpec::BoundaryLayer { phi } => run(
-            p,
-            plant,
-            reference,
-            BoundaryLayer { inv_phi: 1.0 / phi },
-            ws,
-            trace,
-        ),
-        SwitchingSpec::Implicit => run(
-            p,
-            plant,
-            reference,
-            Implicit {
-                hb: p.h * p.limits.b_min,
-            },
-            ws,
-            trace,
-        ),
+        SwitchingSpec::Sign => run(p, plant, PaperLaw { reference, switching: Sign }, ws, trace),
+        SwitchingSpec::BoundaryLayer { phi } => {
+            run(p, plant, PaperLaw { reference, switching: BoundaryLayer { inv_phi: 1.0 / phi } }, ws, trace)
+        }
+        SwitchingSpec::Implicit => {
+            run(p, plant, PaperLaw { reference, switching: Implicit { hb: p.h * p.limits.b_min } }, ws, trace)
+        }
     }
 }
 
 /// The step loop, monomorphised per (plant, reference, switching).
-pub fn run<P: Plant, R: Reference, S: Switching>(
-    p: &Problem,
-    plant: P,
-    reference: R,
-    sw: S,
-    ws: &mut Workspace,
-    mut trace: Option<&mut Trace>,
-) -> RunMetrics {
+pub fn run<P: Plant, L: Law>(p: &Problem, plant: P, law: L, ws: &mut Workspace, mut trace: Option<&mut Trace>) -> RunMetrics {
     ws.reset(p);
+    law.init_aux(p, &mut ws.xhat);
     let n = p.n();
     let (h, hh) = (p.h, 0.5 * p.h * p.h);
     let l = &p.limits;
@@ -179,7 +163,7 @@ pub fn run<P: Plant, R: Reference, S: Switching>(
         }
 
         // Control sample k.
-        p.graph.laplacian_apply(&ws.x, &mut ws.eta);
+        law.neighbour_sums(p, &ws.x, &ws.v, &mut ws.eta);
         let t = k as f64 * h;
         let record = k % stride == 0;
         let first = k == 0;
@@ -190,8 +174,7 @@ pub fn run<P: Plant, R: Reference, S: Switching>(
             if let Some(w) = lyap {
                 v_sum += w[i] * lyapunov::ln_cosh(g.kap[i] * ws.eta[i]);
             }
-            let r = reference.r(g, i, ws.eta[i], xi, ws.xhat[i]);
-            let (u, e) = control(&sw, g, i, vi, r, u_max);
+            let (u, e, r) = law.control(p, i, ws.eta[i], xi, vi, ws.xhat[i]);
             out |= e.abs() > band;
             let up = if first { u } else { ws.u_prev[i] };
             u_peak = u_peak.max(u.abs());
@@ -215,7 +198,7 @@ pub fn run<P: Plant, R: Reference, S: Switching>(
         if lyap.is_some() {
             ly.sample(v_sum, out);
         }
-        reference.advance(p, &ws.x, &mut ws.xhat);
+        law.advance(p, &ws.x, &mut ws.xhat);
         std::mem::swap(&mut ws.x, &mut ws.eta);
         k += 1;
     }

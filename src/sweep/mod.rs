@@ -18,7 +18,7 @@ use param::{Axis, Num, Parser, Text};
 use spec::{DesignSweep, RealisationSweep, SweepSpec, V};
 
 use crate::error::InputError;
-use crate::scenario::{ReferenceKind, SwitchingSpec};
+use crate::scenario::{LawSpec, ReferenceKind, SwitchingSpec};
 
 /// A problem at one key of a sweep file.
 #[derive(Debug, Clone, PartialEq)]
@@ -114,7 +114,9 @@ pub struct DesignDraw {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Variant {
     pub label: String,
-    pub reference: ReferenceKind,
+    pub law: LawSpec,
+    /// `Some` exactly for the paper's law.
+    pub reference: Option<ReferenceKind>,
     pub switching: SwitchingSpec,
     pub design: DesignDraw,
 }
@@ -460,8 +462,28 @@ impl Sweep {
                     "a variant's design cannot hold a grid axis (a list): make one variant per value",
                 ));
             }
+            match (v.law, v.reference) {
+                (LawSpec::Paper, None) => {
+                    return Err(SpecError::new(format!("{key}.reference"), "the paper's law needs a reference: tanh, filtered or rho"));
+                }
+                (LawSpec::Paper, Some(_)) => {}
+                (law, _) => {
+                    if v.reference.is_some() || v.switching != SwitchingSpec::Sign || !design_is_empty(&d) {
+                        return Err(SpecError::new(
+                            key.clone(),
+                            format!("the baseline {} takes only its gains in `law`, no reference, switching or design", law.name()),
+                        ));
+                    }
+                    for (g, x) in law.gains() {
+                        if !(x.is_finite() && x > 0.0) {
+                            return Err(SpecError::new(format!("{key}.law.{g}"), format!("must be finite and > 0, got {x}")));
+                        }
+                    }
+                }
+            }
             variants.push(Variant {
                 label: v.label.clone(),
+                law: v.law,
                 reference: v.reference,
                 switching: v.switching,
                 design: d,
@@ -623,6 +645,10 @@ fn realisation(
         frequency,
         switches,
     })
+}
+
+fn design_is_empty(d: &DesignDraw) -> bool {
+    d.alpha.is_none() && d.m.is_none() && d.z.is_none() && d.k.is_none() && d.gamma.is_none()
 }
 
 fn design_of(p: &mut Parser, key: &str, d: &DesignSweep) -> Result<DesignDraw, SpecError> {

@@ -9,7 +9,7 @@ use super::{DesignDraw, RealisationDraw, Sweep};
 use crate::design::Fractions;
 use crate::graph::Digraph;
 use crate::graph::families::{self, Extra, Weights};
-use crate::scenario::{
+use crate::scenario::{LawSpec, ReferenceKind, SwitchingSpec, 
     ControllerSpec, GraphSpec, InitialState, Limits, OneOrEach, ParamSpec, PerAgent, PlantSpec,
     Realisation, Scenario, SineTerm, Tolerances, UncertaintySpec,
 };
@@ -301,7 +301,6 @@ pub fn draw(s: &Sweep, run: usize) -> Result<Drawn, String> {
         })
         .collect();
 
-    let first = s.variants.first().expect("validated: at least one variant");
     let base = Scenario {
         name: Some(format!("{} run {run}", s.name)),
         graph: GraphSpec {
@@ -314,11 +313,8 @@ pub fn draw(s: &Sweep, run: usize) -> Result<Drawn, String> {
             b: OneOrEach::Each(b),
             tau: OneOrEach::Each(tau),
         },
-        controller: ControllerSpec {
-            reference: first.reference,
-            switching: first.switching,
-            params: ParamSpec::Design(fr),
-        },
+        // Placeholder: every variant replaces the controller (`variant_scenario`).
+        controller: ControllerSpec::paper(ReferenceKind::Tanh, SwitchingSpec::Sign, ParamSpec::Design(fr)),
         initial: InitialState { x, v, xhat: None },
         step: s.step,
         horizon: s.horizon,
@@ -359,10 +355,14 @@ pub fn variant_scenario(s: &Sweep, drawn: &Drawn, v: usize) -> (Scenario, Fracti
         "{} run {} variant {}",
         s.name, drawn.run, var.label
     ));
-    sc.controller = ControllerSpec {
-        reference: var.reference,
-        switching: var.switching,
-        params: ParamSpec::Design(fr),
+    sc.controller = match var.law {
+        LawSpec::Paper => ControllerSpec {
+            law: LawSpec::Paper,
+            reference: var.reference,
+            switching: var.switching,
+            params: Some(ParamSpec::Design(fr)),
+        },
+        law => ControllerSpec { law, reference: None, switching: SwitchingSpec::Sign, params: None },
     };
     (sc, fr)
 }

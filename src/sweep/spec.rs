@@ -5,7 +5,7 @@
 use serde::Deserialize;
 use toml::Spanned;
 
-use crate::scenario::{ReferenceKind, SwitchingSpec};
+use crate::scenario::{LawSpec, ReferenceKind, SwitchingSpec};
 
 /// A value that may be fixed, a list (grid axis) or a distribution (see [`super::param`]).
 pub type V = Spanned<toml::Value>;
@@ -153,7 +153,13 @@ pub struct InitialSweep {
 #[serde(deny_unknown_fields)]
 pub struct VariantSpec {
     pub label: String,
-    pub reference: ReferenceKind,
+    /// A baseline law with its gains, e.g. `{ kind = "saturated_pd", k_p = 1.0, k_d = 2.0 }`;
+    /// default: the paper's law.
+    #[serde(default)]
+    pub law: LawSpec,
+    /// The paper's law: tanh, filtered or rho.
+    #[serde(default)]
+    pub reference: Option<ReferenceKind>,
     #[serde(default)]
     pub switching: SwitchingSpec,
     /// Overrides of the shared design fractions for this variant (fixed or distributions;

@@ -1,0 +1,47 @@
+//! Velocity-free bounded consensus of the Abdessameud–Tayebi type (SCL 59(12), 2010), as
+//! reconstructed in NOTES.md and NOT checked against their paper:
+//! `dpsi_i/dt = -a (psi_i + b x_i) - b v_r`, `theta_i = psi_i + b x_i`,
+//! `u_i = -c_i [sum_j a_ij tanh(k_r (x_i - x_j)) + tanh(theta_i)]`, `c_i = u_max / (d_i + 1)`.
+//!
+//! The auxiliary state `psi_i` replaces the velocity: `dtheta_i/dt = -a theta_i + b (v_i -
+//! v_r)`, a filtered velocity error. The `- b v_r` term is this crate's extension (with it the
+//! law steers to `v_r`, as every law here does); for symmetric bounds `v_r = 0` and it vanishes.
+//! `psi_i(0) = -b x_i(0)`, so `theta_i(0) = 0`; `psi` advances by forward Euler at the samples.
+
+use super::ren2008::position_sums;
+use crate::controller::law::Law;
+use crate::problem::Problem;
+
+#[derive(Debug, Clone, Copy)]
+pub struct VelocityFreeBounded {
+    pub k_r: f64,
+    pub a: f64,
+    pub b: f64,
+}
+
+impl Law for VelocityFreeBounded {
+    #[inline(always)]
+    fn neighbour_sums(&self, p: &Problem, x: &[f64], _v: &[f64], s: &mut [f64]) {
+        position_sums(p, self.k_r, x, s);
+    }
+    #[inline(always)]
+    fn control(&self, p: &Problem, i: usize, s: f64, x: f64, v: f64, psi: f64) -> (f64, f64, f64) {
+        let (u_max, v_r) = (p.limits.u_max, p.gains.v_r);
+        let c = u_max / (p.graph.in_degree(i) + 1.0);
+        let theta = psi + self.b * x;
+        let u = (-c * (s + theta.tanh())).clamp(-u_max, u_max);
+        (u, v - v_r, v_r)
+    }
+    fn init_aux(&self, p: &Problem, psi: &mut [f64]) {
+        for (q, x) in psi.iter_mut().zip(&p.x0) {
+            *q = -self.b * x;
+        }
+    }
+    #[inline(always)]
+    fn advance(&self, p: &Problem, x: &[f64], psi: &mut [f64]) {
+        let (h, v_r) = (p.h, p.gains.v_r);
+        for (q, xi) in psi.iter_mut().zip(x) {
+            *q += h * (-self.a * (*q + self.b * xi) - self.b * v_r);
+        }
+    }
+}
