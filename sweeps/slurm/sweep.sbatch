@@ -47,7 +47,7 @@ if [[ $# -ge 2 ]]; then
 else
     n=${SLURM_ARRAY_TASK_COUNT:-}
     [[ -n $n && ${SLURM_ARRAY_TASK_MIN:-} == 0 && ${SLURM_ARRAY_TASK_MAX:-} == $((n - 1)) ]] ||
-        die "the array is not 0-(N-1) (tasks ${SLURM_ARRAY_TASK_MIN:-?}-${SLURM_ARRAY_TASK_MAX:-?}, count ${n:-?}): pass N, e.g. sbatch --array=$k sweep.sbatch $sweep N"
+        die "the array is not 0-(N-1) (tasks ${SLURM_ARRAY_TASK_MIN:-?}-${SLURM_ARRAY_TASK_MAX:-?}, count ${n:-?}): pass N, e.g. sbatch --array=$k sweeps/slurm/sweep.sbatch $sweep N"
 fi
 [[ $n =~ ^[1-9][0-9]*$ ]] || die "N must be a positive integer, got '$n'"
 ((k < n)) || die "task $k is outside the shards 0..$((n - 1))"
