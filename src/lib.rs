@@ -22,6 +22,7 @@ pub mod conditions;
 pub mod controller;
 pub mod design;
 pub mod error;
+pub mod fastmath;
 pub mod graph;
 pub mod io;
 pub mod mc;

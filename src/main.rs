@@ -123,6 +123,16 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Write a Markdown report with SVG figures of a results file into a folder.
+    Report {
+        file: PathBuf,
+        /// Output folder (README.md and *.svg).
+        #[arg(long)]
+        out: PathBuf,
+        /// Variant the others are compared with (default: the first).
+        #[arg(long)]
+        baseline: Option<String>,
+    },
     /// Print the results schema (one row per run and variant) as Markdown.
     Schema,
     /// Reproduce the paper's simulation study (7 manipulators, symmetric and asymmetric bounds).
@@ -387,6 +397,21 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             } else {
                 ExitCode::from(1)
             })
+        }
+        Command::Report {
+            file,
+            out,
+            baseline,
+        } => {
+            let t = analysis::table::Table::read(&file)?;
+            let r = analysis::report::write_report(&t, &out, baseline.as_deref())?;
+            eprintln!(
+                "{}: report of {} rows with {} figures",
+                r.readme.display(),
+                r.rows,
+                r.figures.len()
+            );
+            Ok(ExitCode::SUCCESS)
         }
         Command::Schema => {
             print!("{}", mc::row::schema_markdown());

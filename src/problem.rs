@@ -92,6 +92,8 @@ pub struct Problem {
     /// ln cosh(k_i eta_i / m)` of Theorem 1's proof, when it is tracked
     /// ([`crate::sim::lyapunov::attach`]); `None` = not tracked.
     pub lyapunov: Option<Vec<f64>>,
+    /// tanh, pow and sinusoids: vectorisable (default) or libm ([`crate::fastmath`]).
+    pub math: crate::fastmath::MathMode,
 }
 
 impl Problem {

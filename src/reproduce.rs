@@ -149,6 +149,7 @@ impl Case {
             step: STEP,
             horizon: self.horizon,
             tolerances: Tolerances::default(),
+            math: Default::default(),
         }
     }
 }

@@ -1,7 +1,10 @@
 //! Reading results back: summaries per group, paired comparisons, reports, regression checks.
 
+mod chart;
 pub mod check;
 pub mod compare;
+pub mod figures;
+pub mod report;
 pub mod stats;
 pub mod summary;
 pub mod table;

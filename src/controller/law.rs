@@ -7,6 +7,7 @@
 
 use super::reference::Reference;
 use super::switching::Switching;
+use crate::fastmath::Math;
 use crate::problem::Problem;
 
 /// A control law, chosen once per run (static dispatch in the step loop).
@@ -14,19 +15,19 @@ pub trait Law: Copy + Send + Sync {
     /// What agent `i` gathers from its in-neighbours at the sample, into `s[i]`. Default:
     /// `eta = L x` (relative positions).
     #[inline(always)]
-    fn neighbour_sums(&self, p: &Problem, x: &[f64], _v: &[f64], s: &mut [f64]) {
+    fn neighbour_sums<M: Math>(&self, p: &Problem, x: &[f64], _v: &[f64], s: &mut [f64]) {
         p.graph.laplacian_apply(x, s);
     }
     /// `(u_i, e_i, r_i)` from agent `i`'s neighbour sum, position, velocity and auxiliary
     /// state; `|u_i| <= u_max` always.
-    fn control(&self, p: &Problem, i: usize, s: f64, x: f64, v: f64, aux: f64) -> (f64, f64, f64);
+    fn control<M: Math>(&self, p: &Problem, i: usize, s: f64, x: f64, v: f64, aux: f64) -> (f64, f64, f64);
     /// Initial auxiliary state (default: `xhat_i(0)`).
     fn init_aux(&self, p: &Problem, aux: &mut [f64]) {
         aux.copy_from_slice(&p.xhat0);
     }
     /// Advances the auxiliary state by one forward-Euler step at the sample, reading `x_k`.
     #[inline(always)]
-    fn advance(&self, _p: &Problem, _x: &[f64], _aux: &mut [f64]) {}
+    fn advance<M: Math>(&self, _p: &Problem, _x: &[f64], _aux: &mut [f64]) {}
 }
 
 /// The paper's law, eqs. (u) and (sigma), with a reference velocity and a switching term.
@@ -38,14 +39,14 @@ pub struct PaperLaw<R, S> {
 
 impl<R: Reference, S: Switching> Law for PaperLaw<R, S> {
     #[inline(always)]
-    fn control(&self, p: &Problem, i: usize, eta: f64, x: f64, v: f64, xhat: f64) -> (f64, f64, f64) {
+    fn control<M: Math>(&self, p: &Problem, i: usize, eta: f64, x: f64, v: f64, xhat: f64) -> (f64, f64, f64) {
         let g = &p.gains;
-        let r = self.reference.r(g, i, eta, x, xhat);
-        let (u, e) = super::control(&self.switching, g, i, v, r, p.limits.u_max);
+        let r = self.reference.r::<M>(g, i, eta, x, xhat);
+        let (u, e) = super::control::<S, M>(&self.switching, g, i, v, r, p.limits.u_max);
         (u, e, r)
     }
     #[inline(always)]
-    fn advance(&self, p: &Problem, x: &[f64], xhat: &mut [f64]) {
-        self.reference.advance(p, x, xhat);
+    fn advance<M: Math>(&self, p: &Problem, x: &[f64], xhat: &mut [f64]) {
+        self.reference.advance::<M>(p, x, xhat);
     }
 }

@@ -66,8 +66,14 @@ pub fn sat(x: f64) -> f64 {
 /// eq. (sigma): `lambda sgn(e)` outside `(-z, z)`, `|e|^gamma sgn(e)` inside.
 #[inline(always)]
 pub fn sigma(e: f64, z: f64, gamma: f64, lambda: f64) -> f64 {
+    sigma_in::<crate::fastmath::Exact>(e, z, gamma, lambda)
+}
+
+/// eq. (sigma) with the math of the run (`|e|^1.5` as `|e| sqrt|e|` when fast).
+#[inline(always)]
+pub fn sigma_in<M: crate::fastmath::Math>(e: f64, z: f64, gamma: f64, lambda: f64) -> f64 {
     let a = e.abs();
-    (if a >= z { lambda } else { a.powf(gamma) }) * sgn(e)
+    (if a >= z { lambda } else { crate::fastmath::pow(a, gamma, M::FAST) }) * sgn(e)
 }
 
 /// eq. (u) with the switching value `s` in `[-1, 1]` in place of `sgn(e)`:
@@ -82,7 +88,7 @@ pub fn law(c1: f64, c2: f64, lambda: f64, sig: f64, s: f64, u_max: f64) -> f64 {
 
 /// The control `u_i` and tracking error `e_i = v_i - r_i` of agent `i`, given `r_i`.
 #[inline(always)]
-pub fn control<S: switching::Switching>(
+pub fn control<S: switching::Switching, M: crate::fastmath::Math>(
     sw: &S,
     g: &Gains,
     i: usize,
@@ -91,7 +97,7 @@ pub fn control<S: switching::Switching>(
     u_max: f64,
 ) -> (f64, f64) {
     let e = v - r;
-    let sig = sigma(e, g.z[i], g.gamma[i], g.lambda[i]);
+    let sig = sigma_in::<M>(e, g.z[i], g.gamma[i], g.lambda[i]);
     let s = sw.value(g, i, e, sig);
     (law(g.c1[i], g.c2[i], g.lambda[i], sig, s, u_max), e)
 }

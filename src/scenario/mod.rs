@@ -27,6 +27,10 @@ pub struct Scenario {
     pub horizon: f64,
     #[serde(default)]
     pub tolerances: Tolerances,
+    /// `fast` (default: vectorisable tanh, `|e|^1.5` by sqrt, sine recurrence) or `exact`
+    /// (libm everywhere); see `crate::fastmath`.
+    #[serde(default, skip_serializing_if = "crate::fastmath::MathMode::is_fast")]
+    pub math: crate::fastmath::MathMode,
 }
 
 /// Graph as an explicit edge list: each edge `[j, i, a_ij]` means agent `i` hears agent `j`.

@@ -569,5 +569,6 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
         consensus_tol,
         derived,
         lyapunov: None,
+        math: sc.math,
     })
 }

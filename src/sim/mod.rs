@@ -8,6 +8,7 @@
 
 pub mod lyapunov;
 pub mod metrics;
+pub mod signals;
 pub mod trace;
 
 pub use metrics::{Outcome, RunMetrics, render};
@@ -18,6 +19,7 @@ use crate::controller::baseline::{Ren2008Bounded, Ren2008Relative, SaturatedPd, 
 use crate::controller::law::{Law, PaperLaw};
 use crate::controller::reference::{Filtered, Reference, Rho, Tanh};
 use crate::controller::switching::{BoundaryLayer, Implicit, Sign};
+use crate::fastmath::{Exact, Fast, Math, MathMode};
 use crate::plant::{DoubleIntegrator, Manipulator, Plant};
 use crate::problem::{PlantParams, Problem};
 use crate::scenario::{LawSpec, ReferenceKind, SwitchingSpec};
@@ -30,6 +32,13 @@ pub struct Workspace {
     xhat: Vec<f64>,
     eta: Vec<f64>,
     u_prev: Vec<f64>,
+    u: Vec<f64>,
+    e: Vec<f64>,
+    r: Vec<f64>,
+    b: Vec<f64>,
+    tau: Vec<f64>,
+    b_bank: signals::Bank,
+    tau_bank: signals::Bank,
 }
 
 impl Workspace {
@@ -46,10 +55,12 @@ impl Workspace {
             buf.clear();
             buf.extend_from_slice(src);
         }
-        for buf in [&mut self.eta, &mut self.u_prev] {
+        for buf in [&mut self.eta, &mut self.u_prev, &mut self.u, &mut self.e, &mut self.r, &mut self.b, &mut self.tau] {
             buf.clear();
             buf.resize(n, 0.0);
         }
+        self.b_bank.load(&p.b, p.h);
+        self.tau_bank.load(&p.tau, p.h);
     }
     /// Positions after the last simulated sample.
     pub fn x(&self) -> &[f64] {
@@ -85,10 +96,10 @@ fn with_law<P: Plant>(p: &Problem, plant: P, ws: &mut Workspace, trace: Option<&
             ReferenceKind::Filtered => with_switching(p, plant, Filtered, ws, trace),
             ReferenceKind::Rho => with_switching(p, plant, Rho, ws, trace),
         },
-        LawSpec::SaturatedPd { k_p, k_d } => run(p, plant, SaturatedPd { k_p, k_d }, ws, trace),
-        LawSpec::Ren2008Bounded { k_r, k_v } => run(p, plant, Ren2008Bounded { k_r, k_v }, ws, trace),
-        LawSpec::Ren2008Relative { k_r, k_v } => run(p, plant, Ren2008Relative { k_r, k_v }, ws, trace),
-        LawSpec::VelocityFreeBounded { k_r, a, b } => run(p, plant, VelocityFreeBounded { k_r, a, b }, ws, trace),
+        LawSpec::SaturatedPd { k_p, k_d } => with_math(p, plant, SaturatedPd { k_p, k_d }, ws, trace),
+        LawSpec::Ren2008Bounded { k_r, k_v } => with_math(p, plant, Ren2008Bounded { k_r, k_v }, ws, trace),
+        LawSpec::Ren2008Relative { k_r, k_v } => with_math(p, plant, Ren2008Relative { k_r, k_v }, ws, trace),
+        LawSpec::VelocityFreeBounded { k_r, a, b } => with_math(p, plant, VelocityFreeBounded { k_r, a, b }, ws, trace),
     }
 }
 
@@ -100,18 +111,31 @@ fn with_switching<P: Plant, R: Reference>(
     trace: Option<&mut Trace>,
 ) -> RunMetrics {
     match p.switching {
-        SwitchingSpec::Sign => run(p, plant, PaperLaw { reference, switching: Sign }, ws, trace),
+        SwitchingSpec::Sign => with_math(p, plant, PaperLaw { reference, switching: Sign }, ws, trace),
         SwitchingSpec::BoundaryLayer { phi } => {
-            run(p, plant, PaperLaw { reference, switching: BoundaryLayer { inv_phi: 1.0 / phi } }, ws, trace)
+            with_math(p, plant, PaperLaw { reference, switching: BoundaryLayer { inv_phi: 1.0 / phi } }, ws, trace)
         }
         SwitchingSpec::Implicit => {
-            run(p, plant, PaperLaw { reference, switching: Implicit { hb: p.h * p.limits.b_min } }, ws, trace)
+            with_math(p, plant, PaperLaw { reference, switching: Implicit { hb: p.h * p.limits.b_min } }, ws, trace)
         }
     }
 }
 
+fn with_math<P: Plant, L: Law>(p: &Problem, plant: P, law: L, ws: &mut Workspace, trace: Option<&mut Trace>) -> RunMetrics {
+    match p.math {
+        MathMode::Fast => run::<P, L, Fast>(p, plant, law, ws, trace),
+        MathMode::Exact => run::<P, L, Exact>(p, plant, law, ws, trace),
+    }
+}
+
 /// The step loop, monomorphised per (plant, reference, switching).
-pub fn run<P: Plant, L: Law>(p: &Problem, plant: P, law: L, ws: &mut Workspace, mut trace: Option<&mut Trace>) -> RunMetrics {
+pub fn run<P: Plant, L: Law, M: Math>(
+    p: &Problem,
+    plant: P,
+    law: L,
+    ws: &mut Workspace,
+    mut trace: Option<&mut Trace>,
+) -> RunMetrics {
     ws.reset(p);
     law.init_aux(p, &mut ws.xhat);
     let n = p.n();
@@ -162,43 +186,62 @@ pub fn run<P: Plant, L: Law>(p: &Problem, plant: P, law: L, ws: &mut Workspace, 
             break;
         }
 
-        // Control sample k.
-        law.neighbour_sums(p, &ws.x, &ws.v, &mut ws.eta);
+        // Control sample k. First every agent's control (no reduction, no call the compiler
+        // cannot inline: this loop vectorises), then the uncertainty, then metrics and the
+        // plant in agent order (the sums stay in a fixed order: same bytes on any machine).
+        law.neighbour_sums::<M>(p, &ws.x, &ws.v, &mut ws.eta);
         let t = k as f64 * h;
-        let record = k % stride == 0;
-        let first = k == 0;
-        let mut out = false;
-        let mut v_sum = 0.0;
-        for i in 0..n {
-            let (xi, vi) = (ws.x[i], ws.v[i]);
-            if let Some(w) = lyap {
+        {
+            let (x, v, s, aux) = (&ws.x[..n], &ws.v[..n], &ws.eta[..n], &ws.xhat[..n]);
+            let (u, e, r) = (&mut ws.u[..n], &mut ws.e[..n], &mut ws.r[..n]);
+            for i in 0..n {
+                (u[i], e[i], r[i]) = law.control::<M>(p, i, s[i], x[i], v[i], aux[i]);
+            }
+        }
+        ws.b_bank.fill(M::FAST, &p.b, k, t, &ws.v, &mut ws.b);
+        ws.tau_bank.fill(M::FAST, &p.tau, k, t, &ws.v, &mut ws.tau);
+        if let Some(w) = lyap {
+            let mut v_sum = 0.0;
+            for i in 0..n {
                 v_sum += w[i] * lyapunov::ln_cosh(g.kap[i] * ws.eta[i]);
             }
-            let (u, e, r) = law.control(p, i, ws.eta[i], xi, vi, ws.xhat[i]);
-            out |= e.abs() > band;
-            let up = if first { u } else { ws.u_prev[i] };
-            u_peak = u_peak.max(u.abs());
-            tv += (u - up).abs();
-            switches += (u * up < 0.0) as u64;
-            energy += u * u;
-            ws.u_prev[i] = u;
-            if record && let Some(tr) = trace.as_deref_mut() {
-                tr.push(t, i, xi, vi, u, e, r);
+            ly.pending = v_sum;
+        }
+        if k % stride == 0
+            && let Some(tr) = trace.as_deref_mut()
+        {
+            for i in 0..n {
+                tr.push(t, i, ws.x[i], ws.v[i], ws.u[i], ws.e[i], ws.r[i]);
             }
-            let b = p.b[i].eval(t, vi);
-            let tau = p.tau[i].eval(t, vi);
-            let (xn, vn) = plant.step(i, xi, vi, u, b, tau, h, hh);
-            // The controller reads x_k; write the new state after the whole sample is used.
-            ws.eta[i] = xn; // eta is dead after r_i; reuse it as the next-x buffer
-            ws.v[i] = vn;
+        }
+        let first = k == 0;
+        let mut out = false;
+        {
+            let (x, v, u, e) = (&ws.x[..n], &mut ws.v[..n], &ws.u[..n], &ws.e[..n]);
+            let (bb, tt, up_buf, next_x) = (&ws.b[..n], &ws.tau[..n], &mut ws.u_prev[..n], &mut ws.eta[..n]);
+            for i in 0..n {
+                let ui = u[i];
+                out |= e[i].abs() > band;
+                let up = if first { ui } else { up_buf[i] };
+                u_peak = u_peak.max(ui.abs());
+                tv += (ui - up).abs();
+                switches += (ui * up < 0.0) as u64;
+                energy += ui * ui;
+                up_buf[i] = ui;
+                let (xn, vn) = plant.step(i, x[i], v[i], ui, bb[i], tt[i], h, hh);
+                // The controller read x_k; the new positions go into the eta buffer (dead
+                // now) and are swapped in after the controller state has advanced.
+                next_x[i] = xn;
+                v[i] = vn;
+            }
         }
         if out {
             last_out = Some(k);
         }
         if lyap.is_some() {
-            ly.sample(v_sum, out);
+            ly.sample(ly.pending, out);
         }
-        law.advance(p, &ws.x, &mut ws.xhat);
+        law.advance::<M>(p, &ws.x, &mut ws.xhat);
         std::mem::swap(&mut ws.x, &mut ws.eta);
         k += 1;
     }

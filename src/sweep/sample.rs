@@ -322,6 +322,7 @@ pub fn draw(s: &Sweep, run: usize) -> Result<Drawn, String> {
             consensus: s.consensus_tol.unwrap_or(Tolerances::default().consensus),
             sliding: s.sliding_tol,
         },
+        math: Default::default(),
     };
     Ok(Drawn {
         run,

@@ -8,6 +8,7 @@
 //!   so `c_i = u_max / (2 d_i)` (an agent without in-neighbours applies 0).
 
 use crate::controller::law::Law;
+use crate::fastmath::Math;
 use crate::problem::Problem;
 
 #[derive(Debug, Clone, Copy)]
@@ -18,13 +19,13 @@ pub struct Ren2008Bounded {
 
 /// `s_i = sum_j a_ij tanh(k_r (x_i - x_j))`.
 #[inline(always)]
-pub(crate) fn position_sums(p: &Problem, k_r: f64, x: &[f64], s: &mut [f64]) {
+pub(crate) fn position_sums<M: Math>(p: &Problem, k_r: f64, x: &[f64], s: &mut [f64]) {
     let g = &p.graph;
     let (rp, cols, w) = (g.row_ptr(), g.cols(), g.weights());
     for i in 0..g.n() {
         let mut acc = 0.0;
         for q in rp[i]..rp[i + 1] {
-            acc += w[q] * (k_r * (x[i] - x[cols[q]])).tanh();
+            acc += w[q] * M::tanh(k_r * (x[i] - x[cols[q]]));
         }
         s[i] = acc;
     }
@@ -32,14 +33,14 @@ pub(crate) fn position_sums(p: &Problem, k_r: f64, x: &[f64], s: &mut [f64]) {
 
 impl Law for Ren2008Bounded {
     #[inline(always)]
-    fn neighbour_sums(&self, p: &Problem, x: &[f64], _v: &[f64], s: &mut [f64]) {
-        position_sums(p, self.k_r, x, s);
+    fn neighbour_sums<M: Math>(&self, p: &Problem, x: &[f64], _v: &[f64], s: &mut [f64]) {
+        position_sums::<M>(p, self.k_r, x, s);
     }
     #[inline(always)]
-    fn control(&self, p: &Problem, i: usize, s: f64, _: f64, v: f64, _: f64) -> (f64, f64, f64) {
+    fn control<M: Math>(&self, p: &Problem, i: usize, s: f64, _: f64, v: f64, _: f64) -> (f64, f64, f64) {
         let (u_max, v_r) = (p.limits.u_max, p.gains.v_r);
         let c = u_max / (p.graph.in_degree(i) + 1.0);
-        let u = (-c * (s + (self.k_v * (v - v_r)).tanh())).clamp(-u_max, u_max);
+        let u = (-c * (s + M::tanh(self.k_v * (v - v_r)))).clamp(-u_max, u_max);
         (u, v - v_r, v_r)
     }
 }
@@ -52,20 +53,20 @@ pub struct Ren2008Relative {
 
 impl Law for Ren2008Relative {
     #[inline(always)]
-    fn neighbour_sums(&self, p: &Problem, x: &[f64], v: &[f64], s: &mut [f64]) {
+    fn neighbour_sums<M: Math>(&self, p: &Problem, x: &[f64], v: &[f64], s: &mut [f64]) {
         let g = &p.graph;
         let (rp, cols, w) = (g.row_ptr(), g.cols(), g.weights());
         for i in 0..g.n() {
             let mut acc = 0.0;
             for q in rp[i]..rp[i + 1] {
                 let j = cols[q];
-                acc += w[q] * ((self.k_r * (x[i] - x[j])).tanh() + (self.k_v * (v[i] - v[j])).tanh());
+                acc += w[q] * (M::tanh(self.k_r * (x[i] - x[j])) + M::tanh(self.k_v * (v[i] - v[j])));
             }
             s[i] = acc;
         }
     }
     #[inline(always)]
-    fn control(&self, p: &Problem, i: usize, s: f64, _: f64, v: f64, _: f64) -> (f64, f64, f64) {
+    fn control<M: Math>(&self, p: &Problem, i: usize, s: f64, _: f64, v: f64, _: f64) -> (f64, f64, f64) {
         let (u_max, v_r) = (p.limits.u_max, p.gains.v_r);
         let d = p.graph.in_degree(i);
         let u = if d > 0.0 { (-u_max / (2.0 * d) * s).clamp(-u_max, u_max) } else { 0.0 };

@@ -10,6 +10,7 @@
 
 use super::ren2008::position_sums;
 use crate::controller::law::Law;
+use crate::fastmath::Math;
 use crate::problem::Problem;
 
 #[derive(Debug, Clone, Copy)]
@@ -21,15 +22,15 @@ pub struct VelocityFreeBounded {
 
 impl Law for VelocityFreeBounded {
     #[inline(always)]
-    fn neighbour_sums(&self, p: &Problem, x: &[f64], _v: &[f64], s: &mut [f64]) {
-        position_sums(p, self.k_r, x, s);
+    fn neighbour_sums<M: Math>(&self, p: &Problem, x: &[f64], _v: &[f64], s: &mut [f64]) {
+        position_sums::<M>(p, self.k_r, x, s);
     }
     #[inline(always)]
-    fn control(&self, p: &Problem, i: usize, s: f64, x: f64, v: f64, psi: f64) -> (f64, f64, f64) {
+    fn control<M: Math>(&self, p: &Problem, i: usize, s: f64, x: f64, v: f64, psi: f64) -> (f64, f64, f64) {
         let (u_max, v_r) = (p.limits.u_max, p.gains.v_r);
         let c = u_max / (p.graph.in_degree(i) + 1.0);
         let theta = psi + self.b * x;
-        let u = (-c * (s + theta.tanh())).clamp(-u_max, u_max);
+        let u = (-c * (s + M::tanh(theta))).clamp(-u_max, u_max);
         (u, v - v_r, v_r)
     }
     fn init_aux(&self, p: &Problem, psi: &mut [f64]) {
@@ -38,7 +39,7 @@ impl Law for VelocityFreeBounded {
         }
     }
     #[inline(always)]
-    fn advance(&self, p: &Problem, x: &[f64], psi: &mut [f64]) {
+    fn advance<M: Math>(&self, p: &Problem, x: &[f64], psi: &mut [f64]) {
         let (h, v_r) = (p.h, p.gains.v_r);
         for (q, xi) in psi.iter_mut().zip(x) {
             *q += h * (-self.a * (*q + self.b * xi) - self.b * v_r);

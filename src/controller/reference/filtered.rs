@@ -7,6 +7,7 @@
 //! speed `m`, cannot follow agents drifting at `v_r >= m`. That extension is unproven.
 
 use super::Reference;
+use crate::fastmath::Math;
 use crate::problem::{Gains, Problem};
 
 #[derive(Debug, Clone, Copy)]
@@ -14,13 +15,13 @@ pub struct Filtered;
 
 impl Reference for Filtered {
     #[inline(always)]
-    fn r(&self, g: &Gains, i: usize, _: f64, x: f64, xhat: f64) -> f64 {
-        g.v_r - g.m * (g.kap[i] * (x - xhat)).tanh()
+    fn r<M: Math>(&self, g: &Gains, i: usize, _: f64, x: f64, xhat: f64) -> f64 {
+        g.v_r - g.m * M::tanh(g.kap[i] * (x - xhat))
     }
 
     /// Forward Euler at the sample: `xhat_i += h (v_r - m tanh(d_i xhat_i - sum_j a_ij x_j))`.
     /// Each update reads only `xhat_i` and neighbours' positions, so it is done in place.
-    fn advance(&self, p: &Problem, x: &[f64], xhat: &mut [f64]) {
+    fn advance<M: Math>(&self, p: &Problem, x: &[f64], xhat: &mut [f64]) {
         let g = &p.graph;
         let (rp, cols, w) = (g.row_ptr(), g.cols(), g.weights());
         let (h, m, v_r) = (p.h, p.gains.m, p.gains.v_r);
@@ -30,7 +31,7 @@ impl Reference for Filtered {
             for q in rp[i]..rp[i + 1] {
                 s += w[q] * (xi - x[cols[q]]);
             }
-            xhat[i] = xi + h * (v_r - m * s.tanh());
+            xhat[i] = xi + h * (v_r - m * M::tanh(s));
         }
     }
 }

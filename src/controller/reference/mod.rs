@@ -8,6 +8,7 @@ pub use filtered::Filtered;
 pub use rho::{Rho, rho};
 pub use tanh::Tanh;
 
+use crate::fastmath::Math;
 use crate::problem::{Gains, Problem};
 
 /// A reference velocity, chosen once per run (static dispatch in the step loop).
@@ -16,7 +17,7 @@ use crate::problem::{Gains, Problem};
 /// `advance` moves the controller's own state (the filter of Corollary 1) by one forward-Euler
 /// step at the sample.
 pub trait Reference: Copy + Send + Sync {
-    fn r(&self, g: &Gains, i: usize, eta: f64, x: f64, xhat: f64) -> f64;
+    fn r<M: Math>(&self, g: &Gains, i: usize, eta: f64, x: f64, xhat: f64) -> f64;
     #[inline(always)]
-    fn advance(&self, _p: &Problem, _x: &[f64], _xhat: &mut [f64]) {}
+    fn advance<M: Math>(&self, _p: &Problem, _x: &[f64], _xhat: &mut [f64]) {}
 }

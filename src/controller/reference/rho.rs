@@ -2,6 +2,7 @@
 //! saturation `rho_i` of eq. (varrho) (`|rho_i| <= m`, `|rho_i'| <= k_i`).
 
 use super::Reference;
+use crate::fastmath::Math;
 use crate::problem::Gains;
 
 /// eq. (varrho).
@@ -25,7 +26,7 @@ pub struct Rho;
 
 impl Reference for Rho {
     #[inline(always)]
-    fn r(&self, g: &Gains, i: usize, eta: f64, _: f64, _: f64) -> f64 {
+    fn r<M: Math>(&self, g: &Gains, i: usize, eta: f64, _: f64, _: f64) -> f64 {
         g.v_r - rho(eta, g.m, g.k[i])
     }
 }

@@ -1,0 +1,744 @@
+//! The report's figures, one function each, and the statistics they draw (ECDF steps, box
+//! statistics). Every figure skips null, NaN and infinite values, draws a note instead of an
+//! empty frame when a group has nothing to show, and puts its legend in a strip of its own
+//! below the chart so that no legend covers data.
+
+use std::path::Path;
+
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+use super::chart::{
+    self, ALERT, Area, Axis, Chart, DrawResult, INK, Mark, Shape, draw_markers, empty_note, legend,
+    legend_height, write_svg,
+};
+use super::report::ReportError;
+pub use super::stats::{BoxStats, ecdf};
+use super::table::Table;
+use crate::plot::color;
+
+/// Velocities further than this many half-ranges from the centre of the bounds are drawn at
+/// the edge of the peak-velocity figure, so that one wild run does not squeeze the bounds.
+pub const VELOCITY_AXIS_LIMIT: f64 = 3.0;
+
+const WIDTH: u32 = 900;
+/// Most single-run dots drawn per variant in the box plots.
+pub const MAX_DOTS: usize = 500;
+
+/// A figure written into the report's folder.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Figure {
+    /// File name inside the report folder.
+    pub file: String,
+    /// Short title (also drawn on the figure).
+    pub title: String,
+    /// One sentence saying what the figure shows.
+    pub caption: String,
+}
+
+/// Rows per variant, variants in order of first appearance (the palette follows this order
+/// in every figure).
+#[derive(Debug, Clone, Default)]
+pub struct Groups {
+    pub names: Vec<String>,
+    pub rows: Vec<Vec<usize>>,
+}
+
+impl Groups {
+    pub fn by_variant(t: &Table) -> Result<Groups, ReportError> {
+        let variant = t.str("variant")?;
+        let mut g = Groups::default();
+        for (i, v) in variant.iter().enumerate() {
+            let name = v.clone().unwrap_or_else(|| "(no label)".into());
+            match g.names.iter().position(|n| *n == name) {
+                Some(k) => g.rows[k].push(i),
+                None => {
+                    g.names.push(name);
+                    g.rows.push(vec![i]);
+                }
+            }
+        }
+        Ok(g)
+    }
+}
+
+/// A column's finite values at `rows`.
+fn finite(col: &[Option<f64>], rows: &[usize]) -> Vec<f64> {
+    rows.iter()
+        .filter_map(|&i| col[i])
+        .filter(|x| x.is_finite())
+        .collect()
+}
+
+/// A deterministic jitter in `[-1, 1]` for the `k`-th dot of a strip (golden-ratio sequence).
+fn jitter(k: usize) -> f64 {
+    2.0 * ((k as f64 * 0.618_033_988_75) % 1.0) - 1.0
+}
+
+/// Title, chart area and legend strip of a figure `WIDTH` wide whose chart is `chart_h` high.
+fn layout<'a>(
+    root: &Area<'a>,
+    title: &str,
+    entries: &[(Mark, String)],
+) -> Result<(Area<'a>, Area<'a>), Box<dyn std::error::Error>> {
+    let body = chart::titled(root, title)?;
+    let (_, h) = body.dim_in_pixel();
+    let lh = if entries.is_empty() {
+        0
+    } else {
+        legend_height(entries, WIDTH as i32 - 20)
+    };
+    let (top, bottom) = body.split_vertically(h as i32 - lh);
+    Ok((top, bottom.margin(0, 6, 10, 10)))
+}
+
+/// Figure height for a chart `chart_h` high plus its legend.
+fn height(chart_h: i32, entries: &[(Mark, String)]) -> u32 {
+    let lh = if entries.is_empty() {
+        0
+    } else {
+        legend_height(entries, WIDTH as i32 - 20)
+    };
+    (chart_h + 40 + lh) as u32
+}
+
+/// ECDF of the consensus time per variant, as a share of all the variant's runs.
+pub fn consensus_time_ecdf(
+    t: &Table,
+    g: &Groups,
+    horizon: Option<f64>,
+    dir: &Path,
+) -> Result<Figure, ReportError> {
+    let file = "consensus_time_ecdf.svg";
+    let title = "Consensus time per variant";
+    let ct = t.f64("consensus_time")?;
+    // Per variant: the ECDF's steps, converged runs, all runs.
+    type Curve = (Vec<(f64, f64)>, usize, usize);
+    let curves: Vec<Curve> = g
+        .rows
+        .iter()
+        .map(|rows| {
+            let times = finite(ct, rows);
+            (ecdf(&times, rows.len()), times.len(), rows.len())
+        })
+        .collect();
+    let t_max = curves
+        .iter()
+        .flat_map(|c| c.0.iter().map(|p| p.0))
+        .fold(0.0, f64::max);
+    let x_end = match horizon {
+        Some(h) if h.is_finite() && h > 0.0 => h.max(t_max),
+        _ if t_max > 0.0 => t_max * 1.05,
+        _ => 1.0,
+    };
+    let entries: Vec<(Mark, String)> = g
+        .names
+        .iter()
+        .zip(&curves)
+        .enumerate()
+        .map(|(i, (n, c))| (Mark::Line(color(i)), format!("{n} ({} of {})", c.1, c.2)))
+        .collect();
+    let x = Axis::linear_exact(0.0, x_end);
+    let y = Axis::linear_exact(-0.02, 1.02);
+    let path = dir.join(file);
+    write_svg(&path, (WIDTH, height(560, &entries)), |root| {
+        let (top, bottom) = layout(root, title, &entries)?;
+        let mut c = chart::chart(
+            &top,
+            &x,
+            &y,
+            "consensus time (s)",
+            "share of the variant's runs converged by then",
+        )?;
+        if curves.iter().all(|c| c.1 == 0) {
+            empty_note(&mut c, &x, &y, "no run reached consensus")?;
+        }
+        for (i, (steps, _, _)) in curves.iter().enumerate() {
+            let mut pts = vec![(0.0, 0.0)];
+            let mut last = 0.0;
+            for &(tk, share) in steps {
+                pts.push((tk, last));
+                pts.push((tk, share));
+                last = share;
+            }
+            pts.push((x_end, last));
+            c.draw_series(std::iter::once(PathElement::new(
+                pts,
+                color(i).stroke_width(3),
+            )))?;
+        }
+        legend(&bottom, &entries)
+    })?;
+    Ok(Figure {
+        file: file.into(),
+        title: title.into(),
+        caption: format!(
+            "Share of each variant's runs that had reached consensus by a given time{}; the \
+             share is of all the variant's runs, so a curve that ends below 1 counts the runs \
+             that never converged (legend: converged of all runs).",
+            horizon
+                .map(|h| format!(" (horizon {} s)", chart::tick_label(h)))
+                .unwrap_or_default()
+        ),
+    })
+}
+
+/// Per variant, the lowest and highest sampled velocity of every run relative to the bounds:
+/// `(v - v_r) / Delta` with `v_r = (v_max + v_min) / 2`, `Delta = (v_max - v_min) / 2`, so the
+/// bounds are at -1 and +1.
+pub fn peak_velocity(t: &Table, g: &Groups, dir: &Path) -> Result<Figure, ReportError> {
+    let file = "peak_velocity.svg";
+    let title = "Velocity excursions relative to the bounds";
+    let (lo, hi) = (t.f64("v_lo")?, t.f64("v_hi")?);
+    let (vmin, vmax) = (t.f64("v_min")?, t.f64("v_max")?);
+    let allowance = t.f64("allowance")?;
+    // Per variant: normalised lowest and highest velocities.
+    let mut allow_rel = Vec::new();
+    let data: Vec<(Vec<f64>, Vec<f64>)> = g
+        .rows
+        .iter()
+        .map(|rows| {
+            let (mut l, mut h) = (vec![], vec![]);
+            for &i in rows {
+                let (Some(a), Some(b)) = (vmin[i], vmax[i]) else {
+                    continue;
+                };
+                let (r, d) = ((a + b) / 2.0, (b - a) / 2.0);
+                if !(d > 0.0 && d.is_finite() && r.is_finite()) {
+                    continue;
+                }
+                if let Some(v) = lo[i].map(|v| (v - r) / d).filter(|v| v.is_finite()) {
+                    l.push(v);
+                }
+                if let Some(v) = hi[i].map(|v| (v - r) / d).filter(|v| v.is_finite()) {
+                    h.push(v);
+                }
+                if let Some(a) = allowance[i].map(|a| a / d).filter(|a| a.is_finite()) {
+                    allow_rel.push(a);
+                }
+            }
+            (l, h)
+        })
+        .collect();
+    let allow = BoxStats::of(&allow_rel).map(|b| b.median);
+    let varies = BoxStats::of(&allow_rel).is_some_and(|b| b.hi - b.lo > 1e-9 * b.hi.abs());
+    let edge = 1.0 + allow.unwrap_or(0.0);
+    let vals = data
+        .iter()
+        .flat_map(|(l, h)| l.iter().chain(h))
+        .map(|v| v.clamp(-VELOCITY_AXIS_LIMIT, VELOCITY_AXIS_LIMIT));
+    let x = Axis::linear(vals.chain([-edge, edge]), (-1.0, 1.0));
+    let beyond = data
+        .iter()
+        .flat_map(|(l, h)| l.iter().chain(h))
+        .any(|v| v.abs() > VELOCITY_AXIS_LIMIT);
+    let y = Axis::categories(&g.names);
+    let mut entries = vec![
+        (
+            Mark::Box(RGBColor(120, 120, 120)),
+            "quartiles and median, whiskers 1.5 IQR".to_string(),
+        ),
+        (
+            Mark::Marker(Shape::Circle, RGBColor(120, 120, 120)),
+            "one run (lowest and highest v)".into(),
+        ),
+        (Mark::Bound(INK), "bounds v_min, v_max".into()),
+    ];
+    if let Some(a) = allow {
+        entries.push((
+            Mark::Dashed(ALERT),
+            format!(
+                "bounds ± allowance h a_max{} = ±{}",
+                if varies { " (median)" } else { "" },
+                chart::sig(1.0 + a, 4)
+            ),
+        ));
+    }
+    if beyond {
+        entries.push((
+            Mark::Hollow(Shape::Diamond, INK),
+            format!("beyond ±{VELOCITY_AXIS_LIMIT}, drawn at the edge"),
+        ));
+    }
+    let chart_h = (110 + 58 * g.names.len() as i32).clamp(330, 1100);
+    let path = dir.join(file);
+    write_svg(&path, (WIDTH, height(chart_h, &entries)), |root| {
+        let (top, bottom) = layout(root, title, &entries)?;
+        let mut c = chart::chart(
+            &top,
+            &x,
+            &y,
+            "sampled velocity relative to the bounds, (v − v_r)/Δ  (bounds at ±1)",
+            "",
+        )?;
+        vline(&mut c, &y, 0.0, RGBColor(170, 170, 170).stroke_width(1))?;
+        // The allowance is usually a few thousandths: its thin red dashes run inside the
+        // thick black ones of the bounds, so both stay visible.
+        for s in [-1.0, 1.0] {
+            chart::dashed(&mut c, vec![(s, y.lo), (s, y.hi)], INK.stroke_width(3), 10)?;
+            if let Some(a) = allow {
+                let v = s * (1.0 + a);
+                chart::dashed(&mut c, vec![(v, y.lo), (v, y.hi)], ALERT.stroke_width(2), 5)?;
+            }
+        }
+        if data.iter().all(|(l, h)| l.is_empty() && h.is_empty()) {
+            empty_note(&mut c, &x, &y, "no simulated run with velocity bounds")?;
+        }
+        for (i, (l, h)) in data.iter().enumerate() {
+            let slot = y.slot(i);
+            strip(&mut c, &x, slot, l.iter().chain(h).copied(), color(i))?;
+            for side in [l, h] {
+                if let Some(b) = BoxStats::of(side) {
+                    chart::hbox(&mut c, &b.map(|v| x.clamp(v)), slot, 0.3, color(i))?;
+                }
+            }
+        }
+        legend(&bottom, &entries)
+    })?;
+    Ok(Figure {
+        file: file.into(),
+        title: title.into(),
+        caption: format!(
+            "Lowest and highest sampled velocity of every run relative to the bounds, \
+             (v − v_r)/Δ with v_r = (v_max + v_min)/2 and Δ = (v_max − v_min)/2, so the bounds \
+             are at ±1{}; boxes show quartiles and median, whiskers 1.5 IQR, {}{}.",
+            allow
+                .map(|a| format!(
+                    " and the sampled-data allowance h a_max at ±{}",
+                    chart::sig(1.0 + a, 4)
+                ))
+                .unwrap_or_default(),
+            dots_words(data.iter().any(|(l, h)| l.len() + h.len() > MAX_DOTS)),
+            if beyond {
+                format!(", and runs beyond ±{VELOCITY_AXIS_LIMIT} are drawn at the edge")
+            } else {
+                String::new()
+            }
+        ),
+    })
+}
+
+/// A solid vertical line across the whole chart at data value `v`.
+fn vline(c: &mut Chart, y: &Axis, v: f64, style: ShapeStyle) -> DrawResult {
+    c.plotting_area()
+        .draw(&PathElement::new(vec![(v, y.lo), (v, y.hi)], style))?;
+    Ok(())
+}
+
+/// The median as text beside a row's dots: right of them, or left when they reach the
+/// right edge.
+fn median_label(c: &mut Chart, x: &Axis, slot: f64, dots: &[f64], text: String) -> DrawResult {
+    let Some((lo, hi)) = chart::finite_range(dots.iter().copied()) else {
+        return Ok(());
+    };
+    let right = hi < x.hi - 0.16 * (x.hi - x.lo);
+    let (at, dx, h) = if right {
+        (hi, 10, HPos::Left)
+    } else {
+        (lo, -10, HPos::Right)
+    };
+    c.plotting_area().draw(
+        &(EmptyElement::at((at, slot))
+            + Text::new(
+                text,
+                (dx, 0),
+                (chart::FONT, chart::NOTE)
+                    .into_font()
+                    .color(&RGBColor(90, 90, 90))
+                    .pos(Pos::new(h, VPos::Center)),
+            )),
+    )?;
+    Ok(())
+}
+
+/// The single runs of one category as jittered dots; values outside the x axis are drawn as
+/// hollow diamonds at its edge.
+fn strip(
+    c: &mut Chart,
+    x: &Axis,
+    slot: f64,
+    vals: impl Iterator<Item = f64>,
+    col: RGBColor,
+) -> DrawResult {
+    let (mut inside, mut outside) = (vec![], vec![]);
+    for (k, v) in vals.enumerate() {
+        let Some(p) = x.to(v) else { continue };
+        let pt = (x.clamp(p), slot + 0.2 * jitter(k));
+        if p < x.lo || p > x.hi {
+            outside.push(pt);
+        } else {
+            inside.push(pt);
+        }
+    }
+    draw_markers(c, &thin(inside), Shape::Circle, 3, col.mix(0.45).filled())?;
+    draw_markers(c, &outside, Shape::Diamond, 4, col.stroke_width(2))
+}
+
+/// At most [`MAX_DOTS`] of `v`, evenly spaced (the boxes summarise every run; the dots only
+/// show the spread, and 10,000 of them would make a figure of megabytes).
+fn thin<T: Copy>(v: Vec<T>) -> Vec<T> {
+    if v.len() <= MAX_DOTS {
+        return v;
+    }
+    let step = v.len().div_ceil(MAX_DOTS);
+    v.into_iter().step_by(step).collect()
+}
+
+/// The caption's words for the dots, saying when they are a sample.
+fn dots_words(thinned: bool) -> String {
+    if thinned {
+        format!("dots single runs (an even sample of at most {MAX_DOTS} per variant)")
+    } else {
+        "dots single runs".into()
+    }
+}
+
+/// Chattering per variant, box and strip on a log axis; zeros are drawn at the axis floor.
+pub fn chattering(t: &Table, g: &Groups, dir: &Path) -> Result<Figure, ReportError> {
+    let file = "chattering.svg";
+    let title = "Chattering per variant";
+    let chat = t.f64("chattering")?;
+    let data: Vec<Vec<f64>> = g.rows.iter().map(|r| finite(chat, r)).collect();
+    let positive = data.iter().flatten().copied().filter(|v| *v > 0.0);
+    let min_pos = positive.clone().fold(f64::INFINITY, f64::min);
+    let zeros = data.iter().flatten().any(|v| *v <= 0.0);
+    // With zeros, leave a decade below the smallest positive value for them.
+    let extra = (zeros && min_pos.is_finite()).then_some(min_pos / 10.0);
+    let x = Axis::log(positive.chain(extra), (1e-2, 1e2));
+    let floor = 10f64.powf(x.lo);
+    let y = Axis::categories(&g.names);
+    let mut entries = vec![
+        (
+            Mark::Box(RGBColor(120, 120, 120)),
+            "quartiles and median, whiskers 1.5 IQR".to_string(),
+        ),
+        (
+            Mark::Marker(Shape::Circle, RGBColor(120, 120, 120)),
+            "one run".into(),
+        ),
+    ];
+    if zeros {
+        entries.push((
+            Mark::Hollow(Shape::Diamond, INK),
+            format!("no chattering (0), drawn at {}", chart::tick_label(floor)),
+        ));
+    }
+    let chart_h = (110 + 50 * g.names.len() as i32).clamp(330, 1000);
+    let path = dir.join(file);
+    write_svg(&path, (WIDTH, height(chart_h, &entries)), |root| {
+        let (top, bottom) = layout(root, title, &entries)?;
+        let mut c = chart::chart(
+            &top,
+            &x,
+            &y,
+            "chattering: total variation of u per agent per second (1/s, log scale)",
+            "",
+        )?;
+        if data.iter().all(|d| d.is_empty()) {
+            empty_note(&mut c, &x, &y, "no chattering recorded")?;
+        }
+        for (i, d) in data.iter().enumerate() {
+            let slot = y.slot(i);
+            let lifted: Vec<f64> = d.iter().map(|&v| v.max(floor)).collect();
+            type Dots = Vec<(usize, f64)>;
+            let (pos, zero): (Dots, Dots) = lifted
+                .iter()
+                .copied()
+                .enumerate()
+                .partition(|(k, _)| d[*k] > 0.0);
+            let dots = |v: &[(usize, f64)]| -> Vec<(f64, f64)> {
+                v.iter()
+                    .filter_map(|&(k, v)| Some((x.clamp(x.to(v)?), slot + 0.2 * jitter(k))))
+                    .collect()
+            };
+            draw_markers(
+                &c,
+                &thin(dots(&pos)),
+                Shape::Circle,
+                3,
+                color(i).mix(0.45).filled(),
+            )?;
+            draw_markers(
+                &c,
+                &dots(&zero),
+                Shape::Diamond,
+                4,
+                color(i).stroke_width(2),
+            )?;
+            if let Some(b) = BoxStats::of(&lifted) {
+                chart::hbox(&mut c, &b.map(|v| x.clamp(v.log10())), slot, 0.3, color(i))?;
+                let logs: Vec<f64> = lifted.iter().filter_map(|&v| x.to(v)).collect();
+                // The median of the values as they are (0, not the floor, when most are 0).
+                let m = BoxStats::of(d).map_or(b.median, |t| t.median);
+                let text = format!("median {}", chart::sig(m, 3));
+                median_label(&mut c, &x, slot, &logs, text)?;
+            }
+        }
+        legend(&bottom, &entries)
+    })?;
+    Ok(Figure {
+        file: file.into(),
+        title: title.into(),
+        caption: format!(
+            "Chattering (total variation of the input u per agent per second) of every run on a \
+             log axis; boxes show quartiles and median, whiskers 1.5 IQR, {}{}.",
+            dots_words(data.iter().any(|d| d.len() > MAX_DOTS)),
+            if zeros {
+                format!(
+                    ", and runs with no chattering at all are drawn at {}",
+                    chart::tick_label(floor)
+                )
+            } else {
+                String::new()
+            }
+        ),
+    })
+}
+
+/// Consensus time of every converged run against its graph's algebraic connectivity.
+pub fn consensus_vs_connectivity(t: &Table, g: &Groups, dir: &Path) -> Result<Figure, ReportError> {
+    let file = "consensus_vs_connectivity.svg";
+    let title = "Consensus time against algebraic connectivity";
+    let (ct, lam) = (t.f64("consensus_time")?, t.f64("algebraic_connectivity")?);
+    let pts: Vec<Vec<(f64, f64)>> = g
+        .rows
+        .iter()
+        .map(|rows| {
+            rows.iter()
+                .filter_map(|&i| Some((lam[i]?, ct[i]?)))
+                .filter(|(a, b)| a.is_finite() && b.is_finite())
+                .collect()
+        })
+        .collect();
+    let lams = pts.iter().flatten().map(|p| p.0);
+    let log = match chart::finite_range(lams.clone().filter(|v| *v > 0.0)) {
+        Some((a, b)) => b / a > 10.0 && lams.clone().all(|v| v > 0.0),
+        None => false,
+    };
+    let x = if log {
+        Axis::log(lams, (0.1, 10.0))
+    } else {
+        Axis::linear(lams, (0.0, 1.0))
+    };
+    let y = Axis::linear(pts.iter().flatten().map(|p| p.1), (0.0, 1.0));
+    let entries: Vec<(Mark, String)> = g
+        .names
+        .iter()
+        .zip(&pts)
+        .enumerate()
+        .map(|(i, (n, p))| {
+            let runs = g.rows[i].len();
+            (
+                Mark::Open(Shape::nth(i), color(i)),
+                format!("{n} ({} of {runs})", p.len()),
+            )
+        })
+        .collect();
+    let path = dir.join(file);
+    write_svg(&path, (WIDTH, height(560, &entries)), |root| {
+        let (top, bottom) = layout(root, title, &entries)?;
+        let mut c = chart::chart(
+            &top,
+            &x,
+            &y,
+            &format!(
+                "algebraic connectivity: smallest Re λ ≠ 0 of the Laplacian (unitless{})",
+                if log { ", log scale" } else { "" }
+            ),
+            "consensus time (s)",
+        )?;
+        if pts.iter().all(|p| p.is_empty()) {
+            empty_note(&mut c, &x, &y, "no converged run with a computed spectrum")?;
+        }
+        for (i, p) in pts.iter().enumerate() {
+            let q: Vec<(f64, f64)> = p.iter().filter_map(|&(a, b)| Some((x.to(a)?, b))).collect();
+            // Light fill under a full outline: variants with nearly the same times (the
+            // sgn variants often are) stay apart as a circle inside a square.
+            draw_markers(&c, &q, Shape::nth(i), 5, color(i).mix(0.2).filled())?;
+            draw_markers(&c, &q, Shape::nth(i), 5, color(i).stroke_width(2))?;
+        }
+        legend(&bottom, &entries)
+    })?;
+    Ok(Figure {
+        file: file.into(),
+        title: title.into(),
+        caption: format!(
+            "Consensus time of every converged run against the algebraic connectivity of its \
+             graph{}, one colour and marker per variant (legend: converged runs with a computed \
+             spectrum, of all runs).",
+            if log { " (log axis)" } else { "" }
+        ),
+    })
+}
+
+/// One series of the boundary-layer figure: the width, and quartiles of a metric there.
+struct LayerPoint {
+    phi: f64,
+    chat: Option<BoxStats>,
+    dis: Option<BoxStats>,
+}
+
+/// Median chattering and median final disagreement against the boundary-layer width, one
+/// series per reference velocity; `None` unless the table has at least two distinct widths.
+pub fn boundary_layer(t: &Table, dir: &Path) -> Result<Option<Figure>, ReportError> {
+    let file = "boundary_layer.svg";
+    let title = "Boundary-layer width: smoothness against precision";
+    let switching = t.str("switching")?;
+    let phi = t.f64("switching_phi")?;
+    let reference = t.str("reference")?;
+    let law = t.str("law").ok();
+    let (chat, dis) = (t.f64("chattering")?, t.f64("final_disagreement")?);
+    let paper = |i: usize| law.is_none_or(|l| l[i].as_deref().is_none_or(|s| s == "paper"));
+    let layer: Vec<usize> = (0..t.rows)
+        .filter(|&i| switching[i].as_deref() == Some("boundary_layer") && paper(i))
+        .filter(|&i| phi[i].is_some_and(|p| p.is_finite() && p > 0.0))
+        .collect();
+    let mut widths: Vec<f64> = layer.iter().filter_map(|&i| phi[i]).collect();
+    widths.sort_by(f64::total_cmp);
+    widths.dedup();
+    if widths.len() < 2 {
+        return Ok(None);
+    }
+    let mut refs: Vec<String> = Vec::new();
+    for &i in &layer {
+        let r = reference[i].clone().unwrap_or_else(|| "-".into());
+        if !refs.contains(&r) {
+            refs.push(r);
+        }
+    }
+    let positive = |v: Vec<f64>| -> Vec<f64> { v.into_iter().filter(|x| *x > 0.0).collect() };
+    let series: Vec<Vec<LayerPoint>> = refs
+        .iter()
+        .map(|r| {
+            widths
+                .iter()
+                .filter_map(|&w| {
+                    let rows: Vec<usize> = layer
+                        .iter()
+                        .copied()
+                        .filter(|&i| phi[i] == Some(w))
+                        .filter(|&i| reference[i].as_deref().unwrap_or("-") == r)
+                        .collect();
+                    (!rows.is_empty()).then(|| LayerPoint {
+                        phi: w,
+                        chat: BoxStats::of(&positive(finite(chat, &rows))),
+                        dis: BoxStats::of(&positive(finite(dis, &rows))),
+                    })
+                })
+                .collect()
+        })
+        .collect();
+    // The same reference with sgn switching, the limit phi -> 0, as a dashed level.
+    let sign: Vec<(Option<f64>, Option<f64>)> = refs
+        .iter()
+        .map(|r| {
+            let rows: Vec<usize> = (0..t.rows)
+                .filter(|&i| switching[i].as_deref() == Some("sign") && paper(i))
+                .filter(|&i| reference[i].as_deref() == Some(r.as_str()))
+                .collect();
+            let med =
+                |c: &[Option<f64>]| BoxStats::of(&positive(finite(c, &rows))).map(|b| b.median);
+            (med(chat), med(dis))
+        })
+        .collect();
+    let mut entries: Vec<(Mark, String)> = Vec::new();
+    for (k, r) in refs.iter().enumerate() {
+        entries.push((
+            Mark::LineMarker(Shape::nth(k), color(k)),
+            format!("layer, reference {r}: median, IQR"),
+        ));
+        if sign[k].0.is_some() || sign[k].1.is_some() {
+            entries.push((
+                Mark::Dashed(color(k)),
+                format!("reference {r} with sgn (φ → 0)"),
+            ));
+        }
+    }
+    let x = Axis::log(widths.iter().copied(), (1e-3, 1e-1));
+    let stats = |f: &dyn Fn(&LayerPoint) -> Option<BoxStats>| -> Vec<f64> {
+        series
+            .iter()
+            .flatten()
+            .filter_map(f)
+            .flat_map(|b| [b.q1, b.q3])
+            .collect()
+    };
+    let y_chat = Axis::log(
+        stats(&|p| p.chat)
+            .into_iter()
+            .chain(sign.iter().filter_map(|s| s.0)),
+        (1e-2, 1e2),
+    );
+    let y_dis = Axis::log(
+        stats(&|p| p.dis)
+            .into_iter()
+            .chain(sign.iter().filter_map(|s| s.1)),
+        (1e-4, 1e0),
+    );
+    let path = dir.join(file);
+    write_svg(&path, (WIDTH, height(760, &entries)), |root| {
+        let (top, bottom) = layout(root, title, &entries)?;
+        let panels = top.split_evenly((2, 1));
+        // Room between the upper panel's tick labels and the lower panel's top label.
+        let upper = panels[0].margin(0, 16, 0, 0);
+        let x_desc = "boundary-layer width φ (units of the speed error e = v − r, log scale)";
+        let y_area = chart::y_area_width(&y_chat).max(chart::y_area_width(&y_dis));
+        for (panel, y, desc, pick, level) in [
+            (
+                &upper,
+                &y_chat,
+                "chattering (1/s)",
+                (&|p: &LayerPoint| p.chat) as &dyn Fn(&LayerPoint) -> Option<BoxStats>,
+                0,
+            ),
+            (
+                &panels[1],
+                &y_dis,
+                "final disagreement D(T) = max x − min x",
+                &|p: &LayerPoint| p.dis,
+                1,
+            ),
+        ] {
+            let xd = if level == 0 { "" } else { x_desc };
+            let mut c = chart::chart_aligned(panel, &x, y, xd, desc, y_area)?;
+            for (k, s) in series.iter().enumerate() {
+                let col = color(k);
+                let lv = if level == 0 { sign[k].0 } else { sign[k].1 };
+                if let Some(p) = lv.and_then(|v| y.to(v)) {
+                    chart::dashed(&mut c, vec![(x.lo, p), (x.hi, p)], col.stroke_width(2), 9)?;
+                }
+                let mut line = Vec::new();
+                for p in s {
+                    let (Some(b), Some(px)) = (pick(p), x.to(p.phi)) else {
+                        continue;
+                    };
+                    let b = b.map(|v| y.clamp(v.log10()));
+                    c.plotting_area().draw(&PathElement::new(
+                        vec![(px, b.q1), (px, b.q3)],
+                        col.stroke_width(2),
+                    ))?;
+                    line.push((px, b.median));
+                }
+                c.draw_series(std::iter::once(PathElement::new(
+                    line.clone(),
+                    col.stroke_width(3),
+                )))?;
+                draw_markers(&c, &line, Shape::nth(k), 6, col.filled())?;
+            }
+        }
+        legend(&bottom, &entries)
+    })?;
+    Ok(Some(Figure {
+        file: file.into(),
+        title: title.into(),
+        caption: format!(
+            "Median chattering (top) and median final disagreement (bottom) of the \
+             boundary-layer runs against the layer width φ ({} widths from {} to {}), bars \
+             spanning the interquartile range, dashed lines the same reference velocity with \
+             sgn switching.",
+            widths.len(),
+            chart::tick_label(widths[0]),
+            chart::tick_label(*widths.last().expect("two widths"))
+        ),
+    }))
+}
