@@ -43,14 +43,18 @@ const EQ: [f64; 4] = [3.00198505138664455042e-6, 2.52448340349684104192e-3, 2.27
 /// `exp(x)` for `x` in `[0, 40]` (the range `tanh` needs), branch-free.
 #[inline(always)]
 fn exp_small(x: f64) -> f64 {
-    let n = (x * LOG2E + 0.5).floor();
+    // n = round(x log2 e) by the 1.5 * 2^52 trick (no call to floor, vectorises): the low
+    // bits of `big` hold n as an integer.
+    const MAGIC: f64 = 6755399441055744.0;
+    let big = x * LOG2E + MAGIC;
+    let n = big - MAGIC;
     let r = x - n * C1 - n * C2;
     let rr = r * r;
     let p = r * ((EP[0] * rr + EP[1]) * rr + EP[2]);
     let q = ((EQ[0] * rr + EQ[1]) * rr + EQ[2]) * rr + EQ[3];
     let e = 1.0 + 2.0 * p / (q - p);
     // 2^n from the exponent bits; n is in [0, 58] here.
-    e * f64::from_bits(((n as i64 + 1023) as u64) << 52)
+    e * f64::from_bits(((big.to_bits() & 0xffff_ffff) + 1023) << 52)
 }
 
 const TP: [f64; 3] = [-9.64399179425052238628e-1, -9.92877231001918586564e1, -1.61468768441708447952e3];
@@ -112,4 +116,22 @@ impl Math for Exact {
     fn tanh(x: f64) -> f64 {
         x.tanh()
     }
+}
+
+/// `ln cosh(y)` as `|y| - ln 2 + ln(1 + e^{-2|y|})`, branch-free: `e^{-2|y|}` from the
+/// `exp` above, `ln(1 + z) = 2 atanh(z / (2 + z))` by its series (`z <= 1`, so the argument is
+/// at most 1/3 and 19 terms reach double precision). Absolute error a few 1e-16: the value
+/// is summed into the Lyapunov function, where only absolute error matters.
+#[inline(always)]
+pub fn ln_cosh(y: f64) -> f64 {
+    let a = y.abs();
+    let t = 2.0 * a;
+    let z = 1.0 / exp_small(if t > 40.0 { 40.0 } else { t });
+    let w = z / (2.0 + z);
+    let w2 = w * w;
+    let mut s = 1.0 / 37.0;
+    for k in (0..18).rev() {
+        s = s * w2 + 1.0 / (2 * k + 1) as f64;
+    }
+    a - std::f64::consts::LN_2 + 2.0 * w * s
 }

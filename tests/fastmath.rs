@@ -56,3 +56,21 @@ fn pow_specialisations() {
         assert_eq!(pow(a, 1.5, false), a.powf(1.5));
     }
 }
+
+#[test]
+fn fast_ln_cosh_absolute_error() {
+    let exact = |y: f64| {
+        let a = y.abs();
+        a + (-2.0 * a).exp().ln_1p() - std::f64::consts::LN_2
+    };
+    let mut worst = 0.0f64;
+    for i in -400_000..=400_000 {
+        let y = i as f64 * 1e-4;
+        worst = worst.max((consensus_mc::fastmath::ln_cosh(y) - exact(y)).abs() / exact(y).abs().max(1.0));
+    }
+    for y in [1e-300, 1e-8, 1e-3, 100.0, 1e6] {
+        worst = worst.max((consensus_mc::fastmath::ln_cosh(y) - exact(y)).abs() / exact(y).abs().max(1.0));
+    }
+    eprintln!("fast ln cosh: largest error {worst:e} (absolute below 1, relative above)");
+    assert!(worst <= 1e-15, "{worst}");
+}

@@ -694,7 +694,7 @@ pub fn boundary_layer(t: &Table, dir: &Path) -> Result<Option<Figure>, ReportErr
             (
                 &panels[1],
                 &y_dis,
-                "final disagreement D(T) = max x − min x",
+                "disagreement D(T) (units of x)",
                 &|p: &LayerPoint| p.dis,
                 1,
             ),
@@ -732,10 +732,10 @@ pub fn boundary_layer(t: &Table, dir: &Path) -> Result<Option<Figure>, ReportErr
         file: file.into(),
         title: title.into(),
         caption: format!(
-            "Median chattering (top) and median final disagreement (bottom) of the \
-             boundary-layer runs against the layer width φ ({} widths from {} to {}), bars \
-             spanning the interquartile range, dashed lines the same reference velocity with \
-             sgn switching.",
+            "Median chattering (top) and median final disagreement D(T) = max x − min x at \
+             the horizon (bottom) of the boundary-layer runs against the layer width φ ({} \
+             widths from {} to {}), bars spanning the interquartile range, dashed lines the \
+             same reference velocity with sgn switching.",
             widths.len(),
             chart::tick_label(widths[0]),
             chart::tick_label(*widths.last().expect("two widths"))

@@ -203,7 +203,7 @@ pub fn run<P: Plant, L: Law, M: Math>(
         if let Some(w) = lyap {
             let mut v_sum = 0.0;
             for i in 0..n {
-                v_sum += w[i] * lyapunov::ln_cosh(g.kap[i] * ws.eta[i]);
+                v_sum += w[i] * if M::FAST { crate::fastmath::ln_cosh(g.kap[i] * ws.eta[i]) } else { lyapunov::ln_cosh(g.kap[i] * ws.eta[i]) };
             }
             ly.pending = v_sum;
         }

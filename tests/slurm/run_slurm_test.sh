@@ -16,11 +16,13 @@
 # in (free ports, every path) in a temporary folder, selected with SLURM_CONF and -f; /etc/slurm
 # and /etc/munge are not touched. Every daemon started is stopped by its PID on exit, whatever
 # the outcome (also job processes left behind, found by the temporary folder they run in).
-# Every wait is bounded; the whole test takes under a minute once Slurm is installed and at
-# most about 10 minutes (apt-get included) before it gives up.
+# Every step is bounded, and so is the whole: after SLURM_TEST_TIMEOUT seconds (default 600,
+# apt-get and cargo build included) the test stops, cleans up and fails. Once Slurm is
+# installed and the engine built, it takes under a minute.
 #
 # Environment: CONSENSUS_MC (engine binary; default: cargo build --release, then
-# target/release/consensus-mc), SLURM_TEST_KEEP=1 keeps the temporary folder.
+# target/release/consensus-mc), SLURM_TEST_KEEP=1 keeps the temporary folder,
+# SLURM_TEST_TIMEOUT (seconds).
 # Ends with the line `slurm: P passed, F failed`; exit status 0 only if every check passed.
 set -uo pipefail
 
@@ -33,6 +35,8 @@ munged_pid=
 slurmctld_pid=
 slurmd_pid=
 stepd_before=" "
+watchdog_pid=
+budget=${SLURM_TEST_TIMEOUT:-600}
 
 say() { echo "slurm-test [$((SECONDS - t0))s]: $*"; }
 # Setup failures end the test: the checks not run count as failed.
@@ -55,18 +59,18 @@ stop_pid() {
     say "stopped $what (pid $pid)"
 }
 
-# PIDs of processes that belong to this test's cluster: anything running in or naming the
-# temporary folder (job scripts, the engine, slurmstepd), and slurmstepd processes that were
-# not there before the test started its slurmd.
+# PIDs of processes that belong to this test's cluster, munged aside: anything running in or
+# naming the temporary folder (job scripts, the engine, slurmstepd, the daemons), and
+# slurmstepd processes that were not there before the test started its slurmd.
 our_leftovers() {
     local p cwd cmd comm
     for p in /proc/[0-9]*; do
         p=${p#/proc/}
-        [[ $p == "$$" || $p == "$BASHPID" ]] && continue
+        [[ $p == "$$" || $p == "$BASHPID" || $p == "$munged_pid" ]] && continue
         cwd=$(readlink "/proc/$p/cwd" 2>/dev/null) || continue
         cmd=$(tr '\0' ' ' <"/proc/$p/cmdline" 2>/dev/null) || continue
         comm=$(cat "/proc/$p/comm" 2>/dev/null) || continue
-        if [[ $cwd == "$dir"* || $cmd == *"$dir"* ]] ||
+        if [[ $cwd == "$dir" || $cwd == "$dir/"* || $cmd == *"$dir/"* ]] ||
             [[ $comm == slurmstepd && $stepd_before != *" $p "* ]]; then
             echo "$p"
         fi
@@ -77,6 +81,8 @@ show_logs() {
     local f
     for f in "$dir"/log/* "$dir"/work*/results/logs/*/*; do
         [[ -f $f ]] || continue
+        # slurmctld.out, slurmd.out: the daemon's stderr, the same as its .log once that is open
+        [[ $f == *.out && -s ${f%.out}.log ]] && continue
         echo "----- ${f#"$dir"/} (last 25 lines)"
         tail -n 25 "$f"
     done
@@ -112,13 +118,30 @@ cleanup() {
             rm -rf "$dir"
         fi
     fi
+    if pid_alive "$watchdog_pid"; then
+        for p in $(pgrep -P "$watchdog_pid"); do kill -TERM "$p" 2>/dev/null; done
+        kill -TERM "$watchdog_pid" 2>/dev/null
+        wait "$watchdog_pid" 2>/dev/null
+    fi
     ((passed < checks)) && rc=1
     say "done in $((SECONDS - t0)) s"
     echo "slurm: $passed passed, $((checks - passed)) failed"
     exit "$rc"
 }
 trap cleanup EXIT
-trap 'say "interrupted"; exit 130' INT TERM
+check_pid=
+trap 'say "interrupted"; [[ -n $check_pid ]] && kill -TERM "$check_pid" 2>/dev/null; exit 130' INT TERM
+
+# The time limit of the whole test: a TERM to this script, which the trap above turns into
+# stopping the running check and cleaning up.
+[[ $budget =~ ^[1-9][0-9]*$ ]] || abort "SLURM_TEST_TIMEOUT must be a number of seconds"
+(
+    trap - INT TERM
+    for ((i = 0; i < budget; i++)); do sleep 1; done
+    say "FAILED: time limit of $budget s (SLURM_TEST_TIMEOUT) reached"
+    kill -TERM $$
+) &
+watchdog_pid=$!
 
 # ---------------------------------------------------------------------------------- setup
 
@@ -130,13 +153,14 @@ for t in "${tools[@]}"; do command -v "$t" >/dev/null || missing+=("$t"); done
 if ((${#missing[@]} > 0)); then
     say "installing Slurm and munge (missing: ${missing[*]})"
     command -v apt-get >/dev/null || abort "no apt-get to install slurm-wlm and munge"
-    daemons_before=" $(pgrep -d ' ' -x 'munged|slurmctld|slurmd') "
+    daemon_pids() { local d; for d in munged slurmctld slurmd; do pgrep -x "$d"; done; }
+    daemons_before=" $(daemon_pids | tr '\n' ' ') "
     export DEBIAN_FRONTEND=noninteractive
     timeout 240 apt-get update -qq || abort "apt-get update failed or took over 240 s"
     timeout 300 apt-get install -y -qq --no-install-recommends slurmctld slurmd slurm-client munge \
         >/dev/null || abort "apt-get install slurmctld slurmd slurm-client munge failed or took over 300 s"
     # Where the packages' scripts may start services (no policy-rc.d), stop what they started.
-    for p in $(pgrep -x 'munged|slurmctld|slurmd'); do
+    for p in $(daemon_pids); do
         [[ $daemons_before == *" $p "* ]] && continue
         say "the packages started $(cat "/proc/$p/comm" 2>/dev/null) (pid $p): stopping it"
         stop_pid "$p" "$(cat "/proc/$p/comm" 2>/dev/null)"
@@ -181,7 +205,7 @@ mem_mb=$(awk '/^MemTotal:/ { print int($2 / 1024 * 0.9) }' /proc/meminfo)
 sed -e "s|@HOST@|$host|g" -e "s|@CTLD_PORT@|$ctld_port|g" -e "s|@SLURMD_PORT@|$slurmd_port|g" \
     -e "s|@DIR@|$dir|g" -e "s|@CPUS@|$cpus|g" -e "s|@MEM_MB@|$mem_mb|g" \
     "$repo/tests/slurm/slurm.conf.in" >"$dir/slurm.conf"
-grep -q @ "$dir/slurm.conf" && abort "unfilled field in $dir/slurm.conf"
+grep -q '@[A-Z_][A-Z_]*@' "$dir/slurm.conf" && abort "unfilled field in $dir/slurm.conf"
 export SLURM_CONF=$dir/slurm.conf
 
 # munged: the test's own key, socket, pid and seed files.
@@ -349,12 +373,16 @@ check_resume() {
     say "check 2: cancelled task resumed; merged results/slurm_resume.arrow == unsharded run"
 }
 
+# Each check runs in a subshell in the background, so that a signal to this script reaches
+# the trap (and stops the check) at once.
 for c in check_array_merge check_resume; do
-    if (set -o pipefail; $c); then
+    ("$c") &
+    check_pid=$!
+    if wait "$check_pid"; then
         passed=$((passed + 1))
         say "PASS $c"
     else
         say "FAIL $c"
     fi
-    cd "$repo" || true
+    check_pid=
 done
