@@ -74,3 +74,43 @@ fn fast_ln_cosh_absolute_error() {
     eprintln!("fast ln cosh: largest error {worst:e} (absolute below 1, relative above)");
     assert!(worst <= 1e-15, "{worst}");
 }
+
+/// The two math modes on every reference scenario: the metrics agree to 1e-9 relative (the
+/// peers' tolerance) and the discrete ones exactly; the largest difference is printed.
+#[test]
+fn fast_and_exact_modes_agree_on_reference_scenarios() {
+    use consensus_mc::fastmath::MathMode;
+    use consensus_mc::{scenario, sim};
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/scenarios");
+    let mut worst = (0.0f64, String::new());
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        let (mut sc, _) = scenario::load(&path).unwrap();
+        let m = [MathMode::Fast, MathMode::Exact].map(|mode| {
+            sc.math = mode;
+            let mut p = scenario::validate(&sc).unwrap();
+            sim::lyapunov::attach(&mut p, 500);
+            sim::simulate(&p, &mut sim::Workspace::new(), None)
+        });
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        let (f, e) = (&m[0], &m[1]);
+        assert_eq!(f.outcome, e.outcome, "{name}");
+        for (what, a, b) in [
+            ("final_disagreement", f.final_disagreement, e.final_disagreement),
+            ("chattering", f.chattering, e.chattering),
+            ("control_energy", f.control_energy, e.control_energy),
+            ("v_lo", f.v_lo, e.v_lo),
+            ("v_hi", f.v_hi, e.v_hi),
+            ("final_speed_error", f.final_speed_error, e.final_speed_error),
+        ] {
+            let d = (a - b).abs() / a.abs().max(b.abs()).max(1e-300);
+            if d > worst.0 {
+                worst = (d, format!("{name} {what}"));
+            }
+            assert!(d <= 1e-9, "{name} {what}: fast {a} vs exact {b}");
+        }
+        assert_eq!(f.consensus_time, e.consensus_time, "{name}");
+        assert_eq!(f.sliding_time, e.sliding_time, "{name}");
+    }
+    eprintln!("fast vs exact: largest relative difference {:.3e} ({})", worst.0, worst.1);
+}

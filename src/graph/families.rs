@@ -44,6 +44,7 @@ pub enum Family {
     OutStar,
     Complete,
     Paper7,
+    Circulant,
     Reweighted,
 }
 
@@ -63,6 +64,7 @@ impl Family {
             Family::OutStar => "out_star",
             Family::Complete => "complete",
             Family::Paper7 => "paper7",
+            Family::Circulant => "circulant",
             Family::Reweighted => "reweighted",
         }
     }
@@ -642,6 +644,24 @@ fn fixed(
     let list: Vec<(usize, usize, f64)> = edges.map(|(j, i)| (j, i, w)).collect();
     Digraph::from_edges(n, &list, family.name())
         .map_err(|source| FamilyError::Graph { family, source })
+}
+
+/// Circulant digraph: agent `i` hears `(i + o) mod n` for every offset `o`, in the order
+/// given (self loops and repeats skipped), weight `w`. With offsets `[-1, 3]` and `w = 0.1`
+/// this is the peers' graph (`../shared/peers/scenario.py`), summation order included.
+pub fn circulant(n: usize, offsets: &[i64], w: f64) -> Result<Digraph, FamilyError> {
+    let mut edges = Vec::with_capacity(n * offsets.len());
+    for i in 0..n {
+        let mut seen: Vec<usize> = Vec::with_capacity(offsets.len());
+        for &o in offsets {
+            let j = (i as i64 + o).rem_euclid(n as i64) as usize;
+            if j != i && !seen.contains(&j) {
+                seen.push(j);
+                edges.push((j, i));
+            }
+        }
+    }
+    fixed(Family::Circulant, n, 1, w, edges.into_iter())
 }
 
 /// Directed ring: agent `i` hears `i - 1 (mod n)`, `d_i = w`. Strongly connected; its Laplacian

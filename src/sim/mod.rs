@@ -37,6 +37,7 @@ pub struct Workspace {
     r: Vec<f64>,
     b: Vec<f64>,
     tau: Vec<f64>,
+    e_aux: Vec<f64>,
     b_bank: signals::Bank,
     tau_bank: signals::Bank,
 }
@@ -55,7 +56,7 @@ impl Workspace {
             buf.clear();
             buf.extend_from_slice(src);
         }
-        for buf in [&mut self.eta, &mut self.u_prev, &mut self.u, &mut self.e, &mut self.r, &mut self.b, &mut self.tau] {
+        for buf in [&mut self.eta, &mut self.u_prev, &mut self.u, &mut self.e, &mut self.r, &mut self.b, &mut self.tau, &mut self.e_aux] {
             buf.clear();
             buf.resize(n, 0.0);
         }
@@ -201,11 +202,13 @@ pub fn run<P: Plant, L: Law, M: Math>(
         ws.b_bank.fill(M::FAST, &p.b, k, t, &ws.v, &mut ws.b);
         ws.tau_bank.fill(M::FAST, &p.tau, k, t, &ws.v, &mut ws.tau);
         if let Some(w) = lyap {
-            let mut v_sum = 0.0;
+            // ln cosh into a buffer (vectorises), then the weighted sum in agent order.
+            let (lc, eta, kap) = (&mut ws.e_aux[..n], &ws.eta[..n], &g.kap[..n]);
             for i in 0..n {
-                v_sum += w[i] * if M::FAST { crate::fastmath::ln_cosh(g.kap[i] * ws.eta[i]) } else { lyapunov::ln_cosh(g.kap[i] * ws.eta[i]) };
+                let y = kap[i] * eta[i];
+                lc[i] = if M::FAST { crate::fastmath::ln_cosh(y) } else { lyapunov::ln_cosh(y) };
             }
-            ly.pending = v_sum;
+            ly.pending = w[..n].iter().zip(lc.iter()).fold(0.0, |acc, (w, l)| acc + w * l);
         }
         if k % stride == 0
             && let Some(tr) = trace.as_deref_mut()

@@ -51,7 +51,7 @@ impl SpecError {
 /// The realisation kinds a sweep can draw.
 pub const REALISATION_KINDS: [&str; 4] = ["constant", "sines", "switching", "adversarial"];
 /// The graph families a sweep can draw.
-pub const FAMILIES: [&str; 11] = [
+pub const FAMILIES: [&str; 12] = [
     "strongly_connected",
     "spanning_tree",
     "no_spanning_tree",
@@ -63,6 +63,7 @@ pub const FAMILIES: [&str; 11] = [
     "out_star",
     "complete",
     "paper7",
+    "circulant",
 ];
 
 #[derive(Debug, Clone, PartialEq)]
@@ -90,6 +91,7 @@ pub struct GraphDraw {
     pub w_lo: Num,
     pub w_hi: Num,
     pub max_in_degree: Option<Num>,
+    pub offsets: Vec<i64>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -138,6 +140,7 @@ pub struct Sweep {
     pub lyapunov: bool,
     /// Rows per record batch (see [`spec::SweepSpec::batch_rows`]).
     pub batch_rows: usize,
+    pub math: crate::fastmath::MathMode,
     pub manipulator: bool,
     pub phi: Option<Num>,
     pub g: Option<Num>,
@@ -379,6 +382,7 @@ impl Sweep {
             w_lo: opt(&mut p, "graph.w_lo", &gs.w_lo)?.unwrap_or(Num::Fixed(1.0)),
             w_hi: opt(&mut p, "graph.w_hi", &gs.w_hi)?.unwrap_or(Num::Fixed(1.0)),
             max_in_degree: opt(&mut p, "graph.max_in_degree", &gs.max_in_degree)?,
+            offsets: gs.offsets.clone().unwrap_or_default(),
         };
         if gs.p.is_some() && gs.extra.is_some() {
             return Err(SpecError::new("graph", "give either p or extra, not both"));
@@ -409,6 +413,9 @@ impl Sweep {
                 };
                 return Err(e);
             }
+        }
+        if graph.family.values(&p.axes).contains(&"circulant") && graph.offsets.is_empty() {
+            return Err(SpecError::new("graph.offsets", "circulant needs a non-empty list of offsets"));
         }
         if graph.family.values(&p.axes).contains(&"erdos_renyi") && graph.p.is_none() {
             return Err(SpecError::new(
@@ -545,6 +552,7 @@ impl Sweep {
                 .unwrap_or(crate::graph::spectra::DEFAULT_SPECTRUM_LIMIT),
             lyapunov: s.lyapunov.unwrap_or(true),
             batch_rows: s.batch_rows.unwrap_or(1024),
+            math: s.math,
             manipulator,
             phi,
             g,

@@ -208,6 +208,7 @@ fn build_graph(
                 "in_star" => families::in_star(n, 1.0),
                 "out_star" => families::out_star(n, 1.0),
                 "complete" => families::complete(n, 1.0),
+                "circulant" => families::circulant(n, &g.offsets, 1.0),
                 _ => families::paper7(1.0),
             };
             fixed.and_then(|g| families::reweighted(&g, &weights, rng))
@@ -322,7 +323,7 @@ pub fn draw(s: &Sweep, run: usize) -> Result<Drawn, String> {
             consensus: s.consensus_tol.unwrap_or(Tolerances::default().consensus),
             sliding: s.sliding_tol,
         },
-        math: Default::default(),
+        math: s.math,
     };
     Ok(Drawn {
         run,

@@ -36,6 +36,9 @@ pub struct SweepSpec {
     /// spectra). Default true.
     #[serde(default)]
     pub lyapunov: Option<bool>,
+    /// `fast` (default) or `exact` (libm everywhere), see `crate::fastmath`.
+    #[serde(default)]
+    pub math: crate::fastmath::MathMode,
     pub plant: PlantSweep,
     pub limits: LimitsSweep,
     pub graph: GraphSweep,
@@ -103,6 +106,8 @@ pub struct GraphSweep {
     pub w_hi: Option<V>,
     /// Rescale the weights so that the largest in-degree equals this.
     pub max_in_degree: Option<V>,
+    /// circulant: agent i hears (i + o) mod n for each offset o, e.g. `[-1, 3]` (the peers' graph).
+    pub offsets: Option<Vec<i64>>,
 }
 
 #[derive(Debug, Deserialize)]
