@@ -58,7 +58,8 @@ pub struct CondSummary {
     pub result: String,
     pub proven: bool,
     pub graph_holds: bool,
-    pub all_hold: bool,
+    /// `None` for a baseline: no theorem of the paper covers it.
+    pub all_hold: Option<bool>,
     /// Smallest margin `rhs - lhs` over the inequalities, relative to `|rhs|`.
     pub min_rel_margin: f64,
 }
@@ -153,7 +154,7 @@ columns! {
     result: OStr = |r| r.conditions.as_ref().map(|c| c.result.clone()), "the paper's result covering this variant";
     proven: OBool = |r| r.conditions.as_ref().map(|c| c.proven), "false for unproven extensions and non-sign switching";
     graph_hypothesis_holds: OBool = |r| r.conditions.as_ref().map(|c| c.graph_holds), "the result's graph hypothesis holds";
-    conditions_hold: OBool = |r| r.conditions.as_ref().map(|c| c.all_hold), "every parameter condition and the graph hypothesis hold";
+    conditions_hold: OBool = |r| r.conditions.as_ref().and_then(|c| c.all_hold), "every parameter condition and the graph hypothesis hold (null for a baseline: no theorem)";
     min_rel_margin: OF64 = |r| r.conditions.as_ref().map(|c| c.min_rel_margin), "smallest (rhs - lhs) / |rhs| over the conditions (< 0: one fails)";
     fixed_time_bound: OF64 = |r| m(r, |m| m.fixed_time_bound).flatten(), "max_i (T_i1 + T_i2) from e_i(0), s";
     fixed_time_bound_worst: OF64 = |r| m(r, |m| m.fixed_time_bound_worst).flatten(), "the paper's worst-case bound, s";

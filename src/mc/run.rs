@@ -108,7 +108,7 @@ pub fn rows_of_run(s: &Sweep, run: usize, ws: &mut Workspace) -> Vec<Row> {
             result: c.result.to_string(),
             proven: c.proven,
             graph_holds: c.graph_holds,
-            all_hold: c.all_hold(),
+            all_hold: var.law.is_paper().then(|| c.all_hold()),
             min_rel_margin: c
                 .inequalities
                 .iter()
