@@ -253,7 +253,7 @@ pub fn summary_markdown(s: &[GroupSummary]) -> String {
             g.chattering_median.map(sci).unwrap_or_else(|| "–".into()),
             g.switch_rate_median.map(sci).unwrap_or_else(|| "–".into()),
             num(g.worst_sliding_ratio, 3),
-            pct(g.conditions_hold_rate),
+            g.conditions_hold_rate.map(pct).unwrap_or_else(|| "–".into()),
             cell(&outcomes.join(", "))
         ));
     }

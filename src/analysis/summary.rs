@@ -38,7 +38,8 @@ pub struct GroupSummary {
     /// Largest `sliding_time / fixed_time_bound` over rows with both (<= 1: the bound held).
     pub worst_sliding_ratio: Option<f64>,
     /// Share of rows whose conditions held.
-    pub conditions_hold_rate: f64,
+    /// `None` when no row of the group has conditions (baselines).
+    pub conditions_hold_rate: Option<f64>,
     /// Rows per outcome.
     pub outcomes: BTreeMap<String, usize>,
 }
@@ -119,8 +120,10 @@ pub fn summarize(t: &Table, by: &[String]) -> Result<Vec<GroupSummary>, TableErr
             chattering_median: median(&vals(chat)),
             switch_rate_median: median(&vals(sw)),
             worst_sliding_ratio: ratios.iter().copied().reduce(f64::max),
-            conditions_hold_rate: idx.iter().filter(|&&i| holds[i] == Some(true)).count() as f64
-                / idx.len() as f64,
+            conditions_hold_rate: {
+                let known: Vec<bool> = idx.iter().filter_map(|&i| holds[i]).collect();
+                (!known.is_empty()).then(|| known.iter().filter(|&&h| h).count() as f64 / known.len() as f64)
+            },
             outcomes,
         });
     }
@@ -201,7 +204,7 @@ pub fn csv(s: &[GroupSummary]) -> String {
             o(g.chattering_median),
             o(g.switch_rate_median),
             o(g.worst_sliding_ratio),
-            g.conditions_hold_rate,
+            o(g.conditions_hold_rate),
             outcomes.join(" ")
         ));
     }
