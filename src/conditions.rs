@@ -275,7 +275,9 @@ fn baseline(p: &Problem) -> Conditions {
         result: "baseline (no theorem of the paper; the velocity bound is not promised)",
         equations: "-",
         proven: false,
-        notes: vec!["baselines keep |u| <= u_max by construction; only the graph and Assumption 1/3 are checked"],
+        notes: vec![
+            "baselines keep |u| <= u_max by construction; only the graph and Assumption 1/3 are checked",
+        ],
         graph_requirement: "has a spanning tree",
         graph_holds: conn.has_spanning_tree,
         inequalities: vec![Inequality::new(
@@ -285,7 +287,14 @@ fn baseline(p: &Problem) -> Conditions {
             l.b_min * l.u_max,
             true,
         )],
-        fixed_time: FixedTime { t1_instance: vec![], t1_worst: vec![], t2: vec![], mu: vec![], bound: None, bound_worst: None },
+        fixed_time: FixedTime {
+            t1_instance: vec![],
+            t1_worst: vec![],
+            t2: vec![],
+            mu: vec![],
+            bound: None,
+            bound_worst: None,
+        },
         a_max: d.a_max,
         allowance: d.allowance,
     }
@@ -295,7 +304,14 @@ fn baseline(p: &Problem) -> Conditions {
 /// (empty, without a bound, for a baseline law).
 pub fn fixed_time(p: &Problem) -> FixedTime {
     if !p.law.is_paper() {
-        return FixedTime { t1_instance: vec![], t1_worst: vec![], t2: vec![], mu: vec![], bound: None, bound_worst: None };
+        return FixedTime {
+            t1_instance: vec![],
+            t1_worst: vec![],
+            t2: vec![],
+            mu: vec![],
+            bound: None,
+            bound_worst: None,
+        };
     }
     let l = &p.limits;
     let g = &p.gains;

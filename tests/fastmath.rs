@@ -35,14 +35,29 @@ fn fast_tanh_is_within_4_ulp_of_libm_everywhere() {
         }
         x *= 2.0;
     }
-    for x in [0.625f64, 0.625 - 1e-16, 0.625 + 1e-16, 19.0, 20.0, 40.0, 1e10, f64::MAX, f64::MIN_POSITIVE, 0.0, -0.0] {
+    for x in [
+        0.625f64,
+        0.625 - 1e-16,
+        0.625 + 1e-16,
+        19.0,
+        20.0,
+        40.0,
+        1e10,
+        f64::MAX,
+        f64::MIN_POSITIVE,
+        0.0,
+        -0.0,
+    ] {
         check(x);
         check(-x);
     }
     assert!(consensus_mc::fastmath::tanh(f64::NAN).is_nan());
     assert_eq!(consensus_mc::fastmath::tanh(f64::INFINITY), 1.0);
     assert_eq!(consensus_mc::fastmath::tanh(f64::NEG_INFINITY), -1.0);
-    eprintln!("fast tanh: largest difference from glibc {} ulp at x = {:e}", worst.0, worst.1);
+    eprintln!(
+        "fast tanh: largest difference from glibc {} ulp at x = {:e}",
+        worst.0, worst.1
+    );
     assert!(worst.0 <= 4, "{} ulp at {}", worst.0, worst.1);
 }
 
@@ -66,10 +81,12 @@ fn fast_ln_cosh_absolute_error() {
     let mut worst = 0.0f64;
     for i in -400_000..=400_000 {
         let y = i as f64 * 1e-4;
-        worst = worst.max((consensus_mc::fastmath::ln_cosh(y) - exact(y)).abs() / exact(y).abs().max(1.0));
+        worst = worst
+            .max((consensus_mc::fastmath::ln_cosh(y) - exact(y)).abs() / exact(y).abs().max(1.0));
     }
     for y in [1e-300, 1e-8, 1e-3, 100.0, 1e6] {
-        worst = worst.max((consensus_mc::fastmath::ln_cosh(y) - exact(y)).abs() / exact(y).abs().max(1.0));
+        worst = worst
+            .max((consensus_mc::fastmath::ln_cosh(y) - exact(y)).abs() / exact(y).abs().max(1.0));
     }
     eprintln!("fast ln cosh: largest error {worst:e} (absolute below 1, relative above)");
     assert!(worst <= 1e-15, "{worst}");
@@ -96,12 +113,20 @@ fn fast_and_exact_modes_agree_on_reference_scenarios() {
         let (f, e) = (&m[0], &m[1]);
         assert_eq!(f.outcome, e.outcome, "{name}");
         for (what, a, b) in [
-            ("final_disagreement", f.final_disagreement, e.final_disagreement),
+            (
+                "final_disagreement",
+                f.final_disagreement,
+                e.final_disagreement,
+            ),
             ("chattering", f.chattering, e.chattering),
             ("control_energy", f.control_energy, e.control_energy),
             ("v_lo", f.v_lo, e.v_lo),
             ("v_hi", f.v_hi, e.v_hi),
-            ("final_speed_error", f.final_speed_error, e.final_speed_error),
+            (
+                "final_speed_error",
+                f.final_speed_error,
+                e.final_speed_error,
+            ),
         ] {
             let d = (a - b).abs() / a.abs().max(b.abs()).max(1e-300);
             if d > worst.0 {
@@ -112,5 +137,8 @@ fn fast_and_exact_modes_agree_on_reference_scenarios() {
         assert_eq!(f.consensus_time, e.consensus_time, "{name}");
         assert_eq!(f.sliding_time, e.sliding_time, "{name}");
     }
-    eprintln!("fast vs exact: largest relative difference {:.3e} ({})", worst.0, worst.1);
+    eprintln!(
+        "fast vs exact: largest relative difference {:.3e} ({})",
+        worst.0, worst.1
+    );
 }

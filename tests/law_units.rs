@@ -166,7 +166,10 @@ fn design_fractions_place_parameters_inside_and_outside() {
     // Through a scenario: k at 80 % holds, k at 120 % fails, and the margins say by how much.
     for (frac, holds) in [(0.8, true), (1.2, false)] {
         let (mut sc, _) = load("thm2_asymmetric");
-        sc.controller.params = Some(ParamSpec::Design(Fractions { k: frac, ..Fractions::default() }));
+        sc.controller.params = Some(ParamSpec::Design(Fractions {
+            k: frac,
+            ..Fractions::default()
+        }));
         let p = validate(&sc);
         let c = conditions::evaluate(&p);
         for q in c.inequalities.iter().filter(|q| q.name.starts_with("k_i")) {

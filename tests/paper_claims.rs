@@ -323,15 +323,26 @@ fn family_graphs_decide_consensus() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let weights = Weights::Uniform { lo: 0.2, hi: 0.5 };
         for (graph, should_converge) in [
-            (families::spanning_tree(6, 2, Extra::Count(2), &weights, &mut rng).unwrap(), true),
-            (families::no_spanning_tree(6, 2, Extra::Count(2), &weights, &mut rng).unwrap(), false),
+            (
+                families::spanning_tree(6, 2, Extra::Count(2), &weights, &mut rng).unwrap(),
+                true,
+            ),
+            (
+                families::no_spanning_tree(6, 2, Extra::Count(2), &weights, &mut rng).unwrap(),
+                false,
+            ),
         ] {
             let mut sc = base.clone();
             sc.graph.edges = graph.edges();
             sc.horizon = 120.0;
             let p = validate(&sc);
             let m = run(&p);
-            assert_eq!(m.outcome == Outcome::Converged, should_converge, "seed {seed}: D(T) = {}", m.final_disagreement);
+            assert_eq!(
+                m.outcome == Outcome::Converged,
+                should_converge,
+                "seed {seed}: D(T) = {}",
+                m.final_disagreement
+            );
             assert!(m.v_within_allowance && m.peak_abs_u <= p.limits.u_max);
         }
     }
@@ -343,14 +354,31 @@ fn family_graphs_decide_consensus() {
 /// sliding time, and that the rise is positive (sampling) but far below V at sliding.
 #[test]
 fn lyapunov_after_sliding_what_sampling_gives() {
-    for name in ["thm1_symmetric", "thm2_asymmetric", "adversarial", "implicit"] {
+    for name in [
+        "thm1_symmetric",
+        "thm2_asymmetric",
+        "adversarial",
+        "implicit",
+    ] {
         let (_, mut p) = load(name);
-        assert!(consensus_mc::sim::lyapunov::attach(&mut p, 500), "{name}: tanh on a strongly connected graph");
+        assert!(
+            consensus_mc::sim::lyapunov::attach(&mut p, 500),
+            "{name}: tanh on a strongly connected graph"
+        );
         let m = run(&p);
-        let (v0, v1, rise) = (m.lyapunov_at_sliding.unwrap(), m.lyapunov_final.unwrap(), m.lyapunov_max_rise.unwrap());
+        let (v0, v1, rise) = (
+            m.lyapunov_at_sliding.unwrap(),
+            m.lyapunov_final.unwrap(),
+            m.lyapunov_max_rise.unwrap(),
+        );
         assert!(v1 < v0, "{name}: V fell from {v0} to {v1}");
-        assert!(rise >= 0.0 && rise < 1e-3 * v0, "{name}: max rise {rise} vs V at sliding {v0}");
-        eprintln!("{name}: V at sliding {v0:.4e}, final {v1:.4e}, largest rise after sliding {rise:.3e}");
+        assert!(
+            rise >= 0.0 && rise < 1e-3 * v0,
+            "{name}: max rise {rise} vs V at sliding {v0}"
+        );
+        eprintln!(
+            "{name}: V at sliding {v0:.4e}, final {v1:.4e}, largest rise after sliding {rise:.3e}"
+        );
     }
     // Not defined for rho or on a graph that is not strongly connected.
     let (_, mut p) = load("thm4_spanning_tree");

@@ -253,7 +253,9 @@ pub fn summary_markdown(s: &[GroupSummary]) -> String {
             g.chattering_median.map(sci).unwrap_or_else(|| "–".into()),
             g.switch_rate_median.map(sci).unwrap_or_else(|| "–".into()),
             num(g.worst_sliding_ratio, 3),
-            g.conditions_hold_rate.map(pct).unwrap_or_else(|| "–".into()),
+            g.conditions_hold_rate
+                .map(pct)
+                .unwrap_or_else(|| "–".into()),
             cell(&outcomes.join(", "))
         ));
     }

@@ -122,7 +122,8 @@ pub fn summarize(t: &Table, by: &[String]) -> Result<Vec<GroupSummary>, TableErr
             worst_sliding_ratio: ratios.iter().copied().reduce(f64::max),
             conditions_hold_rate: {
                 let known: Vec<bool> = idx.iter().filter_map(|&i| holds[i]).collect();
-                (!known.is_empty()).then(|| known.iter().filter(|&&h| h).count() as f64 / known.len() as f64)
+                (!known.is_empty())
+                    .then(|| known.iter().filter(|&&h| h).count() as f64 / known.len() as f64)
             },
             outcomes,
         });

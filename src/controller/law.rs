@@ -20,7 +20,15 @@ pub trait Law: Copy + Send + Sync {
     }
     /// `(u_i, e_i, r_i)` from agent `i`'s neighbour sum, position, velocity and auxiliary
     /// state; `|u_i| <= u_max` always.
-    fn control<M: Math>(&self, p: &Problem, i: usize, s: f64, x: f64, v: f64, aux: f64) -> (f64, f64, f64);
+    fn control<M: Math>(
+        &self,
+        p: &Problem,
+        i: usize,
+        s: f64,
+        x: f64,
+        v: f64,
+        aux: f64,
+    ) -> (f64, f64, f64);
     /// Initial auxiliary state (default: `xhat_i(0)`).
     fn init_aux(&self, p: &Problem, aux: &mut [f64]) {
         aux.copy_from_slice(&p.xhat0);
@@ -39,7 +47,15 @@ pub struct PaperLaw<R, S> {
 
 impl<R: Reference, S: Switching> Law for PaperLaw<R, S> {
     #[inline(always)]
-    fn control<M: Math>(&self, p: &Problem, i: usize, eta: f64, x: f64, v: f64, xhat: f64) -> (f64, f64, f64) {
+    fn control<M: Math>(
+        &self,
+        p: &Problem,
+        i: usize,
+        eta: f64,
+        x: f64,
+        v: f64,
+        xhat: f64,
+    ) -> (f64, f64, f64) {
         let g = &p.gains;
         let r = self.reference.r::<M>(g, i, eta, x, xhat);
         let (u, e) = super::control::<S, M>(&self.switching, g, i, v, r, p.limits.u_max);

@@ -73,7 +73,11 @@ pub fn sigma(e: f64, z: f64, gamma: f64, lambda: f64) -> f64 {
 #[inline(always)]
 pub fn sigma_in<M: crate::fastmath::Math>(e: f64, z: f64, gamma: f64, lambda: f64) -> f64 {
     let a = e.abs();
-    (if a >= z { lambda } else { crate::fastmath::pow(a, gamma, M::FAST) }) * sgn(e)
+    (if a >= z {
+        lambda
+    } else {
+        crate::fastmath::pow(a, gamma, M::FAST)
+    }) * sgn(e)
 }
 
 /// eq. (u) with the switching value `s` in `[-1, 1]` in place of `sgn(e)`:

@@ -153,7 +153,12 @@ pub struct ControllerSpec {
 impl ControllerSpec {
     /// The paper's law with `reference`, `switching` and `params`.
     pub fn paper(reference: ReferenceKind, switching: SwitchingSpec, params: ParamSpec) -> Self {
-        Self { law: LawSpec::Paper, reference: Some(reference), switching, params: Some(params) }
+        Self {
+            law: LawSpec::Paper,
+            reference: Some(reference),
+            switching,
+            params: Some(params),
+        }
     }
 }
 
@@ -229,13 +234,19 @@ impl LawSpec {
     pub fn information(&self) -> crate::controller::Information {
         use crate::controller::Information;
         match self {
-            LawSpec::Paper | LawSpec::SaturatedPd { .. } | LawSpec::Ren2008Bounded { .. } => Information::PAPER,
-            LawSpec::Ren2008Relative { .. } => {
-                Information { own_velocity: true, neighbour_positions: true, neighbour_velocities: true }
+            LawSpec::Paper | LawSpec::SaturatedPd { .. } | LawSpec::Ren2008Bounded { .. } => {
+                Information::PAPER
             }
-            LawSpec::VelocityFreeBounded { .. } => {
-                Information { own_velocity: false, neighbour_positions: true, neighbour_velocities: false }
-            }
+            LawSpec::Ren2008Relative { .. } => Information {
+                own_velocity: true,
+                neighbour_positions: true,
+                neighbour_velocities: true,
+            },
+            LawSpec::VelocityFreeBounded { .. } => Information {
+                own_velocity: false,
+                neighbour_positions: true,
+                neighbour_velocities: false,
+            },
         }
     }
     /// The gains as `(name, value)` pairs.
@@ -243,7 +254,9 @@ impl LawSpec {
         match *self {
             LawSpec::Paper => vec![],
             LawSpec::SaturatedPd { k_p, k_d } => vec![("k_p", k_p), ("k_d", k_d)],
-            LawSpec::Ren2008Bounded { k_r, k_v } | LawSpec::Ren2008Relative { k_r, k_v } => vec![("k_r", k_r), ("k_v", k_v)],
+            LawSpec::Ren2008Bounded { k_r, k_v } | LawSpec::Ren2008Relative { k_r, k_v } => {
+                vec![("k_r", k_r), ("k_v", k_v)]
+            }
             LawSpec::VelocityFreeBounded { k_r, a, b } => vec![("k_r", k_r), ("a", a), ("b", b)],
         }
     }

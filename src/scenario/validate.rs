@@ -4,8 +4,8 @@
 use std::path::Path;
 
 use super::{
-    ControllerSpec, InitialState, LawSpec, Limits, OneOrEach, ParamSpec, PerAgent, PlantSpec, Realisation,
-    ReferenceKind, Scenario, SwitchingSpec,
+    ControllerSpec, InitialState, LawSpec, Limits, OneOrEach, ParamSpec, PerAgent, PlantSpec,
+    Realisation, ReferenceKind, Scenario, SwitchingSpec,
 };
 use crate::design;
 use crate::error::{FieldError, InputError};
@@ -355,8 +355,18 @@ fn gains_from(
 fn check_law(c: &ControllerSpec) -> Result<(ReferenceKind, ParamSpec), FieldError> {
     match c.law {
         LawSpec::Paper => {
-            let r = c.reference.ok_or_else(|| FieldError::new("controller.reference", "required by the paper's law (tanh, filtered or rho)"))?;
-            let p = c.params.clone().ok_or_else(|| FieldError::new("controller.params", "required by the paper's law (explicit or design)"))?;
+            let r = c.reference.ok_or_else(|| {
+                FieldError::new(
+                    "controller.reference",
+                    "required by the paper's law (tanh, filtered or rho)",
+                )
+            })?;
+            let p = c.params.clone().ok_or_else(|| {
+                FieldError::new(
+                    "controller.params",
+                    "required by the paper's law (explicit or design)",
+                )
+            })?;
             Ok((r, p))
         }
         law => {
@@ -366,15 +376,27 @@ fn check_law(c: &ControllerSpec) -> Result<(ReferenceKind, ParamSpec), FieldErro
                 ("controller.switching", c.switching != SwitchingSpec::Sign),
             ] {
                 if given {
-                    return Err(FieldError::new(name, format!("the baseline {} has no such setting; give its gains in controller.law", law.name())));
+                    return Err(FieldError::new(
+                        name,
+                        format!(
+                            "the baseline {} has no such setting; give its gains in controller.law",
+                            law.name()
+                        ),
+                    ));
                 }
             }
             for (g, v) in law.gains() {
                 if !(v.is_finite() && v > 0.0) {
-                    return Err(FieldError::new(format!("controller.law.{g}"), format!("must be finite and > 0, got {v}")));
+                    return Err(FieldError::new(
+                        format!("controller.law.{g}"),
+                        format!("must be finite and > 0, got {v}"),
+                    ));
                 }
             }
-            Ok((ReferenceKind::Tanh, ParamSpec::Design(design::Fractions::default())))
+            Ok((
+                ReferenceKind::Tanh,
+                ParamSpec::Design(design::Fractions::default()),
+            ))
         }
     }
 }

@@ -18,7 +18,8 @@ pub fn ln_cosh(y: f64) -> f64 {
 /// Turns on tracking of `V` when it is defined: the `tanh` reference on a strongly connected
 /// graph with at most `limit` agents (`omega` comes from a dense solve). Returns whether it did.
 pub fn attach(p: &mut Problem, limit: usize) -> bool {
-    if !p.law.is_paper() || p.reference != ReferenceKind::Tanh
+    if !p.law.is_paper()
+        || p.reference != ReferenceKind::Tanh
         || p.n() > limit
         || !connectivity(&p.graph).strongly_connected
     {

@@ -15,7 +15,9 @@ pub use metrics::{Outcome, RunMetrics, render};
 pub use trace::Trace;
 
 use crate::conditions::fixed_time;
-use crate::controller::baseline::{Ren2008Bounded, Ren2008Relative, SaturatedPd, VelocityFreeBounded};
+use crate::controller::baseline::{
+    Ren2008Bounded, Ren2008Relative, SaturatedPd, VelocityFreeBounded,
+};
 use crate::controller::law::{Law, PaperLaw};
 use crate::controller::reference::{Filtered, Reference, Rho, Tanh};
 use crate::controller::switching::{BoundaryLayer, Implicit, Sign};
@@ -56,7 +58,16 @@ impl Workspace {
             buf.clear();
             buf.extend_from_slice(src);
         }
-        for buf in [&mut self.eta, &mut self.u_prev, &mut self.u, &mut self.e, &mut self.r, &mut self.b, &mut self.tau, &mut self.e_aux] {
+        for buf in [
+            &mut self.eta,
+            &mut self.u_prev,
+            &mut self.u,
+            &mut self.e,
+            &mut self.r,
+            &mut self.b,
+            &mut self.tau,
+            &mut self.e_aux,
+        ] {
             buf.clear();
             buf.resize(n, 0.0);
         }
@@ -90,17 +101,30 @@ pub fn simulate(p: &Problem, ws: &mut Workspace, trace: Option<&mut Trace>) -> R
     }
 }
 
-fn with_law<P: Plant>(p: &Problem, plant: P, ws: &mut Workspace, trace: Option<&mut Trace>) -> RunMetrics {
+fn with_law<P: Plant>(
+    p: &Problem,
+    plant: P,
+    ws: &mut Workspace,
+    trace: Option<&mut Trace>,
+) -> RunMetrics {
     match p.law {
         LawSpec::Paper => match p.reference {
             ReferenceKind::Tanh => with_switching(p, plant, Tanh, ws, trace),
             ReferenceKind::Filtered => with_switching(p, plant, Filtered, ws, trace),
             ReferenceKind::Rho => with_switching(p, plant, Rho, ws, trace),
         },
-        LawSpec::SaturatedPd { k_p, k_d } => with_math(p, plant, SaturatedPd { k_p, k_d }, ws, trace),
-        LawSpec::Ren2008Bounded { k_r, k_v } => with_math(p, plant, Ren2008Bounded { k_r, k_v }, ws, trace),
-        LawSpec::Ren2008Relative { k_r, k_v } => with_math(p, plant, Ren2008Relative { k_r, k_v }, ws, trace),
-        LawSpec::VelocityFreeBounded { k_r, a, b } => with_math(p, plant, VelocityFreeBounded { k_r, a, b }, ws, trace),
+        LawSpec::SaturatedPd { k_p, k_d } => {
+            with_math(p, plant, SaturatedPd { k_p, k_d }, ws, trace)
+        }
+        LawSpec::Ren2008Bounded { k_r, k_v } => {
+            with_math(p, plant, Ren2008Bounded { k_r, k_v }, ws, trace)
+        }
+        LawSpec::Ren2008Relative { k_r, k_v } => {
+            with_math(p, plant, Ren2008Relative { k_r, k_v }, ws, trace)
+        }
+        LawSpec::VelocityFreeBounded { k_r, a, b } => {
+            with_math(p, plant, VelocityFreeBounded { k_r, a, b }, ws, trace)
+        }
     }
 }
 
@@ -112,17 +136,48 @@ fn with_switching<P: Plant, R: Reference>(
     trace: Option<&mut Trace>,
 ) -> RunMetrics {
     match p.switching {
-        SwitchingSpec::Sign => with_math(p, plant, PaperLaw { reference, switching: Sign }, ws, trace),
-        SwitchingSpec::BoundaryLayer { phi } => {
-            with_math(p, plant, PaperLaw { reference, switching: BoundaryLayer { inv_phi: 1.0 / phi } }, ws, trace)
-        }
-        SwitchingSpec::Implicit => {
-            with_math(p, plant, PaperLaw { reference, switching: Implicit { hb: p.h * p.limits.b_min } }, ws, trace)
-        }
+        SwitchingSpec::Sign => with_math(
+            p,
+            plant,
+            PaperLaw {
+                reference,
+                switching: Sign,
+            },
+            ws,
+            trace,
+        ),
+        SwitchingSpec::BoundaryLayer { phi } => with_math(
+            p,
+            plant,
+            PaperLaw {
+                reference,
+                switching: BoundaryLayer { inv_phi: 1.0 / phi },
+            },
+            ws,
+            trace,
+        ),
+        SwitchingSpec::Implicit => with_math(
+            p,
+            plant,
+            PaperLaw {
+                reference,
+                switching: Implicit {
+                    hb: p.h * p.limits.b_min,
+                },
+            },
+            ws,
+            trace,
+        ),
     }
 }
 
-fn with_math<P: Plant, L: Law>(p: &Problem, plant: P, law: L, ws: &mut Workspace, trace: Option<&mut Trace>) -> RunMetrics {
+fn with_math<P: Plant, L: Law>(
+    p: &Problem,
+    plant: P,
+    law: L,
+    ws: &mut Workspace,
+    trace: Option<&mut Trace>,
+) -> RunMetrics {
     match p.math {
         MathMode::Fast => run::<P, L, Fast>(p, plant, law, ws, trace),
         MathMode::Exact => run::<P, L, Exact>(p, plant, law, ws, trace),
@@ -206,9 +261,16 @@ pub fn run<P: Plant, L: Law, M: Math>(
             let (lc, eta, kap) = (&mut ws.e_aux[..n], &ws.eta[..n], &g.kap[..n]);
             for i in 0..n {
                 let y = kap[i] * eta[i];
-                lc[i] = if M::FAST { crate::fastmath::ln_cosh(y) } else { lyapunov::ln_cosh(y) };
+                lc[i] = if M::FAST {
+                    crate::fastmath::ln_cosh(y)
+                } else {
+                    lyapunov::ln_cosh(y)
+                };
             }
-            ly.pending = w[..n].iter().zip(lc.iter()).fold(0.0, |acc, (w, l)| acc + w * l);
+            ly.pending = w[..n]
+                .iter()
+                .zip(lc.iter())
+                .fold(0.0, |acc, (w, l)| acc + w * l);
         }
         if k % stride == 0
             && let Some(tr) = trace.as_deref_mut()
@@ -221,7 +283,12 @@ pub fn run<P: Plant, L: Law, M: Math>(
         let mut out = false;
         {
             let (x, v, u, e) = (&ws.x[..n], &mut ws.v[..n], &ws.u[..n], &ws.e[..n]);
-            let (bb, tt, up_buf, next_x) = (&ws.b[..n], &ws.tau[..n], &mut ws.u_prev[..n], &mut ws.eta[..n]);
+            let (bb, tt, up_buf, next_x) = (
+                &ws.b[..n],
+                &ws.tau[..n],
+                &mut ws.u_prev[..n],
+                &mut ws.eta[..n],
+            );
             for i in 0..n {
                 let ui = u[i];
                 out |= e[i].abs() > band;

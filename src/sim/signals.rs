@@ -45,7 +45,14 @@ impl Bank {
                 Signal::Sines { offset, terms } => {
                     self.base.push(*offset);
                     for &(amp, w, phase) in terms {
-                        self.terms.push(Term { agent: i, amp, w, phase, s: phase.sin(), c: phase.cos() });
+                        self.terms.push(Term {
+                            agent: i,
+                            amp,
+                            w,
+                            phase,
+                            s: phase.sin(),
+                            c: phase.cos(),
+                        });
                         self.rot.push(((w * h).cos(), (w * h).sin()));
                     }
                 }
@@ -59,7 +66,15 @@ impl Bank {
 
     /// Writes the value of every agent at sample `k` (time `t = k h`) into `out`.
     #[inline(always)]
-    pub fn fill(&mut self, fast: bool, signals: &[Signal], k: usize, t: f64, v: &[f64], out: &mut [f64]) {
+    pub fn fill(
+        &mut self,
+        fast: bool,
+        signals: &[Signal],
+        k: usize,
+        t: f64,
+        v: &[f64],
+        out: &mut [f64],
+    ) {
         out.copy_from_slice(&self.base);
         if fast {
             if k % REANCHOR == 0 {

@@ -415,7 +415,10 @@ impl Sweep {
             }
         }
         if graph.family.values(&p.axes).contains(&"circulant") && graph.offsets.is_empty() {
-            return Err(SpecError::new("graph.offsets", "circulant needs a non-empty list of offsets"));
+            return Err(SpecError::new(
+                "graph.offsets",
+                "circulant needs a non-empty list of offsets",
+            ));
         }
         if graph.family.values(&p.axes).contains(&"erdos_renyi") && graph.p.is_none() {
             return Err(SpecError::new(
@@ -471,19 +474,31 @@ impl Sweep {
             }
             match (v.law, v.reference) {
                 (LawSpec::Paper, None) => {
-                    return Err(SpecError::new(format!("{key}.reference"), "the paper's law needs a reference: tanh, filtered or rho"));
+                    return Err(SpecError::new(
+                        format!("{key}.reference"),
+                        "the paper's law needs a reference: tanh, filtered or rho",
+                    ));
                 }
                 (LawSpec::Paper, Some(_)) => {}
                 (law, _) => {
-                    if v.reference.is_some() || v.switching != SwitchingSpec::Sign || !design_is_empty(&d) {
+                    if v.reference.is_some()
+                        || v.switching != SwitchingSpec::Sign
+                        || !design_is_empty(&d)
+                    {
                         return Err(SpecError::new(
                             key.clone(),
-                            format!("the baseline {} takes only its gains in `law`, no reference, switching or design", law.name()),
+                            format!(
+                                "the baseline {} takes only its gains in `law`, no reference, switching or design",
+                                law.name()
+                            ),
                         ));
                     }
                     for (g, x) in law.gains() {
                         if !(x.is_finite() && x > 0.0) {
-                            return Err(SpecError::new(format!("{key}.law.{g}"), format!("must be finite and > 0, got {x}")));
+                            return Err(SpecError::new(
+                                format!("{key}.law.{g}"),
+                                format!("must be finite and > 0, got {x}"),
+                            ));
                         }
                     }
                 }

@@ -9,9 +9,10 @@ use super::{DesignDraw, RealisationDraw, Sweep};
 use crate::design::Fractions;
 use crate::graph::Digraph;
 use crate::graph::families::{self, Extra, Weights};
-use crate::scenario::{LawSpec, ReferenceKind, SwitchingSpec, 
-    ControllerSpec, GraphSpec, InitialState, Limits, OneOrEach, ParamSpec, PerAgent, PlantSpec,
-    Realisation, Scenario, SineTerm, Tolerances, UncertaintySpec,
+use crate::scenario::{
+    ControllerSpec, GraphSpec, InitialState, LawSpec, Limits, OneOrEach, ParamSpec, PerAgent,
+    PlantSpec, Realisation, ReferenceKind, Scenario, SineTerm, SwitchingSpec, Tolerances,
+    UncertaintySpec,
 };
 
 /// Components of a run's randomness, each its own ChaCha8 stream.
@@ -315,7 +316,11 @@ pub fn draw(s: &Sweep, run: usize) -> Result<Drawn, String> {
             tau: OneOrEach::Each(tau),
         },
         // Placeholder: every variant replaces the controller (`variant_scenario`).
-        controller: ControllerSpec::paper(ReferenceKind::Tanh, SwitchingSpec::Sign, ParamSpec::Design(fr)),
+        controller: ControllerSpec::paper(
+            ReferenceKind::Tanh,
+            SwitchingSpec::Sign,
+            ParamSpec::Design(fr),
+        ),
         initial: InitialState { x, v, xhat: None },
         step: s.step,
         horizon: s.horizon,
@@ -364,7 +369,12 @@ pub fn variant_scenario(s: &Sweep, drawn: &Drawn, v: usize) -> (Scenario, Fracti
             switching: var.switching,
             params: Some(ParamSpec::Design(fr)),
         },
-        law => ControllerSpec { law, reference: None, switching: SwitchingSpec::Sign, params: None },
+        law => ControllerSpec {
+            law,
+            reference: None,
+            switching: SwitchingSpec::Sign,
+            params: None,
+        },
     };
     (sc, fr)
 }

@@ -37,7 +37,15 @@ impl Law for Ren2008Bounded {
         position_sums::<M>(p, self.k_r, x, s);
     }
     #[inline(always)]
-    fn control<M: Math>(&self, p: &Problem, i: usize, s: f64, _: f64, v: f64, _: f64) -> (f64, f64, f64) {
+    fn control<M: Math>(
+        &self,
+        p: &Problem,
+        i: usize,
+        s: f64,
+        _: f64,
+        v: f64,
+        _: f64,
+    ) -> (f64, f64, f64) {
         let (u_max, v_r) = (p.limits.u_max, p.gains.v_r);
         let c = u_max / (p.graph.in_degree(i) + 1.0);
         let u = (-c * (s + M::tanh(self.k_v * (v - v_r)))).clamp(-u_max, u_max);
@@ -60,17 +68,29 @@ impl Law for Ren2008Relative {
             let mut acc = 0.0;
             for q in rp[i]..rp[i + 1] {
                 let j = cols[q];
-                acc += w[q] * (M::tanh(self.k_r * (x[i] - x[j])) + M::tanh(self.k_v * (v[i] - v[j])));
+                acc +=
+                    w[q] * (M::tanh(self.k_r * (x[i] - x[j])) + M::tanh(self.k_v * (v[i] - v[j])));
             }
             s[i] = acc;
         }
     }
     #[inline(always)]
-    fn control<M: Math>(&self, p: &Problem, i: usize, s: f64, _: f64, v: f64, _: f64) -> (f64, f64, f64) {
+    fn control<M: Math>(
+        &self,
+        p: &Problem,
+        i: usize,
+        s: f64,
+        _: f64,
+        v: f64,
+        _: f64,
+    ) -> (f64, f64, f64) {
         let (u_max, v_r) = (p.limits.u_max, p.gains.v_r);
         let d = p.graph.in_degree(i);
-        let u = if d > 0.0 { (-u_max / (2.0 * d) * s).clamp(-u_max, u_max) } else { 0.0 };
+        let u = if d > 0.0 {
+            (-u_max / (2.0 * d) * s).clamp(-u_max, u_max)
+        } else {
+            0.0
+        };
         (u, v - v_r, v_r)
     }
 }
-

@@ -13,7 +13,15 @@ pub struct SaturatedPd {
 
 impl Law for SaturatedPd {
     #[inline(always)]
-    fn control<M: Math>(&self, p: &Problem, _: usize, eta: f64, _: f64, v: f64, _: f64) -> (f64, f64, f64) {
+    fn control<M: Math>(
+        &self,
+        p: &Problem,
+        _: usize,
+        eta: f64,
+        _: f64,
+        v: f64,
+        _: f64,
+    ) -> (f64, f64, f64) {
         let (u_max, v_r) = (p.limits.u_max, p.gains.v_r);
         let u = (-self.k_p * eta - self.k_d * (v - v_r)).clamp(-u_max, u_max);
         (u, v - v_r, v_r)

@@ -26,7 +26,15 @@ impl Law for VelocityFreeBounded {
         position_sums::<M>(p, self.k_r, x, s);
     }
     #[inline(always)]
-    fn control<M: Math>(&self, p: &Problem, i: usize, s: f64, x: f64, v: f64, psi: f64) -> (f64, f64, f64) {
+    fn control<M: Math>(
+        &self,
+        p: &Problem,
+        i: usize,
+        s: f64,
+        x: f64,
+        v: f64,
+        psi: f64,
+    ) -> (f64, f64, f64) {
         let (u_max, v_r) = (p.limits.u_max, p.gains.v_r);
         let c = u_max / (p.graph.in_degree(i) + 1.0);
         let theta = psi + self.b * x;
