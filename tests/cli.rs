@@ -1,12 +1,7 @@
 //! The command line: exit codes, `--json`, `--trace`.
 
 mod common;
-use common::scenario_path;
-use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_consensus-mc"))
-}
+use common::{bin, scenario_path};
 
 #[test]
 fn conditions_exit_codes() {

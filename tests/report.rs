@@ -3,9 +3,11 @@
 //! figure; on hand-made tables, the report survives nulls, NaN, infinities, zeros, one
 //! variant and no rows; and the statistics the figures draw are checked on hand-made samples.
 
+mod common;
+use common::{bin, data, run_cli, s, tmpdir};
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use consensus_mc::analysis::figures::{BoxStats, ecdf};
 use consensus_mc::analysis::report::{self, ReportError};
@@ -18,44 +20,13 @@ const FIGURES: [&str; 4] = [
     "consensus_vs_connectivity.svg",
 ];
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_consensus-mc"))
-}
-
-fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data")
-        .join(name)
-}
-
-fn tmpdir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("cmc-report-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn run(args: &[&str]) -> std::process::Output {
-    let out = bin().args(args).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
 /// Runs `sweep` and reports on it; returns the results file and the report folder.
 fn sweep_and_report(sweep: &str, tag: &str) -> (PathBuf, PathBuf) {
-    let dir = tmpdir(tag);
+    let dir = tmpdir(&format!("report-{tag}"));
     let arrow = dir.join(format!("{tag}.arrow"));
     let out = dir.join("report");
-    run(&["run", s(&data(sweep)), "--quiet", "--out", s(&arrow)]);
-    let o = run(&["report", s(&arrow), "--out", s(&out)]);
+    run_cli(&["run", s(&data(sweep)), "--quiet", "--out", s(&arrow)]);
+    let o = run_cli(&["report", s(&arrow), "--out", s(&out)]);
     let msg = String::from_utf8_lossy(&o.stderr);
     assert!(
         msg.contains("README.md"),
@@ -172,7 +143,7 @@ fn report_of_several_layer_widths_draws_the_width_figure() {
 fn unknown_baseline_is_bad_input() {
     let dir = tmpdir("baseline");
     let arrow = dir.join("tiny.arrow");
-    run(&["run", s(&data("tiny.toml")), "--quiet", "--out", s(&arrow)]);
+    run_cli(&["run", s(&data("tiny.toml")), "--quiet", "--out", s(&arrow)]);
     let o = bin()
         .args(["report", s(&arrow), "--out", s(&dir.join("r"))])
         .args(["--baseline", "nope"])

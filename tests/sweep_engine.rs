@@ -2,48 +2,20 @@
 //! count and any sharding, nothing lost to `kill -9` or Ctrl-C, bad sweep files rejected with
 //! a clear error and no output file, and `scenario` + `simulate` reproducing a row.
 
+mod common;
+use common::{bin, data, run_cli, s, tmpdir};
+
 use arrow_array::Array;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_consensus-mc"))
-}
-
-fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data")
-        .join(name)
-}
-
-fn tmpdir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("cmc-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn run(args: &[&str]) -> std::process::Output {
-    let out = bin().args(args).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
 #[test]
 fn same_bytes_for_any_thread_count_and_sharding() {
     let d = tmpdir("bytes");
     let sweep = data("tiny.toml");
     let (one, two) = (d.join("one.arrow"), d.join("two.arrow"));
-    run(&[
+    run_cli(&[
         "run",
         s(&sweep),
         "--quiet",
@@ -52,7 +24,7 @@ fn same_bytes_for_any_thread_count_and_sharding() {
         "--out",
         s(&one),
     ]);
-    run(&[
+    run_cli(&[
         "run",
         s(&sweep),
         "--quiet",
@@ -68,7 +40,7 @@ fn same_bytes_for_any_thread_count_and_sharding() {
     let mut shards = Vec::new();
     for k in 0..3 {
         let p = d.join(format!("shard{k}.arrow"));
-        run(&[
+        run_cli(&[
             "run",
             s(&sweep),
             "--quiet",
@@ -86,7 +58,7 @@ fn same_bytes_for_any_thread_count_and_sharding() {
         args.push(s(p).to_string());
     }
     args.extend(["--out".into(), s(&merged).into()]);
-    run(&args.iter().map(|x| x.as_str()).collect::<Vec<_>>());
+    run_cli(&args.iter().map(|x| x.as_str()).collect::<Vec<_>>());
     assert_eq!(
         a,
         std::fs::read(&merged).unwrap(),
@@ -146,7 +118,7 @@ fn kill_9_then_resume_gives_the_uninterrupted_file() {
     let d = tmpdir("kill");
     let sweep = data("slow.toml");
     let full = d.join("full.arrow");
-    run(&["run", s(&sweep), "--quiet", "--out", s(&full)]);
+    run_cli(&["run", s(&sweep), "--quiet", "--out", s(&full)]);
     let want = std::fs::read(&full).unwrap();
 
     for signal in ["-KILL", "-INT"] {
@@ -187,7 +159,7 @@ fn kill_9_then_resume_gives_the_uninterrupted_file() {
             .unwrap();
         assert_eq!(o.status.code(), Some(2));
         assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
-        let o = run(&["run", s(&sweep), "--quiet", "--resume", "--out", s(&out)]);
+        let o = run_cli(&["run", s(&sweep), "--quiet", "--resume", "--out", s(&out)]);
         assert!(
             String::from_utf8_lossy(&o.stderr).contains("taken from the partial file"),
             "{signal}: nothing was resumed"
@@ -280,9 +252,9 @@ fn scenario_of_a_run_simulates_to_its_row() {
     let d = tmpdir("scenario");
     let sweep = data("tiny.toml");
     let file = d.join("tiny.arrow");
-    run(&["run", s(&sweep), "--quiet", "--out", s(&file)]);
+    run_cli(&["run", s(&sweep), "--quiet", "--out", s(&file)]);
     for (i, variant) in [(0, "tanh"), (13, "rho_layer"), (19, "filtered_k_random")] {
-        let sc = run(&[
+        let sc = run_cli(&[
             "scenario",
             s(&sweep),
             "--run",
@@ -294,9 +266,9 @@ fn scenario_of_a_run_simulates_to_its_row() {
         let scen = d.join(format!("run{i}.json"));
         std::fs::write(&scen, &sc).unwrap();
         let m: serde_json::Value =
-            serde_json::from_slice(&run(&["simulate", "--json", s(&scen)]).stdout).unwrap();
+            serde_json::from_slice(&run_cli(&["simulate", "--json", s(&scen)]).stdout).unwrap();
         // The row, via replay's exact comparison of every column, and via the file itself.
-        let o = run(&[
+        let o = run_cli(&[
             "replay",
             s(&file),
             "--run",
