@@ -61,9 +61,53 @@ fn one_run(c: &mut Criterion) {
     group.finish();
 }
 
+/// One run of the peers' workload at each size (sweeps/peers: n = 7, 100, 1000; every metric,
+/// the Lyapunov function included), drawn from the sweep as the engine does.
+fn one_run_per_size(c: &mut Criterion) {
+    use consensus_mc::sweep::{Sweep, sample};
+    let mut group = c.benchmark_group("one_run_peers_workload");
+    for n in [7, 100, 1000] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("sweeps/peers/n{n}.toml"));
+        let s = Sweep::load(&path).unwrap();
+        let drawn = sample::draw(&s, 0).unwrap();
+        let (sc, _) = sample::variant_scenario(&s, &drawn, 0);
+        let mut p = scenario::validate(&sc).unwrap();
+        sim::lyapunov::attach(&mut p, s.spectrum_limit);
+        group.throughput(Throughput::Elements((p.n() * p.steps) as u64));
+        let mut ws = Workspace::new();
+        group.bench_with_input(BenchmarkId::from_parameter(n), &p, |b, p| {
+            b.iter(|| sim::simulate(p, &mut ws, None))
+        });
+    }
+    group.finish();
+}
+
+/// A small sweep end to end on one thread: drawing, graph facts, conditions, simulation of every
+/// variant and the Arrow batch (tests/data/tiny.toml, 20 runs x 3 variants).
+fn small_sweep(c: &mut Criterion) {
+    use consensus_mc::mc::{engine, row};
+    use consensus_mc::sweep::Sweep;
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/tiny.toml");
+    let s = Sweep::load(&path).unwrap();
+    let schema = std::sync::Arc::new(row::schema());
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let mut group = c.benchmark_group("small_sweep_end_to_end");
+    group.throughput(Throughput::Elements(s.total_runs() as u64));
+    group.bench_function("tiny_20_runs_3_variants", |b| {
+        b.iter(|| {
+            let rows = pool.install(|| engine::rows_of_runs(&s, 0..s.total_runs()));
+            row::batch(&rows, schema.clone()).unwrap()
+        })
+    });
+    group.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(3));
-    targets = one_run
+    targets = one_run, one_run_per_size, small_sweep
 }
 criterion_main!(benches);
