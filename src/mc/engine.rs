@@ -92,6 +92,8 @@ pub enum EngineError {
     },
     #[error("cannot merge: {0}")]
     Merge(String),
+    #[error("cannot replay: {0}")]
+    Replay(String),
     #[error("cannot start {threads} worker threads: {message}")]
     Pool { threads: usize, message: String },
 }

@@ -50,7 +50,7 @@ pub fn embedded_sweep(file: &Path) -> Result<Sweep, EngineError> {
     let reader = store::open_file(file)?;
     let md = store::metadata(&reader.schema());
     let text = md.get(keys::SWEEP_TEXT).ok_or_else(|| {
-        EngineError::Merge(format!(
+        EngineError::Replay(format!(
             "{}: no embedded sweep ({} metadata)",
             file.display(),
             keys::SWEEP_TEXT
@@ -68,7 +68,7 @@ pub fn replay(
 ) -> Result<Vec<Mismatch>, EngineError> {
     let sweep = embedded_sweep(file)?;
     if run >= sweep.total_runs() {
-        return Err(EngineError::Merge(format!(
+        return Err(EngineError::Replay(format!(
             "run {run} is outside 0..{}",
             sweep.total_runs()
         )));
@@ -76,7 +76,9 @@ pub fn replay(
     if let Some(v) = variant
         && !sweep.variants.iter().any(|x| x.label == v)
     {
-        return Err(EngineError::Merge(format!("no variant `{v}` in the sweep")));
+        return Err(EngineError::Replay(format!(
+            "no variant `{v}` in the sweep"
+        )));
     }
     let rows = rows_of_run(&sweep, run, &mut Workspace::new());
     let schema = std::sync::Arc::new(row::schema());
@@ -107,7 +109,7 @@ pub fn replay(
         }
     }
     if found.len() != rows.len() {
-        return Err(EngineError::Merge(format!(
+        return Err(EngineError::Replay(format!(
             "{}: holds {} rows for run {run}, expected {}",
             file.display(),
             found.len(),
