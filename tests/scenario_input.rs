@@ -156,3 +156,19 @@ fn every_shipped_scenario_loads() {
     }
     assert!(count >= 13, "{count}");
 }
+
+#[test]
+fn the_documented_example_is_a_valid_scenario() {
+    let doc = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/scenario.md"),
+    )
+    .unwrap();
+    let start = doc
+        .find("```json\n")
+        .expect("docs/scenario.md has a JSON example")
+        + 8;
+    let end = start + doc[start..].find("```").unwrap();
+    let sc = scenario::parse(&doc[start..end], "docs/scenario.md".as_ref())
+        .unwrap_or_else(|e| panic!("{e}"));
+    scenario::validate(&sc).unwrap_or_else(|e| panic!("docs/scenario.md: {e}"));
+}
