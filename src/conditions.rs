@@ -76,7 +76,7 @@ impl Conditions {
 }
 
 /// The fixed-time bound `T = max_i (T_i1 + T_i2)` of the proof of Theorem 1.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct FixedTime {
     /// Reaching-phase bound from this run's `e_i(0)`: `(|e_i(0)| - z_i)^+ / (b_min (u_max - alpha_i))`.
     pub t1_instance: Vec<f64>,
@@ -287,14 +287,7 @@ fn baseline(p: &Problem) -> Conditions {
             l.b_min * l.u_max,
             true,
         )],
-        fixed_time: FixedTime {
-            t1_instance: vec![],
-            t1_worst: vec![],
-            t2: vec![],
-            mu: vec![],
-            bound: None,
-            bound_worst: None,
-        },
+        fixed_time: fixed_time(p),
         a_max: d.a_max,
         allowance: d.allowance,
     }
@@ -304,14 +297,7 @@ fn baseline(p: &Problem) -> Conditions {
 /// (empty, without a bound, for a baseline law).
 pub fn fixed_time(p: &Problem) -> FixedTime {
     if !p.law.is_paper() {
-        return FixedTime {
-            t1_instance: vec![],
-            t1_worst: vec![],
-            t2: vec![],
-            mu: vec![],
-            bound: None,
-            bound_worst: None,
-        };
+        return FixedTime::default();
     }
     let l = &p.limits;
     let g = &p.gains;
