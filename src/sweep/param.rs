@@ -106,11 +106,6 @@ impl Num {
         }
     }
 
-    /// True when the value varies from run to run (a distribution).
-    pub fn is_random(&self) -> bool {
-        !matches!(self, Num::Fixed(_) | Num::Grid(_))
-    }
-
     /// Every value the parameter can take is inside `[lo, hi]`.
     pub fn within(&self, axes: &[Axis], lo: f64, hi: f64) -> bool {
         let ok = |x: f64| x >= lo && x <= hi;
@@ -149,10 +144,6 @@ impl Text {
             },
             Text::Choice(xs) => xs.iter().map(|s| s.as_str()).collect(),
         }
-    }
-
-    pub fn is_random(&self) -> bool {
-        matches!(self, Text::Choice(_))
     }
 }
 

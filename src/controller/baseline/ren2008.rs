@@ -31,6 +31,15 @@ pub(crate) fn position_sums<M: Math>(p: &Problem, k_r: f64, x: &[f64], s: &mut [
     }
 }
 
+/// `u_i = sat(-c_i q)` with `c_i = u_max / (d_i + 1)`, for a `q` bounded by `d_i + 1` (a
+/// sum of `a_ij tanh` terms plus one own `tanh` term); `e_i = v_i - v_r`, `r_i = v_r`.
+#[inline(always)]
+pub(crate) fn scaled_sum(p: &Problem, i: usize, q: f64, v: f64) -> (f64, f64, f64) {
+    let (u_max, v_r) = (p.limits.u_max, p.gains.v_r);
+    let c = u_max / (p.graph.in_degree(i) + 1.0);
+    ((-c * q).clamp(-u_max, u_max), v - v_r, v_r)
+}
+
 impl Law for Ren2008Bounded {
     #[inline(always)]
     fn neighbour_sums<M: Math>(&self, p: &Problem, x: &[f64], _v: &[f64], s: &mut [f64]) {
@@ -46,10 +55,8 @@ impl Law for Ren2008Bounded {
         v: f64,
         _: f64,
     ) -> (f64, f64, f64) {
-        let (u_max, v_r) = (p.limits.u_max, p.gains.v_r);
-        let c = u_max / (p.graph.in_degree(i) + 1.0);
-        let u = (-c * (s + M::tanh(self.k_v * (v - v_r)))).clamp(-u_max, u_max);
-        (u, v - v_r, v_r)
+        let v_r = p.gains.v_r;
+        scaled_sum(p, i, s + M::tanh(self.k_v * (v - v_r)), v)
     }
 }
 

@@ -8,7 +8,7 @@
 //! law steers to `v_r`, as every law here does); for symmetric bounds `v_r = 0` and it vanishes.
 //! `psi_i(0) = -b x_i(0)`, so `theta_i(0) = 0`; `psi` advances by forward Euler at the samples.
 
-use super::ren2008::position_sums;
+use super::ren2008::{position_sums, scaled_sum};
 use crate::controller::law::Law;
 use crate::fastmath::Math;
 use crate::problem::Problem;
@@ -35,11 +35,8 @@ impl Law for VelocityFreeBounded {
         v: f64,
         psi: f64,
     ) -> (f64, f64, f64) {
-        let (u_max, v_r) = (p.limits.u_max, p.gains.v_r);
-        let c = u_max / (p.graph.in_degree(i) + 1.0);
         let theta = psi + self.b * x;
-        let u = (-c * (s + M::tanh(theta))).clamp(-u_max, u_max);
-        (u, v - v_r, v_r)
+        scaled_sum(p, i, s + M::tanh(theta), v)
     }
     fn init_aux(&self, p: &Problem, psi: &mut [f64]) {
         for (q, x) in psi.iter_mut().zip(&p.x0) {
