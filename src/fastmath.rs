@@ -13,6 +13,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::real::Real;
+
 /// Which implementation of tanh, pow and the sinusoidal uncertainties the step loop uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -51,7 +53,7 @@ const EQ: [f64; 4] = [
 
 /// `exp(x)` for `x` in `[0, 40]` (the range `tanh` needs), branch-free.
 #[inline(always)]
-fn exp_small(x: f64) -> f64 {
+fn exp_small<T: Real>(x: T) -> T {
     // n = round(x log2 e) by the 1.5 * 2^52 trick (no call to floor, vectorises): the low
     // bits of `big` hold n as an integer.
     const MAGIC: f64 = 6755399441055744.0;
@@ -59,11 +61,11 @@ fn exp_small(x: f64) -> f64 {
     let n = big - MAGIC;
     let r = x - n * C1 - n * C2;
     let rr = r * r;
-    let p = r * ((EP[0] * rr + EP[1]) * rr + EP[2]);
-    let q = ((EQ[0] * rr + EQ[1]) * rr + EQ[2]) * rr + EQ[3];
-    let e = 1.0 + 2.0 * p / (q - p);
+    let p = r * ((rr * EP[0] + EP[1]) * rr + EP[2]);
+    let q = ((rr * EQ[0] + EQ[1]) * rr + EQ[2]) * rr + EQ[3];
+    let e = p * 2.0 / (q - p) + 1.0;
     // 2^n from the exponent bits; n is in [0, 58] here.
-    e * f64::from_bits(((big.to_bits() & 0xffff_ffff) + 1023) << 52)
+    e * big.exp2_of_magic()
 }
 
 const TP: [f64; 3] = [
@@ -79,37 +81,40 @@ const TQ: [f64; 3] = [
 
 /// `tanh(x)`, branch-free (Cephes). Returns NaN for NaN.
 #[inline(always)]
-pub fn tanh(x: f64) -> f64 {
+pub fn tanh<T: Real>(x: T) -> T {
     let a = x.abs();
     // |x| < 0.625: x + x^3 P(x^2) / Q(x^2).
     let s = x * x;
-    let p = (TP[0] * s + TP[1]) * s + TP[2];
+    let p = (s * TP[0] + TP[1]) * s + TP[2];
     let q = ((s + TQ[0]) * s + TQ[1]) * s + TQ[2];
-    let small = x + x * s * (p / q);
-    // |x| >= 0.625: 1 - 2 / (exp(2|x|) + 1), the argument clamped where tanh = 1 in f64.
-    // (`if` rather than `min`, which would turn NaN into 40).
-    let y = 2.0 * a;
-    let e = exp_small(if y > 40.0 { 40.0 } else { y });
-    let big = (1.0 - 2.0 / (e + 1.0)).copysign(x);
-    if a < 0.625 { small } else { big }
+    // |x| >= 0.625: 1 - 2 / (exp(2|x|) + 1), the argument clamped where tanh = 1 in f64
+    // (a select rather than `min`, which would turn NaN into 40).
+    let y = a * 2.0;
+    let e = exp_small(T::select(y.gt(T::splat(40.0)), T::splat(40.0), y));
+    // One division serves both branches: p / q where |x| < 0.625, 2 / (e + 1) beyond.
+    let is_small = a.lt(T::splat(0.625));
+    let d = T::select(is_small, p, T::splat(2.0)) / T::select(is_small, q, e + 1.0);
+    let small = x + x * s * d;
+    let big = (T::splat(1.0) - d).copysign(x);
+    T::select(is_small, small, big)
 }
 
 /// `a^gamma` for `a >= 0` in the given mode (`gamma = 1.5` and `2` specialised when fast).
 #[inline(always)]
-pub fn pow(a: f64, gamma: f64, mode_fast: bool) -> f64 {
+pub fn pow<T: Real>(a: T, gamma: f64, mode_fast: bool) -> T {
     if mode_fast && gamma == 1.5 {
         a * a.sqrt()
     } else if mode_fast && gamma == 2.0 {
         a * a
     } else {
-        a.powf(gamma)
+        a.map(|a| a.powf(gamma))
     }
 }
 
 /// The math of one run, chosen once per run (static dispatch in the step loop).
 pub trait Math: Copy + Send + Sync {
     const FAST: bool;
-    fn tanh(x: f64) -> f64;
+    fn tanh<T: Real>(x: T) -> T;
 }
 
 /// [`MathMode::Fast`].
@@ -122,7 +127,7 @@ pub struct Exact;
 impl Math for Fast {
     const FAST: bool = true;
     #[inline(always)]
-    fn tanh(x: f64) -> f64 {
+    fn tanh<T: Real>(x: T) -> T {
         tanh(x)
     }
 }
@@ -130,25 +135,43 @@ impl Math for Fast {
 impl Math for Exact {
     const FAST: bool = false;
     #[inline(always)]
-    fn tanh(x: f64) -> f64 {
-        x.tanh()
+    fn tanh<T: Real>(x: T) -> T {
+        x.map(f64::tanh)
     }
 }
 
-/// `ln cosh(y)` as `|y| - ln 2 + ln(1 + e^{-2|y|})`, branch-free: `e^{-2|y|}` from the
-/// `exp` above, `ln(1 + z) = 2 atanh(z / (2 + z))` by its series (`z <= 1`, so the argument is
-/// at most 1/3 and 19 terms reach double precision). Absolute error a few 1e-16: the value
-/// is summed into the Lyapunov function, where only absolute error matters.
+// fdlibm `__ieee754_log` (e_log.c): minimax coefficients of `(ln(1+f) - 2s) / s` in `s^2`,
+// `s = f / (2 + f)`, for `1 + f` in `[sqrt(2)/2, sqrt(2)]` (error below 2^-58.45).
+const LG: [f64; 7] = [
+    6.666666666666735130e-01,
+    3.999999999940941908e-01,
+    2.857142874366239149e-01,
+    2.222219843214978396e-01,
+    1.818357216161805012e-01,
+    1.531383769920937332e-01,
+    1.479819860511658591e-01,
+];
+
+/// `ln cosh(y)` as `|y| - ln 2 + ln(1 + z)`, `z = e^{-2|y|}`, branch-free and with one
+/// division. With `e = exp(2|y|)` from the `exp` above (the same as `tanh(y)`'s, which the
+/// compiler shares when both are computed together), `u = 1 + z = (e + 1) / e` lies in
+/// `(1, 2]`, so `u / sqrt 2` lies in fdlibm's reduced range and
+/// `ln(u) = ln(sqrt 2) + 2s + s R(s^2)` with `s = (u - sqrt 2) / (u + sqrt 2)
+/// = (e + 1 - sqrt(2) e) / (e + 1 + sqrt(2) e)` and fdlibm's polynomial `R`. Error below
+/// 1e-15 absolute (relative above 1; `tests/fastmath.rs`): the value is summed into the
+/// Lyapunov function, where only absolute error matters.
 #[inline(always)]
-pub fn ln_cosh(y: f64) -> f64 {
+pub fn ln_cosh<T: Real>(y: T) -> T {
+    use std::f64::consts::{LN_2, SQRT_2};
     let a = y.abs();
-    let t = 2.0 * a;
-    let z = 1.0 / exp_small(if t > 40.0 { 40.0 } else { t });
-    let w = z / (2.0 + z);
-    let w2 = w * w;
-    let mut s = 1.0 / 37.0;
-    for k in (0..18).rev() {
-        s = s * w2 + 1.0 / (2 * k + 1) as f64;
-    }
-    a - std::f64::consts::LN_2 + 2.0 * w * s
+    let t = a * 2.0;
+    let e = exp_small(T::select(t.gt(T::splat(40.0)), T::splat(40.0), t));
+    let (e1, re) = (e + 1.0, e * SQRT_2);
+    let s = (e1 - re) / (e1 + re);
+    let z2 = s * s;
+    let w = z2 * z2;
+    let t1 = w * ((w * LG[5] + LG[3]) * w + LG[1]);
+    let t2 = z2 * (((w * LG[6] + LG[4]) * w + LG[2]) * w + LG[0]);
+    // |y| - ln 2 + ln(sqrt 2) + ln(u / sqrt 2)
+    a - LN_2 * 0.5 + (s * 2.0 + s * (t2 + t1))
 }

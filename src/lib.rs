@@ -29,6 +29,7 @@ pub mod mc;
 pub mod plant;
 pub mod plot;
 pub mod problem;
+pub mod real;
 pub mod reproduce;
 pub mod scenario;
 pub mod sim;

@@ -9,9 +9,13 @@ use super::reference::Reference;
 use super::switching::Switching;
 use crate::fastmath::Math;
 use crate::problem::Problem;
+use crate::real::{F8, LANES, Real};
 
 /// A control law, chosen once per run (static dispatch in the step loop).
 pub trait Law: Copy + Send + Sync {
+    /// The law can be stepped in lanes of runs ([`crate::sim::lanes`]): its neighbour sums
+    /// are the default `eta = L x` and it has no auxiliary state of its own.
+    const LANES: bool = false;
     /// What agent `i` gathers from its in-neighbours at the sample, into `s[i]`. Default:
     /// `eta = L x` (relative positions).
     #[inline(always)]
@@ -29,6 +33,17 @@ pub trait Law: Copy + Send + Sync {
         v: f64,
         aux: f64,
     ) -> (f64, f64, f64);
+    /// [`Law::control`] for agent `i` of eight runs in lockstep ([`crate::sim::lanes`], only for
+    /// laws with [`Law::LANES`], whose auxiliary state is unused); `(u_i, e_i)` per lane.
+    /// Default: `control` lane by lane.
+    #[inline(always)]
+    fn control_lanes<M: Math>(&self, p: &Problem, i: usize, s: F8, x: F8, v: F8) -> (F8, F8) {
+        let (mut u, mut e) = (F8::default(), F8::default());
+        for l in 0..LANES {
+            (u.0[l], e.0[l], _) = self.control::<M>(p, i, s.0[l], x.0[l], v.0[l], 0.0);
+        }
+        (u, e)
+    }
     /// Initial auxiliary state (default: `xhat_i(0)`).
     fn init_aux(&self, p: &Problem, aux: &mut [f64]) {
         aux.copy_from_slice(&p.xhat0);
@@ -45,7 +60,28 @@ pub struct PaperLaw<R, S> {
     pub switching: S,
 }
 
+impl<R: Reference, S: Switching> PaperLaw<R, S> {
+    /// `(u_i, e_i, r_i)`, for one run (`f64`) or for lanes of runs ([`F8`]): one code, so the
+    /// lanes compute exactly what the scalar loop computes.
+    #[inline(always)]
+    fn control_in<M: Math, T: Real>(
+        &self,
+        p: &Problem,
+        i: usize,
+        eta: T,
+        x: T,
+        v: T,
+        xhat: T,
+    ) -> (T, T, T) {
+        let g = &p.gains;
+        let r = self.reference.r::<M, T>(g, i, eta, x, xhat);
+        let (u, e) = super::control::<S, M, T>(&self.switching, g, i, v, r, p.limits.u_max);
+        (u, e, r)
+    }
+}
+
 impl<R: Reference, S: Switching> Law for PaperLaw<R, S> {
+    const LANES: bool = R::STATELESS;
     #[inline(always)]
     fn control<M: Math>(
         &self,
@@ -56,10 +92,12 @@ impl<R: Reference, S: Switching> Law for PaperLaw<R, S> {
         v: f64,
         xhat: f64,
     ) -> (f64, f64, f64) {
-        let g = &p.gains;
-        let r = self.reference.r::<M>(g, i, eta, x, xhat);
-        let (u, e) = super::control::<S, M>(&self.switching, g, i, v, r, p.limits.u_max);
-        (u, e, r)
+        self.control_in::<M, f64>(p, i, eta, x, v, xhat)
+    }
+    #[inline(always)]
+    fn control_lanes<M: Math>(&self, p: &Problem, i: usize, s: F8, x: F8, v: F8) -> (F8, F8) {
+        let (u, e, _) = self.control_in::<M, F8>(p, i, s, x, v, F8::default());
+        (u, e)
     }
     #[inline(always)]
     fn advance<M: Math>(&self, p: &Problem, x: &[f64], xhat: &mut [f64]) {

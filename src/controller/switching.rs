@@ -3,11 +3,12 @@
 
 use super::{sat, sgn};
 use crate::problem::Gains;
+use crate::real::Real;
 
 /// A switching term, chosen once per run (static dispatch in the step loop).
 pub trait Switching: Copy + Send + Sync {
     /// The value replacing `sgn(e_i)` for agent `i`, given `e_i` and `sigma(e_i)`.
-    fn value(&self, g: &Gains, i: usize, e: f64, sigma: f64) -> f64;
+    fn value<T: Real>(&self, g: &Gains, i: usize, e: T, sigma: T) -> T;
 }
 
 /// The paper's `sgn(e_i)`.
@@ -16,7 +17,7 @@ pub struct Sign;
 
 impl Switching for Sign {
     #[inline(always)]
-    fn value(&self, _: &Gains, _: usize, e: f64, _: f64) -> f64 {
+    fn value<T: Real>(&self, _: &Gains, _: usize, e: T, _: T) -> T {
         sgn(e)
     }
 }
@@ -29,7 +30,7 @@ pub struct BoundaryLayer {
 
 impl Switching for BoundaryLayer {
     #[inline(always)]
-    fn value(&self, _: &Gains, _: usize, e: f64, _: f64) -> f64 {
+    fn value<T: Real>(&self, _: &Gains, _: usize, e: T, _: T) -> T {
         sat(e * self.inv_phi)
     }
 }
@@ -48,8 +49,8 @@ pub struct Implicit {
 
 impl Switching for Implicit {
     #[inline(always)]
-    fn value(&self, g: &Gains, i: usize, e: f64, sigma: f64) -> f64 {
-        let w = e - self.hb * g.c1[i] * sigma / g.lambda[i];
+    fn value<T: Real>(&self, g: &Gains, i: usize, e: T, sigma: T) -> T {
+        let w = e - sigma * (self.hb * g.c1[i]) / g.lambda[i];
         sat(w / (self.hb * g.alpha[i]))
     }
 }

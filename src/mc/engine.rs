@@ -14,10 +14,10 @@ use arrow_schema::Schema;
 use rayon::prelude::*;
 
 use super::row::{self, Row};
-use super::run::rows_of_run;
+use super::run::{Workspaces, rows_of_group};
 use super::store::{self, Format, Partial, keys};
 use crate::error::{InputError, OutputError};
-use crate::sim::Workspace;
+use crate::sim::lanes::LANES;
 use crate::sweep::Sweep;
 
 /// Shard `k` of `n` (0-based, `0 <= k < n`).
@@ -170,9 +170,20 @@ pub fn default_out(s: &Sweep, shard: Option<Shard>, format: Format) -> PathBuf {
 }
 
 /// Rows of a range of runs, computed in parallel, returned in run order.
+///
+/// Runs go to the workers in groups of up to [`LANES`] consecutive runs (stepped in lanes
+/// where they share their structure), as long as that leaves at least four groups per worker;
+/// results do not depend on the grouping (the lanes are bit-for-bit the scalar loop).
 pub fn rows_of_runs(s: &Sweep, runs: std::ops::Range<usize>) -> Vec<Row> {
-    runs.into_par_iter()
-        .map_init(Workspace::new, |ws, i| rows_of_run(s, i, ws))
+    let group = (runs.len() / (4 * rayon::current_num_threads())).clamp(1, LANES);
+    let start = runs.start;
+    let groups = runs.len().div_ceil(group);
+    (0..groups)
+        .into_par_iter()
+        .map_init(Workspaces::default, |ws, g| {
+            let a = start + g * group;
+            rows_of_group(s, a..(a + group).min(runs.end), ws)
+        })
         .flatten_iter()
         .collect()
 }

@@ -7,7 +7,9 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use super::row::{CondSummary, Params, Row};
 use crate::conditions;
 use crate::graph::structure::facts;
+use crate::problem::Problem;
 use crate::scenario::{self, SwitchingSpec};
+use crate::sim::lanes::{LANES, LaneWorkspace, shares_structure};
 use crate::sim::{self, Workspace};
 use crate::sweep::{Sweep, Variant, sample};
 
@@ -54,13 +56,107 @@ fn panic_message(e: Box<dyn std::any::Any + Send>) -> String {
 
 /// Every variant's row for run `run`, in the sweep's variant order.
 pub fn rows_of_run(s: &Sweep, run: usize, ws: &mut Workspace) -> Vec<Row> {
+    let mut prep = prepare(s, run);
+    for (row, p) in prep.rows.iter_mut().zip(&prep.problems) {
+        if let Some(p) = p {
+            simulate_one(row, p, ws);
+        }
+    }
+    prep.rows
+}
+
+/// Scratch buffers of one worker: the scalar loop's and the lanes'.
+#[derive(Debug, Default)]
+pub struct Workspaces {
+    pub scalar: Workspace,
+    pub lanes: LaneWorkspace,
+}
+
+/// The rows of consecutive runs, in run order: the same rows as [`rows_of_run`] on each run,
+/// with each variant simulated in lanes of runs sharing their structure where they do
+/// ([`crate::sim::lanes`]; bit-for-bit the same metrics).
+pub fn rows_of_group(s: &Sweep, runs: std::ops::Range<usize>, ws: &mut Workspaces) -> Vec<Row> {
+    let mut preps: Vec<Prepared> = runs.map(|r| prepare(s, r)).collect();
+    for vi in 0..s.variants.len() {
+        // Greedy buckets of runs whose problem for this variant shares its structure.
+        let mut buckets: Vec<Vec<usize>> = Vec::new();
+        for (ri, prep) in preps.iter().enumerate() {
+            let Some(p) = &prep.problems[vi] else {
+                continue;
+            };
+            let home = buckets.iter_mut().find(|b| {
+                b.len() < LANES
+                    && shares_structure(preps[b[0]].problems[vi].as_ref().expect("bucketed"), p)
+            });
+            match home {
+                Some(b) => b.push(ri),
+                None => buckets.push(vec![ri]),
+            }
+        }
+        for bucket in buckets {
+            let results = if bucket.len() > 1 {
+                let ps: Vec<&Problem> = bucket
+                    .iter()
+                    .map(|&ri| preps[ri].problems[vi].as_ref().expect("bucketed"))
+                    .collect();
+                catch_unwind(AssertUnwindSafe(|| sim::simulate_lanes(&ps, &mut ws.lanes)))
+                    .unwrap_or_else(|_| {
+                        ws.lanes = LaneWorkspace::new();
+                        None
+                    })
+            } else {
+                None
+            };
+            let results = results.unwrap_or_else(|| vec![None; bucket.len()]);
+            for (&ri, m) in bucket.iter().zip(results) {
+                let prep = &mut preps[ri];
+                let (row, p) = (
+                    &mut prep.rows[vi],
+                    prep.problems[vi].as_ref().expect("bucketed"),
+                );
+                match m {
+                    Some(m) => record(row, m),
+                    // Not in lanes, or its lane went non-finite or panicked: alone.
+                    None => simulate_one(row, p, &mut ws.scalar),
+                }
+            }
+        }
+    }
+    preps.into_iter().flat_map(|p| p.rows).collect()
+}
+
+/// A run's rows before simulation, with each variant's problem where it has one (a variant
+/// whose scenario is rejected has its row complete already).
+struct Prepared {
+    rows: Vec<Row>,
+    problems: Vec<Option<Problem>>,
+}
+
+fn record(row: &mut Row, m: sim::RunMetrics) {
+    row.outcome = m.outcome.as_str().into();
+    row.metrics = Some(m);
+}
+
+fn simulate_one(row: &mut Row, p: &Problem, ws: &mut Workspace) {
+    match catch_unwind(AssertUnwindSafe(|| sim::simulate(p, ws, None))) {
+        Ok(m) => record(row, m),
+        Err(e) => {
+            *ws = Workspace::new();
+            row.outcome = "panicked".into();
+            row.message = Some(panic_message(e));
+        }
+    }
+}
+
+fn prepare(s: &Sweep, run: usize) -> Prepared {
     let drawn = match catch_unwind(|| sample::draw(s, run)) {
         Ok(Ok(d)) => d,
-        Ok(Err(msg)) => return invalid(s, run, "invalid_scenario", msg),
-        Err(e) => return invalid(s, run, "panicked", panic_message(e)),
+        Ok(Err(msg)) => return Prepared::invalid(s, run, "invalid_scenario", msg),
+        Err(e) => return Prepared::invalid(s, run, "panicked", panic_message(e)),
     };
     let gfacts = facts(&drawn.graph, s.spectrum_limit);
     let mut rows = Vec::with_capacity(s.variants.len());
+    let mut problems = Vec::with_capacity(s.variants.len());
     for (vi, var) in s.variants.iter().enumerate() {
         let mut row = skeleton(s, run, var);
         row.graph_family = Some(drawn.family.clone());
@@ -76,6 +172,7 @@ pub fn rows_of_run(s: &Sweep, run: usize, ws: &mut Workspace) -> Vec<Row> {
                 row.outcome = "invalid_scenario".into();
                 row.message = Some(e.to_string());
                 rows.push(row);
+                problems.push(None);
                 continue;
             }
         };
@@ -121,20 +218,19 @@ pub fn rows_of_run(s: &Sweep, run: usize, ws: &mut Workspace) -> Vec<Row> {
                 })
                 .fold(f64::INFINITY, f64::min),
         });
-        match catch_unwind(AssertUnwindSafe(|| sim::simulate(&p, ws, None))) {
-            Ok(m) => {
-                row.outcome = m.outcome.as_str().into();
-                row.metrics = Some(m);
-            }
-            Err(e) => {
-                *ws = Workspace::new();
-                row.outcome = "panicked".into();
-                row.message = Some(panic_message(e));
-            }
-        }
         rows.push(row);
+        problems.push(Some(p));
     }
-    rows
+    Prepared { rows, problems }
+}
+
+impl Prepared {
+    fn invalid(s: &Sweep, run: usize, outcome: &str, msg: String) -> Self {
+        Prepared {
+            rows: invalid(s, run, outcome, msg),
+            problems: vec![None; s.variants.len()],
+        }
+    }
 }
 
 fn invalid(s: &Sweep, run: usize, outcome: &str, msg: String) -> Vec<Row> {

@@ -6,6 +6,7 @@
 //! types once per run (`match` → [`run`]), the step loop allocates nothing and reads agent
 //! state as columns and in-neighbours as CSR.
 
+pub mod lanes;
 pub mod lyapunov;
 pub mod metrics;
 pub mod signals;
@@ -95,46 +96,82 @@ impl Workspace {
 /// assert!(m.peak_abs_u <= p.limits.u_max);
 /// ```
 pub fn simulate(p: &Problem, ws: &mut Workspace, trace: Option<&mut Trace>) -> RunMetrics {
-    match &p.plant {
-        PlantParams::DoubleIntegrator => with_law(p, DoubleIntegrator, ws, trace),
-        PlantParams::Manipulator { phi, g } => with_law(p, Manipulator { phi, g }, ws, trace),
+    dispatch(p, Scalar { ws, trace })
+}
+
+/// Simulates a group of problems sharing their structure ([`lanes::shares_structure`]) in
+/// lockstep, bit-for-bit as [`simulate`] would one by one. `None` if the group does not
+/// qualify for lanes; a `None` entry where a lane went non-finite (simulate that one alone).
+pub fn simulate_lanes(
+    ps: &[&Problem],
+    ws: &mut lanes::LaneWorkspace,
+) -> Option<Vec<Option<RunMetrics>>> {
+    let first = ps.first()?;
+    dispatch(first, Lanes { ps, ws })
+}
+
+/// A step loop over concrete (plant, law, math) types: what [`dispatch`] calls once the
+/// problem's variant has been turned into types.
+trait Kernel {
+    type Out;
+    fn call<P: Plant, L: Law, M: Math>(self, p: &Problem, plant: P, law: L) -> Self::Out;
+}
+
+struct Scalar<'a, 'b> {
+    ws: &'a mut Workspace,
+    trace: Option<&'b mut Trace>,
+}
+
+impl Kernel for Scalar<'_, '_> {
+    type Out = RunMetrics;
+    fn call<P: Plant, L: Law, M: Math>(self, p: &Problem, plant: P, law: L) -> RunMetrics {
+        run::<P, L, M>(p, plant, law, self.ws, self.trace)
     }
 }
 
-fn with_law<P: Plant>(
-    p: &Problem,
-    plant: P,
-    ws: &mut Workspace,
-    trace: Option<&mut Trace>,
-) -> RunMetrics {
+struct Lanes<'a, 'b> {
+    ps: &'a [&'b Problem],
+    ws: &'a mut lanes::LaneWorkspace,
+}
+
+impl Kernel for Lanes<'_, '_> {
+    type Out = Option<Vec<Option<RunMetrics>>>;
+    fn call<P: Plant, L: Law, M: Math>(self, _: &Problem, plant: P, law: L) -> Self::Out {
+        lanes::run_lanes::<P, L, M>(self.ps, plant, law, self.ws)
+    }
+}
+
+fn dispatch<K: Kernel>(p: &Problem, k: K) -> K::Out {
+    match &p.plant {
+        PlantParams::DoubleIntegrator => with_law(p, DoubleIntegrator, k),
+        PlantParams::Manipulator { phi, g } => with_law(p, Manipulator { phi, g }, k),
+    }
+}
+
+fn with_law<P: Plant, K: Kernel>(p: &Problem, plant: P, k: K) -> K::Out {
     match p.law {
         LawSpec::Paper => match p.reference {
-            ReferenceKind::Tanh => with_switching(p, plant, Tanh, ws, trace),
-            ReferenceKind::Filtered => with_switching(p, plant, Filtered, ws, trace),
-            ReferenceKind::Rho => with_switching(p, plant, Rho, ws, trace),
+            ReferenceKind::Tanh => with_switching(p, plant, Tanh, k),
+            ReferenceKind::Filtered => with_switching(p, plant, Filtered, k),
+            ReferenceKind::Rho => with_switching(p, plant, Rho, k),
         },
-        LawSpec::SaturatedPd { k_p, k_d } => {
-            with_math(p, plant, SaturatedPd { k_p, k_d }, ws, trace)
-        }
-        LawSpec::Ren2008Bounded { k_r, k_v } => {
-            with_math(p, plant, Ren2008Bounded { k_r, k_v }, ws, trace)
-        }
+        LawSpec::SaturatedPd { k_p, k_d } => with_math(p, plant, SaturatedPd { k_p, k_d }, k),
+        LawSpec::Ren2008Bounded { k_r, k_v } => with_math(p, plant, Ren2008Bounded { k_r, k_v }, k),
         LawSpec::Ren2008Relative { k_r, k_v } => {
-            with_math(p, plant, Ren2008Relative { k_r, k_v }, ws, trace)
+            with_math(p, plant, Ren2008Relative { k_r, k_v }, k)
         }
         LawSpec::VelocityFreeBounded { k_r, a, b } => {
-            with_math(p, plant, VelocityFreeBounded { k_r, a, b }, ws, trace)
+            with_math(p, plant, VelocityFreeBounded { k_r, a, b }, k)
         }
     }
 }
 
-fn with_switching<P: Plant, R: Reference>(
+fn with_switching<P: Plant, R: Reference, K: Kernel>(
     p: &Problem,
     plant: P,
     reference: R,
-    ws: &mut Workspace,
-    trace: Option<&mut Trace>,
-) -> RunMetrics {
+    k: K,
+) -> K::Out {
     match p.switching {
         SwitchingSpec::Sign => with_math(
             p,
@@ -143,8 +180,7 @@ fn with_switching<P: Plant, R: Reference>(
                 reference,
                 switching: Sign,
             },
-            ws,
-            trace,
+            k,
         ),
         SwitchingSpec::BoundaryLayer { phi } => with_math(
             p,
@@ -153,8 +189,7 @@ fn with_switching<P: Plant, R: Reference>(
                 reference,
                 switching: BoundaryLayer { inv_phi: 1.0 / phi },
             },
-            ws,
-            trace,
+            k,
         ),
         SwitchingSpec::Implicit => with_math(
             p,
@@ -165,22 +200,15 @@ fn with_switching<P: Plant, R: Reference>(
                     hb: p.h * p.limits.b_min,
                 },
             },
-            ws,
-            trace,
+            k,
         ),
     }
 }
 
-fn with_math<P: Plant, L: Law>(
-    p: &Problem,
-    plant: P,
-    law: L,
-    ws: &mut Workspace,
-    trace: Option<&mut Trace>,
-) -> RunMetrics {
+fn with_math<P: Plant, L: Law, K: Kernel>(p: &Problem, plant: P, law: L, k: K) -> K::Out {
     match p.math {
-        MathMode::Fast => run::<P, L, Fast>(p, plant, law, ws, trace),
-        MathMode::Exact => run::<P, L, Exact>(p, plant, law, ws, trace),
+        MathMode::Fast => k.call::<P, L, Fast>(p, plant, law),
+        MathMode::Exact => k.call::<P, L, Exact>(p, plant, law),
     }
 }
 
@@ -196,8 +224,6 @@ pub fn run<P: Plant, L: Law, M: Math>(
     law.init_aux(p, &mut ws.xhat);
     let n = p.n();
     let (h, hh) = (p.h, 0.5 * p.h * p.h);
-    let l = &p.limits;
-    let u_max = l.u_max;
     let g = &p.gains;
     let eps = p.consensus_tol;
     let band = p.derived.sliding_band;
@@ -316,13 +342,71 @@ pub fn run<P: Plant, L: Law, M: Math>(
         k += 1;
     }
 
-    let steps_done = k;
+    let acc = Acc {
+        steps_done: k,
+        nonfinite_at,
+        last_bad,
+        last_out,
+        d_last,
+        v_lo,
+        v_hi,
+        u_peak,
+        tv,
+        energy,
+        switches,
+        ly,
+    };
+    finish(p, &acc, &ws.v)
+}
+
+/// What the step loop accumulates over one run; [`finish`] turns it into the metrics. Shared by
+/// the scalar loop and the lanes of [`lanes`], so both derive the metrics by the same code.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Acc {
+    pub steps_done: usize,
+    /// First state sample that was not finite.
+    pub nonfinite_at: Option<usize>,
+    /// Last state sample with `D > eps`.
+    pub last_bad: Option<usize>,
+    /// Last control sample with some `|e_i| > delta`.
+    pub last_out: Option<usize>,
+    pub d_last: f64,
+    pub v_lo: f64,
+    pub v_hi: f64,
+    pub u_peak: f64,
+    pub tv: f64,
+    pub energy: f64,
+    pub switches: u64,
+    pub ly: lyapunov::Tracker,
+}
+
+/// The metrics of a run from its accumulators and its final velocities.
+pub(crate) fn finish(p: &Problem, a: &Acc, v_final: &[f64]) -> RunMetrics {
+    let Acc {
+        steps_done,
+        nonfinite_at,
+        last_bad,
+        last_out,
+        d_last,
+        v_lo,
+        v_hi,
+        u_peak,
+        tv,
+        energy,
+        switches,
+        ly,
+    } = *a;
+    let (h, l, g) = (p.h, &p.limits, &p.gains);
+    let (band, u_max, lyap) = (p.derived.sliding_band, l.u_max, p.lyapunov.as_deref());
     let elapsed = steps_done as f64 * h;
-    let nt = n as f64 * elapsed.max(h);
+    let nt = p.n() as f64 * elapsed.max(h);
     let conds = evaluate_bound(p);
     let (v_min, v_max) = (l.v_min, l.v_max);
     let v_excess = 0.0f64.max(v_hi - v_max).max(v_min - v_lo);
-    let final_speed_error = ws.v.iter().map(|v| (v - g.v_r).abs()).fold(0.0, f64::max);
+    let final_speed_error = v_final
+        .iter()
+        .map(|v| (v - g.v_r).abs())
+        .fold(0.0, f64::max);
     let consensus_time = match (nonfinite_at, last_bad) {
         (Some(_), _) => None,
         (None, None) => Some(0.0),

@@ -9,14 +9,16 @@
 use super::Reference;
 use crate::fastmath::Math;
 use crate::problem::{Gains, Problem};
+use crate::real::Real;
 
 #[derive(Debug, Clone, Copy)]
 pub struct Filtered;
 
 impl Reference for Filtered {
+    const STATELESS: bool = false;
     #[inline(always)]
-    fn r<M: Math>(&self, g: &Gains, i: usize, _: f64, x: f64, xhat: f64) -> f64 {
-        g.v_r - g.m * M::tanh(g.kap[i] * (x - xhat))
+    fn r<M: Math, T: Real>(&self, g: &Gains, i: usize, _: T, x: T, xhat: T) -> T {
+        T::splat(g.v_r) - M::tanh((x - xhat) * g.kap[i]) * g.m
     }
 
     /// Forward Euler at the sample: `xhat_i += h (v_r - m tanh(d_i xhat_i - sum_j a_ij x_j))`.

@@ -10,6 +10,7 @@ pub use tanh::Tanh;
 
 use crate::fastmath::Math;
 use crate::problem::{Gains, Problem};
+use crate::real::Real;
 
 /// A reference velocity, chosen once per run (static dispatch in the step loop).
 ///
@@ -17,7 +18,9 @@ use crate::problem::{Gains, Problem};
 /// `advance` moves the controller's own state (the filter of Corollary 1) by one forward-Euler
 /// step at the sample.
 pub trait Reference: Copy + Send + Sync {
-    fn r<M: Math>(&self, g: &Gains, i: usize, eta: f64, x: f64, xhat: f64) -> f64;
+    /// No controller state: `r` ignores `xhat` and `advance` does nothing.
+    const STATELESS: bool = true;
+    fn r<M: Math, T: Real>(&self, g: &Gains, i: usize, eta: T, x: T, xhat: T) -> T;
     #[inline(always)]
     fn advance<M: Math>(&self, _p: &Problem, _x: &[f64], _xhat: &mut [f64]) {}
 }

@@ -4,20 +4,20 @@
 use super::Reference;
 use crate::fastmath::Math;
 use crate::problem::Gains;
+use crate::real::Real;
 
 /// eq. (varrho).
 #[inline(always)]
-pub fn rho(s: f64, m: f64, k: f64) -> f64 {
+pub fn rho<T: Real>(s: T, m: f64, k: f64) -> T {
     let a = s.abs();
     let lin = 2.0 * m / (3.0 * k);
     let sat = 4.0 * m / (3.0 * k);
-    let mag = if a < lin {
-        k * a
-    } else if a < sat {
-        2.0 * k * a - (3.0 / (4.0 * m)) * k * k * a * a - m / 3.0
-    } else {
-        m
-    };
+    let quad = a * (2.0 * k) - a * ((3.0 / (4.0 * m)) * k * k) * a - m / 3.0;
+    let mag = T::select(
+        a.lt(T::splat(lin)),
+        a * k,
+        T::select(a.lt(T::splat(sat)), quad, T::splat(m)),
+    );
     mag.copysign(s)
 }
 
@@ -26,7 +26,7 @@ pub struct Rho;
 
 impl Reference for Rho {
     #[inline(always)]
-    fn r<M: Math>(&self, g: &Gains, i: usize, eta: f64, _: f64, _: f64) -> f64 {
-        g.v_r - rho(eta, g.m, g.k[i])
+    fn r<M: Math, T: Real>(&self, g: &Gains, i: usize, eta: T, _: T, _: T) -> T {
+        T::splat(g.v_r) - rho(eta, g.m, g.k[i])
     }
 }

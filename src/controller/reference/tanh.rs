@@ -4,13 +4,14 @@
 use super::Reference;
 use crate::fastmath::Math;
 use crate::problem::Gains;
+use crate::real::Real;
 
 #[derive(Debug, Clone, Copy)]
 pub struct Tanh;
 
 impl Reference for Tanh {
     #[inline(always)]
-    fn r<M: Math>(&self, g: &Gains, i: usize, eta: f64, _: f64, _: f64) -> f64 {
-        g.v_r - g.m * M::tanh(g.kap[i] * eta)
+    fn r<M: Math, T: Real>(&self, g: &Gains, i: usize, eta: T, _: T, _: T) -> T {
+        T::splat(g.v_r) - M::tanh(eta * g.kap[i]) * g.m
     }
 }

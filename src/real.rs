@@ -1,0 +1,189 @@
+//! The number type of the control law's arithmetic: `f64` for one run, [`F8`] for eight runs
+//! stepped in lockstep ([`crate::sim::lanes`]). The law, the fast math and the plant are
+//! written once, generic over [`Real`]; an `F8` operation is the `f64` operation applied to each
+//! lane, so a lane computes bit-for-bit what the scalar loop computes, and the compiler turns
+//! each `F8` operation into SIMD instructions.
+
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+/// `f64` or eight of them, with the operations the law needs. Arithmetic with a plain `f64`
+/// applies it to every lane.
+pub trait Real:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + Add<f64, Output = Self>
+    + Sub<f64, Output = Self>
+    + Mul<f64, Output = Self>
+    + Div<f64, Output = Self>
+{
+    /// A lane-wise `bool`.
+    type Mask: Copy;
+    fn splat(x: f64) -> Self;
+    fn abs(self) -> Self;
+    fn sqrt(self) -> Self;
+    fn copysign(self, sign: Self) -> Self;
+    fn lt(self, o: Self) -> Self::Mask;
+    fn gt(self, o: Self) -> Self::Mask;
+    fn ge(self, o: Self) -> Self::Mask;
+    /// `if m { a } else { b }` lane by lane.
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+    /// `f` on every lane (the libm calls of exact math).
+    fn map(self, f: impl Fn(f64) -> f64) -> Self;
+    /// `2^n` where `x = n + 1.5 * 2^52` holds the integer `n` in `[0, 1023)` in its low bits.
+    fn exp2_of_magic(self) -> Self;
+}
+
+impl Real for f64 {
+    type Mask = bool;
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn copysign(self, sign: Self) -> Self {
+        f64::copysign(self, sign)
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> bool {
+        self < o
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> bool {
+        self > o
+    }
+    #[inline(always)]
+    fn ge(self, o: Self) -> bool {
+        self >= o
+    }
+    #[inline(always)]
+    fn select(m: bool, a: Self, b: Self) -> Self {
+        if m { a } else { b }
+    }
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> Self {
+        f(self)
+    }
+    #[inline(always)]
+    fn exp2_of_magic(self) -> Self {
+        f64::from_bits(((self.to_bits() & 0xffff_ffff) + 1023) << 52)
+    }
+}
+
+/// Lanes per [`F8`].
+pub const LANES: usize = 8;
+
+/// Eight `f64` lanes (one AVX-512 register, two AVX2 registers).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[repr(C, align(64))]
+pub struct F8(pub [f64; LANES]);
+
+impl F8 {
+    #[inline(always)]
+    fn zip(self, o: Self, f: impl Fn(f64, f64) -> f64) -> Self {
+        let mut r = self;
+        for l in 0..LANES {
+            r.0[l] = f(self.0[l], o.0[l]);
+        }
+        r
+    }
+    #[inline(always)]
+    fn test(self, o: Self, f: impl Fn(f64, f64) -> bool) -> [bool; LANES] {
+        let mut r = [false; LANES];
+        for l in 0..LANES {
+            r[l] = f(self.0[l], o.0[l]);
+        }
+        r
+    }
+}
+
+macro_rules! lane_ops {
+    ($($tr:ident $f:ident $op:tt),*) => {$(
+        impl $tr for F8 {
+            type Output = F8;
+            #[inline(always)]
+            fn $f(self, o: F8) -> F8 {
+                self.zip(o, |a, b| a $op b)
+            }
+        }
+        impl $tr<f64> for F8 {
+            type Output = F8;
+            #[inline(always)]
+            fn $f(self, o: f64) -> F8 {
+                self.zip(F8::splat(o), |a, b| a $op b)
+            }
+        }
+    )*};
+}
+lane_ops!(Add add +, Sub sub -, Mul mul *, Div div /);
+
+impl Neg for F8 {
+    type Output = F8;
+    #[inline(always)]
+    fn neg(self) -> F8 {
+        self.map(|a| -a)
+    }
+}
+
+impl Real for F8 {
+    type Mask = [bool; LANES];
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        F8([x; LANES])
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        self.map(f64::abs)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        self.map(f64::sqrt)
+    }
+    #[inline(always)]
+    fn copysign(self, sign: Self) -> Self {
+        self.zip(sign, f64::copysign)
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> Self::Mask {
+        self.test(o, |a, b| a < b)
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> Self::Mask {
+        self.test(o, |a, b| a > b)
+    }
+    #[inline(always)]
+    fn ge(self, o: Self) -> Self::Mask {
+        self.test(o, |a, b| a >= b)
+    }
+    #[inline(always)]
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self {
+        let mut r = b;
+        for l in 0..LANES {
+            r.0[l] = if m[l] { a.0[l] } else { b.0[l] };
+        }
+        r
+    }
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> Self {
+        let mut r = self;
+        for l in 0..LANES {
+            r.0[l] = f(self.0[l]);
+        }
+        r
+    }
+    #[inline(always)]
+    fn exp2_of_magic(self) -> Self {
+        self.map(<f64 as Real>::exp2_of_magic)
+    }
+}
