@@ -107,14 +107,44 @@ pub fn pow<T: Real>(a: T, gamma: f64, mode_fast: bool) -> T {
     } else if mode_fast && gamma == 2.0 {
         a * a
     } else {
-        a.map(|a| a.powf(gamma))
+        powf(a, gamma)
     }
+}
+
+/// libm `powf` on every lane. Not inlined: `powf` is an intrinsic the compiler may compute
+/// speculatively, and it did, evaluating it on every call of `pow` whatever `gamma`.
+#[inline(never)]
+fn powf<T: Real>(a: T, gamma: f64) -> T {
+    a.map(|a| a.powf(gamma))
 }
 
 /// The math of one run, chosen once per run (static dispatch in the step loop).
 pub trait Math: Copy + Send + Sync {
     const FAST: bool;
     fn tanh<T: Real>(x: T) -> T;
+    /// `a^gamma` for `a >= 0`.
+    #[inline(always)]
+    fn pow<T: Real>(a: T, gamma: f64) -> T {
+        pow(a, gamma, Self::FAST)
+    }
+}
+
+/// [`MathMode::Fast`] for a run whose every `gamma_i` is 1.5 (the common design): `pow` is
+/// `a sqrt(a)` without the test on `gamma`, so the agent loop has no call in it and
+/// vectorises. The same operations as [`Fast`] on such a run, so the same bits.
+#[derive(Debug, Clone, Copy)]
+pub struct FastGamma15;
+
+impl Math for FastGamma15 {
+    const FAST: bool = true;
+    #[inline(always)]
+    fn tanh<T: Real>(x: T) -> T {
+        tanh(x)
+    }
+    #[inline(always)]
+    fn pow<T: Real>(a: T, _: f64) -> T {
+        a * a.sqrt()
+    }
 }
 
 /// [`MathMode::Fast`].

@@ -45,6 +45,27 @@ pub struct Gains {
     pub kap: Vec<f64>,
 }
 
+impl Gains {
+    /// Panics unless every column has `n` entries. Called before the step loops, it also
+    /// tells the compiler that indexing them by an agent `i < n` cannot fail, so the agent
+    /// loops carry no bounds checks and vectorise.
+    #[inline(always)]
+    pub fn check_len(&self, n: usize) {
+        for c in [
+            &self.alpha,
+            &self.z,
+            &self.k,
+            &self.gamma,
+            &self.lambda,
+            &self.c1,
+            &self.c2,
+            &self.kap,
+        ] {
+            assert_eq!(c.len(), n, "gains of {n} agents");
+        }
+    }
+}
+
 /// Quantities derived from the limits and the plant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Derived {

@@ -73,11 +73,7 @@ pub fn sigma(e: f64, z: f64, gamma: f64, lambda: f64) -> f64 {
 #[inline(always)]
 pub fn sigma_in<M: crate::fastmath::Math, T: Real>(e: T, z: f64, gamma: f64, lambda: f64) -> T {
     let a = e.abs();
-    T::select(
-        a.ge(T::splat(z)),
-        T::splat(lambda),
-        crate::fastmath::pow(a, gamma, M::FAST),
-    ) * sgn(e)
+    T::select(a.ge(T::splat(z)), T::splat(lambda), M::pow(a, gamma)) * sgn(e)
 }
 
 /// eq. (u) with the switching value `s` in `[-1, 1]` in place of `sgn(e)`:

@@ -15,6 +15,9 @@ pub struct Digraph {
     n: usize,
     row_ptr: Vec<usize>,
     cols: Vec<usize>,
+    /// `cols` as `u32`: what the step loops read (half the bytes in a cache that large graphs
+    /// fill).
+    cols32: Vec<u32>,
     weights: Vec<f64>,
     in_degree: Vec<f64>,
 }
@@ -79,10 +82,15 @@ impl Digraph {
         let in_degree = (0..n)
             .map(|i| weights[row_ptr[i]..row_ptr[i + 1]].iter().sum())
             .collect();
+        let cols32 = cols
+            .iter()
+            .map(|&j| u32::try_from(j).map_err(|_| FieldError::new(field, "more than 2^32 agents")))
+            .collect::<Result<_, _>>()?;
         Ok(Self {
             n,
             row_ptr,
             cols,
+            cols32,
             weights,
             in_degree,
         })
@@ -107,6 +115,10 @@ impl Digraph {
     /// CSR row pointer (length `n + 1`).
     pub fn row_ptr(&self) -> &[usize] {
         &self.row_ptr
+    }
+    /// [`Digraph::cols`] as `u32`.
+    pub fn cols32(&self) -> &[u32] {
+        &self.cols32
     }
     /// CSR neighbour indices.
     pub fn cols(&self) -> &[usize] {
@@ -133,12 +145,12 @@ impl Digraph {
     /// `eta_i = sum_j a_ij (x_i - x_j)` for every agent (the paper's `eta`), written into `out`.
     #[inline]
     pub fn laplacian_apply(&self, x: &[f64], out: &mut [f64]) {
-        let (rp, cols, w) = (&self.row_ptr[..], &self.cols[..], &self.weights[..]);
+        let (rp, cols, w) = (&self.row_ptr[..], &self.cols32[..], &self.weights[..]);
         for i in 0..self.n {
             let xi = x[i];
             let mut s = 0.0;
             for p in rp[i]..rp[i + 1] {
-                s += w[p] * (xi - x[cols[p]]);
+                s += w[p] * (xi - x[cols[p] as usize]);
             }
             out[i] = s;
         }

@@ -257,7 +257,7 @@ fn lanes_body<P: Plant, L: Law, M: Math>(
     let band = p.derived.sliding_band;
     let lyap = p.lyapunov.as_deref();
     let kap = &p.gains.kap[..n];
-    let (rp, cols, wts) = (p.graph.row_ptr(), p.graph.cols(), p.graph.weights());
+    let (rp, cols, wts) = (p.graph.row_ptr(), p.graph.cols32(), p.graph.weights());
 
     // Per-lane accumulators, exactly those of the scalar loop (`-1` = `None` for indices).
     let mut last_bad = [-1i64; LANES];
@@ -313,7 +313,7 @@ fn lanes_body<P: Plant, L: Law, M: Math>(
             let xi = ws.x[i];
             let mut s = F8::splat(0.0);
             for q in rp[i]..rp[i + 1] {
-                s = s + (xi - ws.x[cols[q]]) * wts[q];
+                s = s + (xi - ws.x[cols[q] as usize]) * wts[q];
             }
             ws.eta[i] = s;
         }

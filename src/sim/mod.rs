@@ -22,7 +22,7 @@ use crate::controller::baseline::{
 use crate::controller::law::{Law, PaperLaw};
 use crate::controller::reference::{Filtered, Reference, Rho, Tanh};
 use crate::controller::switching::{BoundaryLayer, Implicit, Sign};
-use crate::fastmath::{Exact, Fast, Math, MathMode};
+use crate::fastmath::{Exact, Fast, FastGamma15, Math, MathMode};
 use crate::plant::{DoubleIntegrator, Manipulator, Plant};
 use crate::problem::{PlantParams, Problem};
 use crate::scenario::{LawSpec, ReferenceKind, SwitchingSpec};
@@ -125,6 +125,17 @@ struct Scalar<'a, 'b> {
 impl Kernel for Scalar<'_, '_> {
     type Out = RunMetrics;
     fn call<P: Plant, L: Law, M: Math>(self, p: &Problem, plant: P, law: L) -> RunMetrics {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the processor has the features the function is compiled for.
+                return unsafe { run_avx512::<P, L, M>(p, plant, law, self.ws, self.trace) };
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: as above.
+                return unsafe { run_avx2::<P, L, M>(p, plant, law, self.ws, self.trace) };
+            }
+        }
         run::<P, L, M>(p, plant, law, self.ws, self.trace)
     }
 }
@@ -207,12 +218,42 @@ fn with_switching<P: Plant, R: Reference, K: Kernel>(
 
 fn with_math<P: Plant, L: Law, K: Kernel>(p: &Problem, plant: P, law: L, k: K) -> K::Out {
     match p.math {
+        MathMode::Fast if p.gains.gamma.iter().all(|&g| g == 1.5) => {
+            k.call::<P, L, FastGamma15>(p, plant, law)
+        }
         MathMode::Fast => k.call::<P, L, Fast>(p, plant, law),
         MathMode::Exact => k.call::<P, L, Exact>(p, plant, law),
     }
 }
 
+/// [`run`] compiled for AVX-512 (no fused multiply-add is formed: the same bits as SSE2).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn run_avx512<P: Plant, L: Law, M: Math>(
+    p: &Problem,
+    plant: P,
+    law: L,
+    ws: &mut Workspace,
+    trace: Option<&mut Trace>,
+) -> RunMetrics {
+    run::<P, L, M>(p, plant, law, ws, trace)
+}
+
+/// [`run`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn run_avx2<P: Plant, L: Law, M: Math>(
+    p: &Problem,
+    plant: P,
+    law: L,
+    ws: &mut Workspace,
+    trace: Option<&mut Trace>,
+) -> RunMetrics {
+    run::<P, L, M>(p, plant, law, ws, trace)
+}
+
 /// The step loop, monomorphised per (plant, reference, switching).
+#[inline(always)]
 pub fn run<P: Plant, L: Law, M: Math>(
     p: &Problem,
     plant: P,
@@ -223,6 +264,7 @@ pub fn run<P: Plant, L: Law, M: Math>(
     ws.reset(p);
     law.init_aux(p, &mut ws.xhat);
     let n = p.n();
+    p.gains.check_len(n);
     let (h, hh) = (p.h, 0.5 * p.h * p.h);
     let g = &p.gains;
     let eps = p.consensus_tol;
@@ -276,8 +318,15 @@ pub fn run<P: Plant, L: Law, M: Math>(
         {
             let (x, v, s, aux) = (&ws.x[..n], &ws.v[..n], &ws.eta[..n], &ws.xhat[..n]);
             let (u, e, r) = (&mut ws.u[..n], &mut ws.e[..n], &mut ws.r[..n]);
-            for i in 0..n {
-                (u[i], e[i], r[i]) = law.control::<M>(p, i, s[i], x[i], v[i], aux[i]);
+            if trace.is_some() {
+                for i in 0..n {
+                    (u[i], e[i], r[i]) = law.control::<M>(p, i, s[i], x[i], v[i], aux[i]);
+                }
+            } else {
+                // `r` is recorded only in traces: not stored (less traffic on large graphs).
+                for i in 0..n {
+                    (u[i], e[i], _) = law.control::<M>(p, i, s[i], x[i], v[i], aux[i]);
+                }
             }
         }
         ws.b_bank.fill(M::FAST, &p.b, k, t, &ws.v, &mut ws.b);

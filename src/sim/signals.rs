@@ -10,12 +10,12 @@
 use crate::fastmath::REANCHOR;
 use crate::uncertainty::Signal;
 
+/// What the recurrence reads and writes at every step (the frequency and phase, read only when
+/// re-anchoring, are kept apart in `anchor` so that large runs keep less in cache).
 #[derive(Debug, Clone, Copy)]
 struct Term {
-    agent: usize,
+    agent: u32,
     amp: f64,
-    w: f64,
-    phase: f64,
     s: f64,
     c: f64,
 }
@@ -26,6 +26,8 @@ pub struct Bank {
     /// Constant part of every agent (a constant's value, a sum of sines' offset).
     base: Vec<f64>,
     terms: Vec<Term>,
+    /// `(w, phase)` per term.
+    anchor: Vec<(f64, f64)>,
     /// `(cos(w h), sin(w h))` per term.
     rot: Vec<(f64, f64)>,
     /// Agents evaluated through `Signal::eval` at every sample.
@@ -37,6 +39,7 @@ impl Bank {
     pub fn load(&mut self, signals: &[Signal], h: f64) {
         self.base.clear();
         self.terms.clear();
+        self.anchor.clear();
         self.rot.clear();
         self.dynamic.clear();
         for (i, s) in signals.iter().enumerate() {
@@ -46,13 +49,12 @@ impl Bank {
                     self.base.push(*offset);
                     for &(amp, w, phase) in terms {
                         self.terms.push(Term {
-                            agent: i,
+                            agent: i as u32,
                             amp,
-                            w,
-                            phase,
                             s: phase.sin(),
                             c: phase.cos(),
                         });
+                        self.anchor.push((w, phase));
                         self.rot.push(((w * h).cos(), (w * h).sin()));
                     }
                 }
@@ -78,18 +80,18 @@ impl Bank {
         out.copy_from_slice(&self.base);
         if fast {
             if k % REANCHOR == 0 {
-                for term in self.terms.iter_mut() {
-                    let arg = term.w * t + term.phase;
+                for (term, &(w, phase)) in self.terms.iter_mut().zip(&self.anchor) {
+                    let arg = w * t + phase;
                     (term.s, term.c) = (arg.sin(), arg.cos());
                 }
             }
             for (term, &(cw, sw)) in self.terms.iter_mut().zip(&self.rot) {
-                out[term.agent] += term.amp * term.s;
+                out[term.agent as usize] += term.amp * term.s;
                 (term.s, term.c) = (term.s * cw + term.c * sw, term.c * cw - term.s * sw);
             }
         } else {
-            for term in &self.terms {
-                out[term.agent] += term.amp * (term.w * t + term.phase).sin();
+            for (term, &(w, phase)) in self.terms.iter().zip(&self.anchor) {
+                out[term.agent as usize] += term.amp * (w * t + phase).sin();
             }
         }
         for &i in &self.dynamic {
