@@ -82,6 +82,42 @@ fn one_run_per_size(c: &mut Criterion) {
     group.finish();
 }
 
+/// Eight runs of the peers' workload stepped in lockstep (`sim::lanes`) against the same eight
+/// one by one: the gain of the lanes at each size.
+fn lanes_per_size(c: &mut Criterion) {
+    use consensus_mc::sim::lanes::LaneWorkspace;
+    use consensus_mc::sweep::{Sweep, sample};
+    let mut group = c.benchmark_group("eight_runs_peers_workload");
+    for n in [7, 100] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("sweeps/peers/n{n}.toml"));
+        let s = Sweep::load(&path).unwrap();
+        let ps: Vec<_> = (0..8)
+            .map(|r| {
+                let drawn = sample::draw(&s, r).unwrap();
+                let (sc, _) = sample::variant_scenario(&s, &drawn, 0);
+                let mut p = scenario::validate(&sc).unwrap();
+                sim::lyapunov::attach(&mut p, s.spectrum_limit);
+                p
+            })
+            .collect();
+        let refs: Vec<_> = ps.iter().collect();
+        group.throughput(Throughput::Elements((8 * ps[0].n() * ps[0].steps) as u64));
+        let mut lws = LaneWorkspace::new();
+        group.bench_function(BenchmarkId::new("lanes", n), |b| {
+            b.iter(|| sim::simulate_lanes(&refs, &mut lws).unwrap())
+        });
+        let mut ws = Workspace::new();
+        group.bench_function(BenchmarkId::new("one_by_one", n), |b| {
+            b.iter(|| {
+                ps.iter()
+                    .map(|p| sim::simulate(p, &mut ws, None))
+                    .collect::<Vec<_>>()
+            })
+        });
+    }
+    group.finish();
+}
+
 /// A small sweep end to end on one thread: drawing, graph facts, conditions, simulation of every
 /// variant and the Arrow batch (tests/data/tiny.toml, 20 runs x 3 variants).
 fn small_sweep(c: &mut Criterion) {
@@ -108,6 +144,6 @@ fn small_sweep(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(3));
-    targets = one_run, one_run_per_size, small_sweep
+    targets = one_run, one_run_per_size, lanes_per_size, small_sweep
 }
 criterion_main!(benches);

@@ -82,16 +82,34 @@ const TQ: [f64; 3] = [
 /// `tanh(x)`, branch-free (Cephes). Returns NaN for NaN.
 #[inline(always)]
 pub fn tanh<T: Real>(x: T) -> T {
+    tanh_with(x, exp_2abs(x))
+}
+
+/// `exp(2|x|)`, the argument clamped at 40 where tanh = 1 in f64 (a select rather than `min`,
+/// which would turn NaN into 40): what [`tanh`] and [`ln_cosh`] both need.
+#[inline(always)]
+fn exp_2abs<T: Real>(x: T) -> T {
+    let y = x.abs() * 2.0;
+    exp_small(T::select(y.gt(T::splat(40.0)), T::splat(40.0), y))
+}
+
+/// `(tanh(x), ln cosh(x))` with their common `exp` computed once: the same bits as
+/// [`tanh`] and [`ln_cosh`] called apart.
+#[inline(always)]
+pub fn tanh_ln_cosh<T: Real>(x: T) -> (T, T) {
+    let e = exp_2abs(x);
+    (tanh_with(x, e), ln_cosh_with(x, e))
+}
+
+#[inline(always)]
+fn tanh_with<T: Real>(x: T, e: T) -> T {
     let a = x.abs();
     // |x| < 0.625: x + x^3 P(x^2) / Q(x^2).
     let s = x * x;
     let p = (s * TP[0] + TP[1]) * s + TP[2];
     let q = ((s + TQ[0]) * s + TQ[1]) * s + TQ[2];
-    // |x| >= 0.625: 1 - 2 / (exp(2|x|) + 1), the argument clamped where tanh = 1 in f64
-    // (a select rather than `min`, which would turn NaN into 40).
-    let y = a * 2.0;
-    let e = exp_small(T::select(y.gt(T::splat(40.0)), T::splat(40.0), y));
-    // One division serves both branches: p / q where |x| < 0.625, 2 / (e + 1) beyond.
+    // |x| >= 0.625: 1 - 2 / (exp(2|x|) + 1). One division serves both branches: p / q where
+    // |x| < 0.625, 2 / (e + 1) beyond.
     let is_small = a.lt(T::splat(0.625));
     let d = T::select(is_small, p, T::splat(2.0)) / T::select(is_small, q, e + 1.0);
     let small = x + x * s * d;
@@ -122,6 +140,24 @@ fn powf<T: Real>(a: T, gamma: f64) -> T {
 pub trait Math: Copy + Send + Sync {
     const FAST: bool;
     fn tanh<T: Real>(x: T) -> T;
+    /// `ln cosh(x)` (the terms of the Lyapunov function).
+    #[inline(always)]
+    fn ln_cosh<T: Real>(x: T) -> T {
+        if Self::FAST {
+            ln_cosh(x)
+        } else {
+            x.map(crate::sim::lyapunov::ln_cosh)
+        }
+    }
+    /// `(tanh(x), ln cosh(x))`, sharing their `exp` when fast.
+    #[inline(always)]
+    fn tanh_ln_cosh<T: Real>(x: T) -> (T, T) {
+        if Self::FAST {
+            tanh_ln_cosh(x)
+        } else {
+            (Self::tanh(x), Self::ln_cosh(x))
+        }
+    }
     /// `a^gamma` for `a >= 0`.
     #[inline(always)]
     fn pow<T: Real>(a: T, gamma: f64) -> T {
@@ -192,10 +228,12 @@ const LG: [f64; 7] = [
 /// Lyapunov function, where only absolute error matters.
 #[inline(always)]
 pub fn ln_cosh<T: Real>(y: T) -> T {
+    ln_cosh_with(y, exp_2abs(y))
+}
+
+#[inline(always)]
+fn ln_cosh_with<T: Real>(y: T, e: T) -> T {
     use std::f64::consts::{LN_2, SQRT_2};
-    let a = y.abs();
-    let t = a * 2.0;
-    let e = exp_small(T::select(t.gt(T::splat(40.0)), T::splat(40.0), t));
     let (e1, re) = (e + 1.0, e * SQRT_2);
     let s = (e1 - re) / (e1 + re);
     let z2 = s * s;
@@ -203,5 +241,5 @@ pub fn ln_cosh<T: Real>(y: T) -> T {
     let t1 = w * ((w * LG[5] + LG[3]) * w + LG[1]);
     let t2 = z2 * (((w * LG[6] + LG[4]) * w + LG[2]) * w + LG[0]);
     // |y| - ln 2 + ln(sqrt 2) + ln(u / sqrt 2)
-    a - LN_2 * 0.5 + (s * 2.0 + s * (t2 + t1))
+    y.abs() - LN_2 * 0.5 + (s * 2.0 + s * (t2 + t1))
 }

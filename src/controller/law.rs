@@ -44,6 +44,19 @@ pub trait Law: Copy + Send + Sync {
         }
         (u, e)
     }
+    /// [`Law::control_lanes`] and `ln cosh(k_i eta_i / m)` (the Lyapunov term) of each lane.
+    #[inline(always)]
+    fn control_lanes_ln_cosh<M: Math>(
+        &self,
+        p: &Problem,
+        i: usize,
+        s: F8,
+        x: F8,
+        v: F8,
+    ) -> (F8, F8, F8) {
+        let (u, e) = self.control_lanes::<M>(p, i, s, x, v);
+        (u, e, M::ln_cosh(s * p.gains.kap[i]))
+    }
     /// Initial auxiliary state (default: `xhat_i(0)`).
     fn init_aux(&self, p: &Problem, aux: &mut [f64]) {
         aux.copy_from_slice(&p.xhat0);
@@ -98,6 +111,20 @@ impl<R: Reference, S: Switching> Law for PaperLaw<R, S> {
     fn control_lanes<M: Math>(&self, p: &Problem, i: usize, s: F8, x: F8, v: F8) -> (F8, F8) {
         let (u, e, _) = self.control_in::<M, F8>(p, i, s, x, v, F8::default());
         (u, e)
+    }
+    #[inline(always)]
+    fn control_lanes_ln_cosh<M: Math>(
+        &self,
+        p: &Problem,
+        i: usize,
+        s: F8,
+        x: F8,
+        v: F8,
+    ) -> (F8, F8, F8) {
+        let g = &p.gains;
+        let (r, lc) = self.reference.r_ln_cosh::<M, F8>(g, i, s, x, F8::default());
+        let (u, e) = super::control::<S, M, F8>(&self.switching, g, i, v, r, p.limits.u_max);
+        (u, e, lc)
     }
     #[inline(always)]
     fn advance<M: Math>(&self, p: &Problem, x: &[f64], xhat: &mut [f64]) {

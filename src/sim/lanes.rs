@@ -48,13 +48,13 @@ pub fn shares_structure(a: &Problem, b: &Problem) -> bool {
 #[derive(Debug, Clone)]
 struct Term {
     agent: usize,
-    amp: L8,
+    amp: F8,
     w: L8,
     phase: L8,
-    s: L8,
-    c: L8,
-    cw: L8,
-    sw: L8,
+    s: F8,
+    c: F8,
+    cw: F8,
+    sw: F8,
 }
 
 /// [`super::signals::Bank`] across lanes: term `j` of agent `i` of every lane side by side.
@@ -83,13 +83,13 @@ impl LaneBank {
                 let _ = j;
                 self.terms.push(Term {
                     agent: i,
-                    amp: [0.0; LANES],
+                    amp: F8::splat(0.0),
                     w: [0.0; LANES],
                     phase: [0.0; LANES],
-                    s: [0.0; LANES],
-                    c: [0.0; LANES],
-                    cw: [1.0; LANES],
-                    sw: [0.0; LANES],
+                    s: F8::splat(0.0),
+                    c: F8::splat(0.0),
+                    cw: F8::splat(1.0),
+                    sw: F8::splat(0.0),
                 });
             }
             for l in 0..LANES {
@@ -98,10 +98,10 @@ impl LaneBank {
                     (Signal::Sines { offset, terms }, m) if terms.len() == m => {
                         self.base[i].0[l] = *offset;
                         for (t, &(amp, w, phase)) in self.terms[start..].iter_mut().zip(terms) {
-                            t.amp[l] = amp;
+                            t.amp.0[l] = amp;
                             t.w[l] = w;
                             t.phase[l] = phase;
-                            (t.cw[l], t.sw[l]) = ((w * h).cos(), (w * h).sin());
+                            (t.cw.0[l], t.sw.0[l]) = ((w * h).cos(), (w * h).sin());
                         }
                     }
                     _ => return false,
@@ -119,23 +119,23 @@ impl LaneBank {
                 for term in self.terms.iter_mut() {
                     for l in 0..LANES {
                         let arg = term.w[l] * t + term.phase[l];
-                        (term.s[l], term.c[l]) = (arg.sin(), arg.cos());
+                        (term.s.0[l], term.c.0[l]) = (arg.sin(), arg.cos());
                     }
                 }
             }
+            // Whole-lane values (loaded before anything is stored), so that each line is one
+            // SIMD operation.
             for term in self.terms.iter_mut() {
-                let o = &mut out[term.agent].0;
-                for l in 0..LANES {
-                    let (s, c, cw, sw) = (term.s[l], term.c[l], term.cw[l], term.sw[l]);
-                    o[l] += term.amp[l] * s;
-                    (term.s[l], term.c[l]) = (s * cw + c * sw, c * cw - s * sw);
-                }
+                let (s, c, cw, sw) = (term.s, term.c, term.cw, term.sw);
+                let o = &mut out[term.agent];
+                *o = *o + term.amp * s;
+                (term.s, term.c) = (s * cw + c * sw, c * cw - s * sw);
             }
         } else {
             for term in &self.terms {
                 let o = &mut out[term.agent].0;
                 for l in 0..LANES {
-                    o[l] += term.amp[l] * (term.w[l] * t + term.phase[l]).sin();
+                    o[l] += term.amp.0[l] * (term.w[l] * t + term.phase[l]).sin();
                 }
             }
         }
@@ -256,7 +256,6 @@ fn lanes_body<P: Plant, L: Law, M: Math>(
     let eps = p.consensus_tol;
     let band = p.derived.sliding_band;
     let lyap = p.lyapunov.as_deref();
-    let kap = &p.gains.kap[..n];
     let (rp, cols, wts) = (p.graph.row_ptr(), p.graph.cols32(), p.graph.weights());
 
     // Per-lane accumulators, exactly those of the scalar loop (`-1` = `None` for indices).
@@ -321,17 +320,17 @@ fn lanes_body<P: Plant, L: Law, M: Math>(
         // The control, and V in agent order in the same loop: the tanh of the reference and
         // the ln cosh of V share their exp when both are computed here.
         let mut pending = F8::splat(0.0);
-        for i in 0..n {
-            // Stateless laws only (`Law::LANES`): the auxiliary state is unused.
-            (ws.u[i], ws.e[i]) = law.control_lanes::<M>(p, i, ws.eta[i], ws.x[i], ws.v[i]);
-            if let Some(w) = lyap {
-                let y = ws.eta[i] * kap[i];
-                let lc = if M::FAST {
-                    crate::fastmath::ln_cosh(y)
-                } else {
-                    y.map(lyapunov::ln_cosh)
-                };
+        // Stateless laws only (`Law::LANES`): the auxiliary state is unused.
+        if let Some(w) = lyap {
+            for i in 0..n {
+                let lc;
+                (ws.u[i], ws.e[i], lc) =
+                    law.control_lanes_ln_cosh::<M>(p, i, ws.eta[i], ws.x[i], ws.v[i]);
                 pending = pending + lc * w[i];
+            }
+        } else {
+            for i in 0..n {
+                (ws.u[i], ws.e[i]) = law.control_lanes::<M>(p, i, ws.eta[i], ws.x[i], ws.v[i]);
             }
         }
         ws.b_bank.fill(M::FAST, k, t, &mut ws.b[..n]);

@@ -21,6 +21,15 @@ pub trait Reference: Copy + Send + Sync {
     /// No controller state: `r` ignores `xhat` and `advance` does nothing.
     const STATELESS: bool = true;
     fn r<M: Math, T: Real>(&self, g: &Gains, i: usize, eta: T, x: T, xhat: T) -> T;
+    /// `(r_i, ln cosh(k_i eta_i / m))`: the reference and the term of the Lyapunov function
+    /// of Theorem 1's proof, which for the tanh reference share their `exp`.
+    #[inline(always)]
+    fn r_ln_cosh<M: Math, T: Real>(&self, g: &Gains, i: usize, eta: T, x: T, xhat: T) -> (T, T) {
+        (
+            self.r::<M, T>(g, i, eta, x, xhat),
+            M::ln_cosh(eta * g.kap[i]),
+        )
+    }
     #[inline(always)]
     fn advance<M: Math>(&self, _p: &Problem, _x: &[f64], _xhat: &mut [f64]) {}
 }

@@ -14,4 +14,9 @@ impl Reference for Tanh {
     fn r<M: Math, T: Real>(&self, g: &Gains, i: usize, eta: T, _: T, _: T) -> T {
         T::splat(g.v_r) - M::tanh(eta * g.kap[i]) * g.m
     }
+    #[inline(always)]
+    fn r_ln_cosh<M: Math, T: Real>(&self, g: &Gains, i: usize, eta: T, _: T, _: T) -> (T, T) {
+        let (t, lc) = M::tanh_ln_cosh(eta * g.kap[i]);
+        (T::splat(g.v_r) - t * g.m, lc)
+    }
 }
