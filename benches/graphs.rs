@@ -89,5 +89,26 @@ fn spectra(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, generate, structure, spectra);
+/// The neighbour sums `eta = L x` of the step loop alone, per agent, at five in-edges per agent:
+/// the part of a step whose cost per agent grows with n (the gather of `x_j` leaves the L1
+/// cache beyond a few thousand agents; README, Performance).
+fn laplacian(c: &mut Criterion) {
+    let mut group = c.benchmark_group("laplacian_apply");
+    for &(n, m) in &SIZES[..2] {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let g = strongly_connected(n, Extra::Count(m - n), &Weights::UNIT, &mut rng).unwrap();
+        let x: Vec<f64> = (0..n).map(|i| (i as f64).sin()).collect();
+        let mut out = vec![0.0; n];
+        group.throughput(Throughput::Elements(n as u64));
+        group.bench_with_input(BenchmarkId::from_parameter(n), &g, |b, g| {
+            b.iter(|| {
+                g.laplacian_apply(black_box(&x), &mut out);
+                black_box(out[n - 1])
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, generate, structure, spectra, laplacian);
 criterion_main!(benches);

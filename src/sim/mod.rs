@@ -127,7 +127,10 @@ impl Kernel for Scalar<'_, '_> {
     fn call<P: Plant, L: Law, M: Math>(self, p: &Problem, plant: P, law: L) -> RunMetrics {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx512f") {
+            // AVX-512 pays from a few dozen agents on; below, the masked remainders of the
+            // agent loops cost more than the wider vectors gain (the default sweep, n <= 15,
+            // ran 38 % slower with it).
+            if p.n() >= 64 && std::arch::is_x86_feature_detected!("avx512f") {
                 // SAFETY: the processor has the features the function is compiled for.
                 return unsafe { run_avx512::<P, L, M>(p, plant, law, self.ws, self.trace) };
             }
