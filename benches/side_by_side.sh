@@ -4,7 +4,7 @@
 # on sweeps/peers/n{7,100,1000}.toml with 1 and 2 threads (wall time of the whole command:
 # scenario sampling, simulation with every metric, writing the Arrow file).
 #   pip install numpy numba jax jaxlib && bash benches/side_by_side.sh
-# Prints a Markdown table of agent-steps per second (median of 3 timed repetitions each).
+# Prints Markdown tables of agent-steps per second (median of 3 timed repetitions each).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PEERS=${PEERS:-../shared/peers}
@@ -23,8 +23,10 @@ peer() { # label env... -- script args...
 }
 
 engine() { # sweep threads -> M agent-steps/s, median of 3
-    local sweep=$1 threads=$2 agents runs
-    read -r agents runs < <(grep -E '^(n|runs) = ' "$sweep" | awk '{print $3}' | tac | tr '\n' ' ')
+    local sweep=$1 threads=$2 agents runs steps
+    agents=$(grep -E '^n = ' "$sweep" | awk '{print $3}')
+    runs=$(grep -E '^runs = ' "$sweep" | awk '{print $3}')
+    steps=$(awk '/^horizon = /{t=$3} /^step = /{h=$3} END{printf "%d", t / h + 0.5}' "$sweep")
     local times=()
     for _ in 1 2 3; do
         local t0 t1
@@ -35,7 +37,7 @@ engine() { # sweep threads -> M agent-steps/s, median of 3
     done
     local med
     med=$(printf '%s\n' "${times[@]}" | sort -g | sed -n 2p)
-    echo "$agents $runs $med" | awk '{printf "%.1f", $1 * $2 * 20000 / $3 / 1e6}'
+    echo "$agents $runs $steps $med" | awk '{printf "%.1f", $1 * $2 * $3 / $4 / 1e6}'
 }
 
 echo "| size | NumPy (1 core) | Numba 2 threads | JAX sharded, 2 cores | engine 1 thread | engine 2 threads | engine 2 thr / best peer |"
@@ -51,4 +53,15 @@ for spec in "7 1000 dense" "100 64 dense" "1000 4 index"; do
     best=$(printf '%s\n' "$np" "$nb" "$jx" | sort -g | tail -1)
     ratio=$(echo "$e2 / $best" | bc -l)
     printf '| n = %s, %s runs | %s M | %s M | %s M | %s M | %s M | %.2fx |\n' "$n" "$R" "$np" "$nb" "$jx" "$e1" "$e2" "$ratio"
+done
+
+# Cost against size at equal work per agent: five in-edges per agent, n = 1000 and 10,000
+# (sweeps/peers/edges5_n*.toml, the same agent-steps), engine only, 2 threads.
+echo
+echo "| size (5 in-edges per agent) | engine 2 threads | rate / rate at n = 1000 |"
+echo "|---|---|---|"
+base=$(engine sweeps/peers/edges5_n1000.toml 2)
+for n in 1000 10000; do
+    r=$(engine "sweeps/peers/edges5_n$n.toml" 2)
+    printf '| n = %s | %s M | %.2fx |\n' "$n" "$r" "$(echo "$r / $base" | bc -l)"
 done
