@@ -6,10 +6,16 @@
 //!   form of Cephes `exp`) and the exponent built from bits. No call, no table, no branch the
 //!   compiler cannot turn into a select, so loops over agents vectorise. Maximum error against
 //!   glibc over the whole range: see `tests/fastmath.rs` (measured, stated in the README).
-//! - `|e|^1.5` as `|e| sqrt(|e|)` and `|e|^2` as `e e` (correctly rounded `sqrt`).
+//! - [`ln_cosh`] (the Lyapunov function's terms) from the same `exp` as `tanh` and fdlibm's
+//!   `log` polynomial, one division; absolute error in `tests/fastmath.rs`.
+//! - `|e|^1.5` as `|e| sqrt(|e|)` and `|e|^2` as `e e` (correctly rounded `sqrt`);
+//!   [`FastGamma15`] drops the test on gamma for runs whose every gamma is 1.5.
 //! - Sinusoidal uncertainty by the exact angle-addition recurrence
 //!   `sin(w t_{k+1} + p) = sin(w t_k + p) cos(w h) + cos(w t_k + p) sin(w h)`, re-anchored on
 //!   libm every [`REANCHOR`] steps so that rounding cannot accumulate.
+//!
+//! Every function is generic over [`Real`]: `f64` for one run, `F8` for the lanes of
+//! [`crate::sim::lanes`], the same operations on each lane.
 
 use serde::{Deserialize, Serialize};
 
