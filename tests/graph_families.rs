@@ -1046,3 +1046,26 @@ fn spectra_are_skipped_above_the_limit() {
     let f = facts(&g, 50);
     assert!(f.spectra_computed && f.zero_eigenvalues == Some(1));
 }
+
+/// `eta = L x` is the same, bit for bit, whichever order the agents are visited in: below
+/// `SORTED_FROM` agents in index order, above it by in-degree; both against the sum written
+/// out from the edge list, on random weights and positions.
+#[test]
+fn laplacian_apply_is_the_edge_sum_at_every_size() {
+    use consensus_mc::graph::SORTED_FROM;
+    for n in [50, SORTED_FROM + 904] {
+        let mut rng = ChaCha8Rng::seed_from_u64(n as u64);
+        let w = Weights::Uniform { lo: 0.2, hi: 0.6 };
+        let g = strongly_connected(n, Extra::Count(4 * n), &w, &mut rng).unwrap();
+        let x: Vec<f64> = (0..n).map(|_| rng.random_range(-5.0..5.0)).collect();
+        let mut out = vec![f64::NAN; n];
+        g.laplacian_apply(&x, &mut out);
+        for i in 0..n {
+            let mut s = 0.0;
+            for (j, a) in g.in_neighbours(i) {
+                s += a * (x[i] - x[j]);
+            }
+            assert_eq!(out[i].to_bits(), s.to_bits(), "n = {n}, agent {i}");
+        }
+    }
+}
