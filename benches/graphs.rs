@@ -91,7 +91,8 @@ fn spectra(c: &mut Criterion) {
 
 /// The neighbour sums `eta = L x` of the step loop alone, per agent, at five in-edges per agent:
 /// the part of a step whose cost per agent grows with n (the gather of `x_j` leaves the L1
-/// cache beyond a few thousand agents; README, Performance).
+/// cache beyond a few thousand agents, where `Digraph` visits agents by in-degree:
+/// `graph::SORTED_FROM`; README, Performance).
 fn laplacian(c: &mut Criterion) {
     let mut group = c.benchmark_group("laplacian_apply");
     for &(n, m) in &SIZES[..2] {
