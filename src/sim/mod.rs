@@ -338,12 +338,7 @@ pub fn run<P: Plant, L: Law, M: Math>(
             // ln cosh into a buffer (vectorises), then the weighted sum in agent order.
             let (lc, eta, kap) = (&mut ws.e_aux[..n], &ws.eta[..n], &g.kap[..n]);
             for i in 0..n {
-                let y = kap[i] * eta[i];
-                lc[i] = if M::FAST {
-                    crate::fastmath::ln_cosh(y)
-                } else {
-                    lyapunov::ln_cosh(y)
-                };
+                lc[i] = M::ln_cosh(kap[i] * eta[i]);
             }
             ly.pending = w[..n]
                 .iter()
