@@ -79,8 +79,7 @@ impl LaneBank {
                 _ => return false,
             };
             let start = self.terms.len();
-            for j in 0..first_terms {
-                let _ = j;
+            for _ in 0..first_terms {
                 self.terms.push(Term {
                     agent: i,
                     amp: F8::splat(0.0),
@@ -167,25 +166,24 @@ impl LaneWorkspace {
     fn reset(&mut self, ps: &[&Problem]) -> bool {
         let n = ps[0].n();
         let lane = |l: usize| ps[l.min(ps.len() - 1)];
-        for (buf, src) in [
-            (&mut self.x, 0usize),
-            (&mut self.v, 1),
-            (&mut self.next_x, 2),
-            (&mut self.eta, 2),
-            (&mut self.u, 2),
-            (&mut self.e, 2),
-            (&mut self.u_prev, 2),
-            (&mut self.b, 2),
-            (&mut self.tau, 2),
+        let column = |of: fn(&Problem) -> &[f64]| {
+            (0..n).map(move |i| F8(std::array::from_fn(|l| of(lane(l))[i])))
+        };
+        self.x.clear();
+        self.x.extend(column(|p| &p.x0));
+        self.v.clear();
+        self.v.extend(column(|p| &p.v0));
+        for buf in [
+            &mut self.next_x,
+            &mut self.eta,
+            &mut self.u,
+            &mut self.e,
+            &mut self.u_prev,
+            &mut self.b,
+            &mut self.tau,
         ] {
             buf.clear();
-            buf.extend((0..n).map(|i| {
-                F8(std::array::from_fn(|l| match src {
-                    0 => lane(l).x0[i],
-                    1 => lane(l).v0[i],
-                    _ => 0.0,
-                }))
-            }));
+            buf.resize(n, F8::default());
         }
         let h = ps[0].h;
         let bs: Vec<&[Signal]> = ps.iter().map(|p| &p.b[..]).collect();

@@ -277,16 +277,9 @@ pub fn run<P: Plant, L: Law, M: Math>(
         .map(|t| t.stride_for(p.steps))
         .unwrap_or(usize::MAX);
 
-    let mut last_bad: Option<usize> = None; // last state sample with D > eps
-    let mut last_out: Option<usize> = None; // last control sample with some |e_i| > delta
-    let (mut v_lo, mut v_hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    let (mut u_peak, mut tv, mut energy) = (0.0f64, 0.0f64, 0.0f64);
-    let mut switches: u64 = 0;
-    let mut nonfinite_at: Option<usize> = None;
-    let mut d_last = 0.0;
+    let mut a = Acc::new();
     let mut k = 0usize;
     let lyap = p.lyapunov.as_deref();
-    let mut ly = lyapunov::Tracker::default();
 
     loop {
         // State sample k.
@@ -298,16 +291,16 @@ pub fn run<P: Plant, L: Law, M: Math>(
             finite &= xi.is_finite() & vi.is_finite();
             xmin = xmin.min(xi);
             xmax = xmax.max(xi);
-            v_lo = v_lo.min(vi);
-            v_hi = v_hi.max(vi);
+            a.v_lo = a.v_lo.min(vi);
+            a.v_hi = a.v_hi.max(vi);
         }
         if !finite {
-            nonfinite_at = Some(k);
+            a.nonfinite_at = Some(k);
             break;
         }
-        d_last = xmax - xmin;
-        if d_last > eps {
-            last_bad = Some(k);
+        a.d_last = xmax - xmin;
+        if a.d_last > eps {
+            a.last_bad = Some(k);
         }
         if k == p.steps {
             break;
@@ -340,7 +333,7 @@ pub fn run<P: Plant, L: Law, M: Math>(
             for i in 0..n {
                 lc[i] = M::ln_cosh(kap[i] * eta[i]);
             }
-            ly.pending = w[..n]
+            a.ly.pending = w[..n]
                 .iter()
                 .zip(lc.iter())
                 .fold(0.0, |acc, (w, l)| acc + w * l);
@@ -366,10 +359,10 @@ pub fn run<P: Plant, L: Law, M: Math>(
                 let ui = u[i];
                 out |= e[i].abs() > band;
                 let up = if first { ui } else { up_buf[i] };
-                u_peak = u_peak.max(ui.abs());
-                tv += (ui - up).abs();
-                switches += (ui * up < 0.0) as u64;
-                energy += ui * ui;
+                a.u_peak = a.u_peak.max(ui.abs());
+                a.tv += (ui - up).abs();
+                a.switches += (ui * up < 0.0) as u64;
+                a.energy += ui * ui;
                 up_buf[i] = ui;
                 let (xn, vn) = plant.step(i, x[i], v[i], ui, bb[i], tt[i], h, hh);
                 // The controller read x_k; the new positions go into the eta buffer (dead
@@ -379,31 +372,18 @@ pub fn run<P: Plant, L: Law, M: Math>(
             }
         }
         if out {
-            last_out = Some(k);
+            a.last_out = Some(k);
         }
         if lyap.is_some() {
-            ly.sample(ly.pending, out);
+            a.ly.sample(a.ly.pending, out);
         }
         law.advance::<M>(p, &ws.x, &mut ws.xhat);
         std::mem::swap(&mut ws.x, &mut ws.eta);
         k += 1;
     }
 
-    let acc = Acc {
-        steps_done: k,
-        nonfinite_at,
-        last_bad,
-        last_out,
-        d_last,
-        v_lo,
-        v_hi,
-        u_peak,
-        tv,
-        energy,
-        switches,
-        ly,
-    };
-    finish(p, &acc, &ws.v)
+    a.steps_done = k;
+    finish(p, &a, &ws.v)
 }
 
 /// What the step loop accumulates over one run; [`finish`] turns it into the metrics. Shared by
@@ -425,6 +405,26 @@ pub(crate) struct Acc {
     pub energy: f64,
     pub switches: u64,
     pub ly: lyapunov::Tracker,
+}
+
+impl Acc {
+    /// Before the first sample: nothing seen yet.
+    pub fn new() -> Self {
+        Self {
+            steps_done: 0,
+            nonfinite_at: None,
+            last_bad: None,
+            last_out: None,
+            d_last: 0.0,
+            v_lo: f64::INFINITY,
+            v_hi: f64::NEG_INFINITY,
+            u_peak: 0.0,
+            tv: 0.0,
+            energy: 0.0,
+            switches: 0,
+            ly: lyapunov::Tracker::default(),
+        }
+    }
 }
 
 /// The metrics of a run from its accumulators and its final velocities.
