@@ -122,7 +122,9 @@ fn groups_that_do_not_qualify_are_refused() {
 }
 
 /// Through the engine: the rows of groups of runs are those of the runs one by one, on the
-/// peers' workload (every run in lanes) and on the CI sweep (random graphs: mostly alone).
+/// peers' workload (one graph: every run in lanes, its facts and `omega` kept from run to run
+/// by the worker's graph memo) and on the CI sweep (a new random graph per run: mostly alone,
+/// the memo renewed at each run).
 #[test]
 fn engine_groups_give_the_rows_of_single_runs() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));

@@ -6,7 +6,9 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use super::row::{CondSummary, Params, Row};
 use crate::conditions;
-use crate::graph::structure::facts;
+use crate::graph::Digraph;
+use crate::graph::spectra::left_null_vector;
+use crate::graph::structure::{GraphFacts, facts};
 use crate::problem::Problem;
 use crate::scenario::{self, SwitchingSpec};
 use crate::sim::lanes::{LANES, LaneWorkspace, shares_structure};
@@ -56,7 +58,7 @@ fn panic_message(e: Box<dyn std::any::Any + Send>) -> String {
 
 /// Every variant's row for run `run`, in the sweep's variant order.
 pub fn rows_of_run(s: &Sweep, run: usize, ws: &mut Workspace) -> Vec<Row> {
-    let mut prep = prepare(s, run);
+    let mut prep = prepare(s, run, &mut GraphMemo::default());
     for (row, p) in prep.rows.iter_mut().zip(&prep.problems) {
         if let Some(p) = p {
             simulate_one(row, p, ws);
@@ -65,18 +67,56 @@ pub fn rows_of_run(s: &Sweep, run: usize, ws: &mut Workspace) -> Vec<Row> {
     prep.rows
 }
 
-/// Scratch buffers of one worker: the scalar loop's and the lanes'.
+/// Scratch buffers of one worker: the scalar loop's, the lanes' and the graph memo.
 #[derive(Debug, Default)]
 pub struct Workspaces {
     pub scalar: Workspace,
     pub lanes: LaneWorkspace,
+    pub graph: GraphMemo,
+}
+
+/// What a run's preparation computes from its graph alone, kept for the last graph a worker
+/// drew: the [`GraphFacts`] (an `O(n^3)` eigenvalue decomposition up to the spectrum limit) and
+/// Lemma 1's `omega` for the Lyapunov metric (a dense solve). A sweep with a fixed graph
+/// family draws the same graph every run; both are pure functions of the graph and the limit,
+/// so reusing them changes no byte of the rows.
+#[derive(Debug, Default)]
+pub struct GraphMemo {
+    key: Option<(Digraph, usize)>,
+    facts: Option<GraphFacts>,
+    omega: Option<Option<Vec<f64>>>,
+}
+
+impl GraphMemo {
+    /// Forgets what was kept unless it is for graph `g` and spectrum limit `limit`.
+    fn select(&mut self, g: &Digraph, limit: usize) {
+        if self.key.as_ref().is_none_or(|(k, l)| k != g || *l != limit) {
+            *self = Self {
+                key: Some((g.clone(), limit)),
+                facts: None,
+                omega: None,
+            };
+        }
+    }
+
+    fn facts(&mut self, g: &Digraph, limit: usize) -> GraphFacts {
+        self.select(g, limit);
+        self.facts.get_or_insert_with(|| facts(g, limit)).clone()
+    }
+
+    fn omega(&mut self, g: &Digraph, limit: usize) -> Option<Vec<f64>> {
+        self.select(g, limit);
+        self.omega
+            .get_or_insert_with(|| left_null_vector(g).map(|w| w.omega))
+            .clone()
+    }
 }
 
 /// The rows of consecutive runs, in run order: the same rows as [`rows_of_run`] on each run,
 /// with each variant simulated in lanes of runs sharing their structure where they do
 /// ([`crate::sim::lanes`]; bit-for-bit the same metrics).
 pub fn rows_of_group(s: &Sweep, runs: std::ops::Range<usize>, ws: &mut Workspaces) -> Vec<Row> {
-    let mut preps: Vec<Prepared> = runs.map(|r| prepare(s, r)).collect();
+    let mut preps: Vec<Prepared> = runs.map(|r| prepare(s, r, &mut ws.graph)).collect();
     for vi in 0..s.variants.len() {
         // Greedy buckets of runs whose problem for this variant shares its structure.
         let mut buckets: Vec<Vec<usize>> = Vec::new();
@@ -148,13 +188,13 @@ fn simulate_one(row: &mut Row, p: &Problem, ws: &mut Workspace) {
     }
 }
 
-fn prepare(s: &Sweep, run: usize) -> Prepared {
+fn prepare(s: &Sweep, run: usize, memo: &mut GraphMemo) -> Prepared {
     let drawn = match catch_unwind(|| sample::draw(s, run)) {
         Ok(Ok(d)) => d,
         Ok(Err(msg)) => return Prepared::invalid(s, run, "invalid_scenario", msg),
         Err(e) => return Prepared::invalid(s, run, "panicked", panic_message(e)),
     };
-    let gfacts = facts(&drawn.graph, s.spectrum_limit);
+    let gfacts = memo.facts(&drawn.graph, s.spectrum_limit);
     let mut rows = Vec::with_capacity(s.variants.len());
     let mut problems = Vec::with_capacity(s.variants.len());
     for (vi, var) in s.variants.iter().enumerate() {
@@ -181,7 +221,9 @@ fn prepare(s: &Sweep, run: usize) -> Prepared {
                 Some(p.h * p.limits.b_min * p.gains.alpha.iter().cloned().fold(0.0, f64::max));
         }
         if s.lyapunov {
-            sim::lyapunov::attach(&mut p, s.spectrum_limit);
+            sim::lyapunov::attach_with(&mut p, s.spectrum_limit, |g| {
+                memo.omega(g, s.spectrum_limit)
+            });
         }
         let g = &p.gains;
         let fold = |xs: &[f64]| {

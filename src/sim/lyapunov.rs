@@ -3,6 +3,7 @@
 //! vector of `L` (Lemma 1). The proof shows `dV/dt <= 0` once every agent slides
 //! (`t >= T`); the simulator measures what sampling actually gives.
 
+use crate::graph::Digraph;
 use crate::graph::spectra::left_null_vector;
 use crate::graph::structure::connectivity;
 use crate::problem::Problem;
@@ -18,6 +19,16 @@ pub fn ln_cosh(y: f64) -> f64 {
 /// Turns on tracking of `V` when it is defined: the `tanh` reference on a strongly connected
 /// graph with at most `limit` agents (`omega` comes from a dense solve). Returns whether it did.
 pub fn attach(p: &mut Problem, limit: usize) -> bool {
+    attach_with(p, limit, |g| left_null_vector(g).map(|w| w.omega))
+}
+
+/// [`attach`], with Lemma 1's `omega` of the problem's graph given by `omega` (called only when
+/// `V` is defined): the engine passes one computed once per graph.
+pub fn attach_with(
+    p: &mut Problem,
+    limit: usize,
+    omega: impl FnOnce(&Digraph) -> Option<Vec<f64>>,
+) -> bool {
     if !p.law.is_paper()
         || p.reference != ReferenceKind::Tanh
         || p.n() > limit
@@ -25,10 +36,10 @@ pub fn attach(p: &mut Problem, limit: usize) -> bool {
     {
         return false;
     }
-    let Some(w) = left_null_vector(&p.graph) else {
+    let Some(w) = omega(&p.graph) else {
         return false;
     };
-    p.lyapunov = Some(w.omega.iter().zip(&p.gains.k).map(|(o, k)| o / k).collect());
+    p.lyapunov = Some(w.iter().zip(&p.gains.k).map(|(o, k)| o / k).collect());
     true
 }
 
