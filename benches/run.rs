@@ -130,11 +130,12 @@ fn small_sweep(c: &mut Criterion) {
         .num_threads(1)
         .build()
         .unwrap();
+    let spaces = engine::WorkerSpaces::new(1);
     let mut group = c.benchmark_group("small_sweep_end_to_end");
     group.throughput(Throughput::Elements(s.total_runs() as u64));
     group.bench_function("tiny_20_runs_3_variants", |b| {
         b.iter(|| {
-            let rows = pool.install(|| engine::rows_of_runs(&s, 0..s.total_runs()));
+            let rows = pool.install(|| engine::rows_of_runs(&s, 0..s.total_runs(), &spaces));
             row::batch(&rows, schema.clone()).unwrap()
         })
     });

@@ -7,8 +7,8 @@
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, TryLockError};
 
 use arrow_schema::Schema;
 use rayon::prelude::*;
@@ -169,22 +169,50 @@ pub fn default_out(s: &Sweep, shard: Option<Shard>, format: Format) -> PathBuf {
     }
 }
 
+/// One [`Workspaces`] per worker thread of a pool, kept for a whole sweep: the scratch
+/// buffers and the graph memo outlive the groups of runs (each group takes its worker's).
+#[derive(Debug)]
+pub struct WorkerSpaces(Vec<Mutex<Workspaces>>);
+
+impl WorkerSpaces {
+    /// Spaces for a pool of `threads` workers.
+    pub fn new(threads: usize) -> Self {
+        Self((0..threads.max(1)).map(|_| Mutex::default()).collect())
+    }
+
+    /// Calls `f` with the calling worker's spaces. They are only ever busy if this worker
+    /// re-entered the pool while holding them (nothing under `rows_of_group` does: faer runs
+    /// with `Par::Seq`); then `f` gets fresh ones rather than a deadlock. A panic while they
+    /// were held (caught per run further down, so never expected) leaves scratch state only:
+    /// the poison is ignored.
+    fn with_mine<T>(&self, f: impl FnOnce(&mut Workspaces) -> T) -> T {
+        let i = rayon::current_thread_index().unwrap_or(0) % self.0.len();
+        match self.0[i].try_lock() {
+            Ok(mut ws) => f(&mut ws),
+            Err(TryLockError::Poisoned(e)) => f(&mut e.into_inner()),
+            Err(TryLockError::WouldBlock) => f(&mut Workspaces::default()),
+        }
+    }
+}
+
 /// Rows of a range of runs, computed in parallel, returned in run order.
 ///
 /// Runs go to the workers in groups of up to [`LANES`] consecutive runs (stepped in lanes
 /// where they share their structure), as long as that leaves at least four groups per worker;
-/// results do not depend on the grouping (the lanes are bit-for-bit the scalar loop).
-pub fn rows_of_runs(s: &Sweep, runs: std::ops::Range<usize>) -> Vec<Row> {
+/// results do not depend on the grouping (the lanes are bit-for-bit the scalar loop). Each
+/// group is a task of its own, so a worker that finishes early takes the next group instead
+/// of waiting for a share handed out at the start.
+pub fn rows_of_runs(s: &Sweep, runs: std::ops::Range<usize>, spaces: &WorkerSpaces) -> Vec<Row> {
     let group = (runs.len() / (4 * rayon::current_num_threads())).clamp(1, LANES);
     let start = runs.start;
     let groups = runs.len().div_ceil(group);
     (0..groups)
         .into_par_iter()
-        .map_init(Workspaces::default, |ws, g| {
+        .with_max_len(1)
+        .flat_map_iter(|g| {
             let a = start + g * group;
-            rows_of_group(s, a..(a + group).min(runs.end), ws)
+            spaces.with_mine(|ws| rows_of_group(s, a..(a + group).min(runs.end), ws))
         })
-        .flatten_iter()
         .collect()
 }
 
@@ -253,6 +281,7 @@ pub fn run(s: &Sweep, opts: &Options) -> Result<Summary, EngineError> {
         None
     };
     let schema = Arc::new(schema);
+    let spaces = WorkerSpaces::new(threads);
     let mut done = resumed_runs;
     let mut rows_written = resumed_runs * s.variants.len();
     for c in first..chunks.end {
@@ -270,7 +299,7 @@ pub fn run(s: &Sweep, opts: &Options) -> Result<Summary, EngineError> {
             });
         }
         let runs = runs_of_chunk(s, c);
-        let rows = pool.install(|| rows_of_runs(s, runs.clone()));
+        let rows = pool.install(|| rows_of_runs(s, runs.clone(), &spaces));
         let batch = row::batch(&rows, schema.clone()).map_err(|source| OutputError::Arrow {
             path: partial.clone(),
             source,
