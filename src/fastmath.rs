@@ -17,6 +17,9 @@
 //! Every function is generic over [`Real`]: `f64` for one run, `F8` for the lanes of
 //! [`crate::sim::lanes`], the same operations on each lane.
 
+// The polynomial coefficients are quoted digit for digit as Cephes and fdlibm publish them.
+#![allow(clippy::excessive_precision)]
+
 use serde::{Deserialize, Serialize};
 
 use crate::real::Real;

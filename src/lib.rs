@@ -17,6 +17,11 @@
 //!
 //! See `ARCHITECTURE.md` for the data flow and where each kind of change goes.
 
+// Agent-indexed parallel arrays read better as `for i in 0..n` than as zips of four slices.
+#![allow(clippy::needless_range_loop)]
+// `!(a < b)` is how validation rejects NaN together with a failed bound.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod analysis;
 pub mod conditions;
 pub mod controller;

@@ -25,7 +25,7 @@ fn sibling(base: &Problem, seed: u64) -> Problem {
     for s in p.b.iter_mut().chain(p.tau.iter_mut()) {
         if let Signal::Sines { terms, .. } = s {
             for t in terms.iter_mut() {
-                t.2 = rng.random_range(0.0..6.28);
+                t.2 = rng.random_range(0.0..std::f64::consts::TAU);
             }
         }
     }

@@ -43,7 +43,7 @@ fn law_is_proposition_1() {
         }
     }
     // NOTES.md: unclamped, this case gives 2 + 4.4e-16 at saturation; the law clamps.
-    let raw = -(c1 * (-lam) + c2 * (-1.0)) / lam;
+    let raw = -(c1 * (-lam) - c2) / lam;
     assert!(
         raw > u_max,
         "the unclamped expression overshoots by an ulp: {raw}"

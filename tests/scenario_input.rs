@@ -22,7 +22,8 @@ fn error_of(base: &str, edit: impl Fn(&mut serde_json::Value)) -> String {
 #[test]
 fn malformed_scenarios_are_rejected_with_the_field_and_reason() {
     use serde_json::json;
-    let cases: Vec<(&str, Box<dyn Fn(&mut serde_json::Value)>, &[&str])> = vec![
+    type Edit = Box<dyn Fn(&mut serde_json::Value)>;
+    let cases: Vec<(&str, Edit, &[&str])> = vec![
         (
             "thm1_symmetric",
             Box::new(|v| v["controller"]["gain"] = json!(1.0)),

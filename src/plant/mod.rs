@@ -12,6 +12,7 @@ use crate::real::{F8, LANES};
 pub trait Plant: Copy + Send + Sync {
     /// Advances agent `i` from `(x, v)` over one step `h` with `u`, `b = b_i(t_k)` and
     /// `tau = tau_i(t_k)` held; `hh = h^2 / 2`.
+    #[allow(clippy::too_many_arguments)]
     fn step(
         &self,
         i: usize,

@@ -281,13 +281,16 @@ fn check_range(
     Ok(())
 }
 
+/// `(m, alpha, z, k, gamma)`: `m` shared, the others per agent.
+type GainVectors = (f64, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+
 fn gains_from(
     params: &ParamSpec,
     reference: ReferenceKind,
     g: &Digraph,
     l: &Limits,
     d: &Derived,
-) -> Result<(f64, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>), FieldError> {
+) -> Result<GainVectors, FieldError> {
     let n = g.n();
     let (m, alpha, z, k, gamma) = match params {
         ParamSpec::Explicit {

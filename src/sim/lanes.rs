@@ -114,7 +114,7 @@ impl LaneBank {
     fn fill(&mut self, fast: bool, k: usize, t: f64, out: &mut [F8]) {
         out.copy_from_slice(&self.base);
         if fast {
-            if k % REANCHOR == 0 {
+            if k.is_multiple_of(REANCHOR) {
                 for term in self.terms.iter_mut() {
                     for l in 0..LANES {
                         let arg = term.w[l] * t + term.phase[l];

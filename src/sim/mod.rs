@@ -338,7 +338,7 @@ pub fn run<P: Plant, L: Law, M: Math>(
                 .zip(lc.iter())
                 .fold(0.0, |acc, (w, l)| acc + w * l);
         }
-        if k % stride == 0
+        if k.is_multiple_of(stride)
             && let Some(tr) = trace.as_deref_mut()
         {
             for i in 0..n {

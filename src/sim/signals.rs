@@ -79,7 +79,7 @@ impl Bank {
     ) {
         out.copy_from_slice(&self.base);
         if fast {
-            if k % REANCHOR == 0 {
+            if k.is_multiple_of(REANCHOR) {
                 for (term, &(w, phase)) in self.terms.iter_mut().zip(&self.anchor) {
                     let arg = w * t + phase;
                     (term.s, term.c) = (arg.sin(), arg.cos());
