@@ -119,7 +119,7 @@ fn velocity_free_by_hand() {
     // One forward-Euler step of dpsi/dt = -a (psi + b x) - b v_r (v_r = 0 here).
     let x = p.x0.clone();
     let mut q = vec![1.0; p.n()];
-    law.advance::<Exact>(&p, &x, &mut q);
+    law.advance::<Exact, f64>(&p, &x, &mut q);
     assert!((q[0] - (1.0 + p.h * (-2.0 * (1.0 + 3.0 * x[0])))).abs() < 1e-15);
     let info = LawSpec::VelocityFreeBounded {
         k_r: 1.0,

@@ -1,6 +1,7 @@
 //! Lanes of runs in lockstep (`sim::lanes`) compute bit-for-bit what the scalar loop computes,
-//! run by run: on groups built from the reference scenarios (both math modes, full and partial
-//! groups, a lane that diverges), and through the engine on whole sweeps.
+//! run by run: on groups built from the reference scenarios (every variant of the paper's law,
+//! the filtered reference with its controller state, the four baselines; both math modes, full
+//! and partial groups, a lane that diverges), and through the engine on whole sweeps.
 
 mod common;
 use common::{load, run};
@@ -64,6 +65,8 @@ fn lanes_are_the_scalar_loop_bit_for_bit() {
         "peer_asym",
         "no_spanning_tree",
         "thm3_manipulator",
+        "cor1_filtered",
+        "filtered_asymmetric",
     ] {
         let (_, mut base) = load(name);
         base.steps = base.steps.min(3000);
@@ -80,7 +83,47 @@ fn lanes_are_the_scalar_loop_bit_for_bit() {
             }
         }
     }
-    assert_eq!(groups, 36);
+    assert_eq!(groups, 44);
+}
+
+/// The baselines in lanes, each on a symmetric and an asymmetric scenario (`v_r != 0`): the
+/// velocity-free law carries its own filter state `psi` lane by lane, the relative law reads
+/// neighbours' velocities.
+#[test]
+fn baselines_in_lanes_are_the_scalar_loop_bit_for_bit() {
+    use consensus_mc::scenario::LawSpec;
+    let laws = [
+        LawSpec::SaturatedPd { k_p: 1.0, k_d: 2.0 },
+        LawSpec::Ren2008Bounded { k_r: 1.0, k_v: 2.0 },
+        LawSpec::Ren2008Relative { k_r: 1.0, k_v: 2.0 },
+        LawSpec::VelocityFreeBounded {
+            k_r: 1.0,
+            a: 2.0,
+            b: 2.0,
+        },
+    ];
+    let mut groups = 0;
+    for name in ["thm1_symmetric", "thm2_asymmetric", "peer_sym"] {
+        let (_, mut base) = load(name);
+        base.steps = base.steps.min(3000);
+        for law in &laws {
+            base.law = *law;
+            for math in [
+                consensus_mc::fastmath::MathMode::Fast,
+                consensus_mc::fastmath::MathMode::Exact,
+            ] {
+                base.math = math;
+                let ps: Vec<Problem> = (0..8).map(|k| sibling(&base, k as u64)).collect();
+                assert_eq!(
+                    lanes_match_scalar(&ps),
+                    8,
+                    "{name}, {law:?}: every lane finite"
+                );
+                groups += 1;
+            }
+        }
+    }
+    assert_eq!(groups, 24);
 }
 
 #[test]
@@ -103,9 +146,8 @@ fn a_diverging_lane_is_left_to_the_scalar_loop_and_spares_the_others() {
 
 #[test]
 fn groups_that_do_not_qualify_are_refused() {
-    // The filtered reference keeps controller state; adversarial and switching
-    // uncertainties are not sums of sines.
-    for name in ["cor1_filtered", "adversarial", "switching_uncertainty"] {
+    // Adversarial and switching uncertainties are not sums of sines.
+    for name in ["adversarial", "switching_uncertainty"] {
         let (_, base) = load(name);
         let ps = [base.clone(), base.clone()];
         let refs: Vec<&Problem> = ps.iter().collect();

@@ -7,9 +7,10 @@
 //! when the processor has them, chosen at run time; SSE2 otherwise).
 //!
 //! A group qualifies when its problems agree on everything but `x0`, `v0`, `xhat0`, `b`, `tau`
-//! and the name ([`shares_structure`]), the law has no controller state of its own
-//! ([`Law::LANES`]), and every uncertainty is a constant or a sum of sines with the same
-//! number of terms per agent in every lane. A lane whose state goes non-finite is simulated
+//! and the name ([`shares_structure`]), the law is written over `F8` ([`Law::LANES`]: every
+//! law of the crate, its controller state, such as the filter of Corollary 1, held per lane),
+//! and every uncertainty is a constant or a sum of sines with the same number of terms per
+//! agent in every lane. A lane whose state goes non-finite is simulated
 //! again by the scalar loop (its metrics stop at the first non-finite sample, which lockstep
 //! cannot do cheaply); this changes nothing in its result.
 
@@ -151,6 +152,7 @@ pub struct LaneWorkspace {
     u: Vec<F8>,
     e: Vec<F8>,
     u_prev: Vec<F8>,
+    aux: Vec<F8>,
     b: Vec<F8>,
     tau: Vec<F8>,
     b_bank: LaneBank,
@@ -163,7 +165,7 @@ impl LaneWorkspace {
     }
 
     /// Loads the group; lanes past `ps.len()` repeat the last problem (computed, discarded).
-    fn reset(&mut self, ps: &[&Problem]) -> bool {
+    fn reset<L: Law>(&mut self, ps: &[&Problem], law: &L) -> bool {
         let n = ps[0].n();
         let lane = |l: usize| ps[l.min(ps.len() - 1)];
         let column = |of: fn(&Problem) -> &[f64]| {
@@ -179,11 +181,19 @@ impl LaneWorkspace {
             &mut self.u,
             &mut self.e,
             &mut self.u_prev,
+            &mut self.aux,
             &mut self.b,
             &mut self.tau,
         ] {
             buf.clear();
             buf.resize(n, F8::default());
+        }
+        let mut aux = vec![0.0; n];
+        for l in 0..LANES {
+            law.init_aux(lane(l), &mut aux);
+            for (a, &v) in self.aux.iter_mut().zip(&aux) {
+                a.0[l] = v;
+            }
         }
         let h = ps[0].h;
         let bs: Vec<&[Signal]> = ps.iter().map(|p| &p.b[..]).collect();
@@ -202,7 +212,7 @@ pub(crate) fn run_lanes<P: Plant, L: Law, M: Math>(
     law: L,
     ws: &mut LaneWorkspace,
 ) -> Option<Vec<Option<RunMetrics>>> {
-    if !L::LANES || ps.is_empty() || ps.len() > LANES || !ws.reset(ps) {
+    if !L::LANES || ps.is_empty() || ps.len() > LANES || !ws.reset(ps, &law) {
         return None;
     }
     #[cfg(target_arch = "x86_64")]
@@ -254,7 +264,6 @@ fn lanes_body<P: Plant, L: Law, M: Math>(
     let eps = p.consensus_tol;
     let band = p.derived.sliding_band;
     let lyap = p.lyapunov.as_deref();
-    let (rp, cols, wts) = (p.graph.row_ptr(), p.graph.cols32(), p.graph.weights());
 
     // Per-lane accumulators, exactly those of the scalar loop (`-1` = `None` for indices).
     let mut last_bad = [-1i64; LANES];
@@ -305,30 +314,23 @@ fn lanes_body<P: Plant, L: Law, M: Math>(
             break;
         }
 
-        // Control sample k: the neighbour sums in the order of `Digraph::laplacian_apply`.
-        for i in 0..n {
-            let xi = ws.x[i];
-            let mut s = F8::splat(0.0);
-            for q in rp[i]..rp[i + 1] {
-                s = s + (xi - ws.x[cols[q] as usize]) * wts[q];
-            }
-            ws.eta[i] = s;
-        }
+        // Control sample k.
+        law.neighbour_sums_lanes::<M>(p, &ws.x[..n], &ws.v[..n], &mut ws.eta[..n]);
         let t = k as f64 * h;
         // The control, and V in agent order in the same loop: the tanh of the reference and
         // the ln cosh of V share their exp when both are computed here.
         let mut pending = F8::splat(0.0);
-        // Stateless laws only (`Law::LANES`): the auxiliary state is unused.
         if let Some(w) = lyap {
             for i in 0..n {
                 let lc;
                 (ws.u[i], ws.e[i], lc) =
-                    law.control_lanes_ln_cosh::<M>(p, i, ws.eta[i], ws.x[i], ws.v[i]);
+                    law.control_lanes_ln_cosh::<M>(p, i, ws.eta[i], ws.x[i], ws.v[i], ws.aux[i]);
                 pending = pending + lc * w[i];
             }
         } else {
             for i in 0..n {
-                (ws.u[i], ws.e[i]) = law.control_lanes::<M>(p, i, ws.eta[i], ws.x[i], ws.v[i]);
+                (ws.u[i], ws.e[i]) =
+                    law.control_lanes::<M>(p, i, ws.eta[i], ws.x[i], ws.v[i], ws.aux[i]);
             }
         }
         ws.b_bank.fill(M::FAST, k, t, &mut ws.b[..n]);
@@ -360,6 +362,8 @@ fn lanes_body<P: Plant, L: Law, M: Math>(
                 ly[l].sample(pending.0[l], out[l]);
             }
         }
+        // The controller state advances with x_k, before the new positions are swapped in.
+        law.advance::<M, F8>(p, &ws.x[..n], &mut ws.aux[..n]);
         std::mem::swap(&mut ws.x, &mut ws.next_x);
         k += 1;
     }

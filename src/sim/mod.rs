@@ -377,7 +377,7 @@ pub fn run<P: Plant, L: Law, M: Math>(
         if lyap.is_some() {
             a.ly.sample(a.ly.pending, out);
         }
-        law.advance::<M>(p, &ws.x, &mut ws.xhat);
+        law.advance::<M, f64>(p, &ws.x, &mut ws.xhat);
         std::mem::swap(&mut ws.x, &mut ws.eta);
         k += 1;
     }

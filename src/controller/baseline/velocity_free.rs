@@ -12,6 +12,7 @@ use super::ren2008::{position_sums, scaled_sum};
 use crate::controller::law::Law;
 use crate::fastmath::Math;
 use crate::problem::Problem;
+use crate::real::{F8, Real};
 
 #[derive(Debug, Clone, Copy)]
 pub struct VelocityFreeBounded {
@@ -20,10 +21,31 @@ pub struct VelocityFreeBounded {
     pub b: f64,
 }
 
+impl VelocityFreeBounded {
+    #[inline(always)]
+    fn control_in<M: Math, T: Real>(
+        &self,
+        p: &Problem,
+        i: usize,
+        s: T,
+        x: T,
+        v: T,
+        psi: T,
+    ) -> (T, T) {
+        let theta = psi + x * self.b;
+        scaled_sum(p, i, s + M::tanh(theta), v)
+    }
+}
+
 impl Law for VelocityFreeBounded {
+    const LANES: bool = true;
     #[inline(always)]
     fn neighbour_sums<M: Math>(&self, p: &Problem, x: &[f64], _v: &[f64], s: &mut [f64]) {
-        position_sums::<M>(p, self.k_r, x, s);
+        position_sums::<M, f64>(p, self.k_r, x, s);
+    }
+    #[inline(always)]
+    fn neighbour_sums_lanes<M: Math>(&self, p: &Problem, x: &[F8], _v: &[F8], s: &mut [F8]) {
+        position_sums::<M, F8>(p, self.k_r, x, s);
     }
     #[inline(always)]
     fn control<M: Math>(
@@ -35,8 +57,20 @@ impl Law for VelocityFreeBounded {
         v: f64,
         psi: f64,
     ) -> (f64, f64, f64) {
-        let theta = psi + self.b * x;
-        scaled_sum(p, i, s + M::tanh(theta), v)
+        let (u, e) = self.control_in::<M, f64>(p, i, s, x, v, psi);
+        (u, e, p.gains.v_r)
+    }
+    #[inline(always)]
+    fn control_lanes<M: Math>(
+        &self,
+        p: &Problem,
+        i: usize,
+        s: F8,
+        x: F8,
+        v: F8,
+        psi: F8,
+    ) -> (F8, F8) {
+        self.control_in::<M, F8>(p, i, s, x, v, psi)
     }
     fn init_aux(&self, p: &Problem, psi: &mut [f64]) {
         for (q, x) in psi.iter_mut().zip(&p.x0) {
@@ -44,10 +78,10 @@ impl Law for VelocityFreeBounded {
         }
     }
     #[inline(always)]
-    fn advance<M: Math>(&self, p: &Problem, x: &[f64], psi: &mut [f64]) {
+    fn advance<M: Math, T: Real>(&self, p: &Problem, x: &[T], psi: &mut [T]) {
         let (h, v_r) = (p.h, p.gains.v_r);
-        for (q, xi) in psi.iter_mut().zip(x) {
-            *q += h * (-self.a * (*q + self.b * xi) - self.b * v_r);
+        for (q, &xi) in psi.iter_mut().zip(x) {
+            *q = *q + ((*q + xi * self.b) * -self.a - self.b * v_r) * h;
         }
     }
 }

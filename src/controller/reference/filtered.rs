@@ -15,7 +15,6 @@ use crate::real::Real;
 pub struct Filtered;
 
 impl Reference for Filtered {
-    const STATELESS: bool = false;
     #[inline(always)]
     fn r<M: Math, T: Real>(&self, g: &Gains, i: usize, _: T, x: T, xhat: T) -> T {
         T::splat(g.v_r) - M::tanh((x - xhat) * g.kap[i]) * g.m
@@ -23,17 +22,18 @@ impl Reference for Filtered {
 
     /// Forward Euler at the sample: `xhat_i += h (v_r - m tanh(d_i xhat_i - sum_j a_ij x_j))`.
     /// Each update reads only `xhat_i` and neighbours' positions, so it is done in place.
-    fn advance<M: Math>(&self, p: &Problem, x: &[f64], xhat: &mut [f64]) {
+    #[inline(always)]
+    fn advance<M: Math, T: Real>(&self, p: &Problem, x: &[T], xhat: &mut [T]) {
         let g = &p.graph;
         let (rp, cols, w) = (g.row_ptr(), g.cols(), g.weights());
         let (h, m, v_r) = (p.h, p.gains.m, p.gains.v_r);
         for i in 0..g.n() {
             let xi = xhat[i];
-            let mut s = 0.0;
+            let mut s = T::splat(0.0);
             for q in rp[i]..rp[i + 1] {
-                s += w[q] * (xi - x[cols[q]]);
+                s = s + (xi - x[cols[q]]) * w[q];
             }
-            xhat[i] = xi + h * (v_r - m * M::tanh(s));
+            xhat[i] = xi + (T::splat(v_r) - M::tanh(s) * m) * h;
         }
     }
 }

@@ -18,8 +18,6 @@ use crate::real::Real;
 /// `advance` moves the controller's own state (the filter of Corollary 1) by one forward-Euler
 /// step at the sample.
 pub trait Reference: Copy + Send + Sync {
-    /// No controller state: `r` ignores `xhat` and `advance` does nothing.
-    const STATELESS: bool = true;
     fn r<M: Math, T: Real>(&self, g: &Gains, i: usize, eta: T, x: T, xhat: T) -> T;
     /// `(r_i, ln cosh(k_i eta_i / m))`: the reference and the term of the Lyapunov function
     /// of Theorem 1's proof, which for the tanh reference share their `exp`.
@@ -30,6 +28,7 @@ pub trait Reference: Copy + Send + Sync {
             M::ln_cosh(eta * g.kap[i]),
         )
     }
+    /// For one run (`f64`) or lanes of runs ([`crate::real::F8`]). Default: no state.
     #[inline(always)]
-    fn advance<M: Math>(&self, _p: &Problem, _x: &[f64], _xhat: &mut [f64]) {}
+    fn advance<M: Math, T: Real>(&self, _p: &Problem, _x: &[T], _xhat: &mut [T]) {}
 }
