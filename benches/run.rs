@@ -118,6 +118,58 @@ fn lanes_per_size(c: &mut Criterion) {
     group.finish();
 }
 
+/// Eight runs of the peers' n = 7 workload under each baseline law, in lanes against one by
+/// one: the lanes of the laws with neighbour velocities (Ren's relative law) or their own
+/// state (the velocity-free law's `psi`).
+fn lanes_per_law(c: &mut Criterion) {
+    use consensus_mc::scenario::LawSpec;
+    use consensus_mc::sim::lanes::LaneWorkspace;
+    use consensus_mc::sweep::{Sweep, sample};
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/peers/n7.toml");
+    let s = Sweep::load(&path).unwrap();
+    let mut group = c.benchmark_group("eight_runs_baselines_n7");
+    for (name, law) in [
+        ("saturated_pd", LawSpec::SaturatedPd { k_p: 1.0, k_d: 2.0 }),
+        (
+            "ren2008_relative",
+            LawSpec::Ren2008Relative { k_r: 1.0, k_v: 2.0 },
+        ),
+        (
+            "velocity_free_bounded",
+            LawSpec::VelocityFreeBounded {
+                k_r: 1.0,
+                a: 2.0,
+                b: 2.0,
+            },
+        ),
+    ] {
+        let ps: Vec<_> = (0..8)
+            .map(|r| {
+                let drawn = sample::draw(&s, r).unwrap();
+                let (sc, _) = sample::variant_scenario(&s, &drawn, 0);
+                let mut p = scenario::validate(&sc).unwrap();
+                p.law = law;
+                p
+            })
+            .collect();
+        let refs: Vec<_> = ps.iter().collect();
+        group.throughput(Throughput::Elements((8 * ps[0].n() * ps[0].steps) as u64));
+        let mut lws = LaneWorkspace::new();
+        group.bench_function(BenchmarkId::new("lanes", name), |b| {
+            b.iter(|| sim::simulate_lanes(&refs, &mut lws).unwrap())
+        });
+        let mut ws = Workspace::new();
+        group.bench_function(BenchmarkId::new("one_by_one", name), |b| {
+            b.iter(|| {
+                ps.iter()
+                    .map(|p| sim::simulate(p, &mut ws, None))
+                    .collect::<Vec<_>>()
+            })
+        });
+    }
+    group.finish();
+}
+
 /// A small sweep end to end on one thread: drawing, graph facts, conditions, simulation of every
 /// variant and the Arrow batch (tests/data/tiny.toml, 20 runs x 3 variants).
 fn small_sweep(c: &mut Criterion) {
@@ -145,6 +197,6 @@ fn small_sweep(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(3));
-    targets = one_run, one_run_per_size, lanes_per_size, small_sweep
+    targets = one_run, one_run_per_size, lanes_per_size, lanes_per_law, small_sweep
 }
 criterion_main!(benches);
