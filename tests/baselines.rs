@@ -29,15 +29,15 @@ fn saturated_pd_by_hand() {
         LawSpec::SaturatedPd { k_p: 1.5, k_d: 2.0 },
     );
     // v_r = 1 for bounds [0.5, 1.5]; u = sat_2(-1.5 eta - 2 (v - 1)).
-    let (u, e, r) = law.control::<Exact>(&p, 0, 0.2, 0.0, 1.1, 0.0);
+    let (u, e, r) = law.control::<Exact, f64>(&p, 0, 0.2, 0.0, 1.1, 0.0);
     assert!((u - (-1.5 * 0.2 - 2.0 * 0.1)).abs() < 1e-15, "{u}");
     assert!((e - 0.1).abs() < 1e-15 && r == 1.0);
     assert_eq!(
-        law.control::<Exact>(&p, 0, 5.0, 0.0, 1.0, 0.0).0,
+        law.control::<Exact, f64>(&p, 0, 5.0, 0.0, 1.0, 0.0).0,
         -2.0,
         "saturates at -u_max"
     );
-    assert_eq!(law.control::<Exact>(&p, 0, -5.0, 0.0, 1.0, 0.0).0, 2.0);
+    assert_eq!(law.control::<Exact, f64>(&p, 0, -5.0, 0.0, 1.0, 0.0).0, 2.0);
 }
 
 #[test]
@@ -55,10 +55,10 @@ fn ren_bounded_by_hand() {
     x[4] = -0.25;
     let v = vec![0.3; n];
     let mut s = vec![0.0; n];
-    law.neighbour_sums::<Exact>(&p, &x, &v, &mut s);
+    law.neighbour_sums::<Exact, f64>(&p, &x, &v, &mut s);
     let want_s = 0.3 * (1.0f64 * (1.0 - 0.5)).tanh() + 0.3 * (1.0f64 * (1.0 + 0.25)).tanh();
     assert!((s[1] - want_s).abs() < 1e-15, "{} vs {want_s}", s[1]);
-    let (u, _, _) = law.control::<Exact>(&p, 1, s[1], x[1], v[1], 0.0);
+    let (u, _, _) = law.control::<Exact, f64>(&p, 1, s[1], x[1], v[1], 0.0);
     let c = 2.0 / (0.6 + 1.0);
     assert!(
         (u - (-c * (want_s + (2.0f64 * 0.3).tanh()))).abs() < 1e-15,
@@ -80,12 +80,12 @@ fn ren_relative_by_hand() {
     v[1] = 0.5;
     v[0] = -0.5;
     let mut s = vec![0.0; n];
-    law.neighbour_sums::<Exact>(&p, &x, &v, &mut s);
+    law.neighbour_sums::<Exact, f64>(&p, &x, &v, &mut s);
     // Neighbours 0 (x 0, v -0.5) and 4 (x 0, v 0).
     let want = 0.3 * ((1.0f64).tanh() + (2.0f64 * 1.0).tanh())
         + 0.3 * ((1.0f64).tanh() + (2.0f64 * 0.5).tanh());
     assert!((s[1] - want).abs() < 1e-15);
-    let (u, _, _) = law.control::<Exact>(&p, 1, s[1], x[1], v[1], 0.0);
+    let (u, _, _) = law.control::<Exact, f64>(&p, 1, s[1], x[1], v[1], 0.0);
     assert!((u - (-2.0 / (2.0 * 0.6) * want)).abs() < 1e-15, "{u}");
     assert!(
         LawSpec::Ren2008Relative { k_r: 1.0, k_v: 1.0 }
@@ -113,7 +113,7 @@ fn velocity_free_by_hand() {
     law.init_aux(&p, &mut psi);
     assert!((psi[2] + 3.0 * p.x0[2]).abs() < 1e-15, "theta(0) = 0");
     // theta = psi + b x; u = -c (s + tanh(theta)).
-    let (u, _, _) = law.control::<Exact>(&p, 1, 0.2, 0.5, 0.0, -1.0);
+    let (u, _, _) = law.control::<Exact, f64>(&p, 1, 0.2, 0.5, 0.0, -1.0);
     let c = 2.0 / 1.6;
     assert!((u - (-c * (0.2 + (-1.0f64 + 1.5).tanh()))).abs() < 1e-15);
     // One forward-Euler step of dpsi/dt = -a (psi + b x) - b v_r (v_r = 0 here).

@@ -7,6 +7,7 @@ pub mod spectra;
 pub mod structure;
 
 use crate::error::FieldError;
+use crate::real::Real;
 
 /// A weighted digraph as in-neighbour CSR: the in-neighbours of agent `i` are
 /// `cols[row_ptr[i]..row_ptr[i + 1]]` with weights `weights[..]`, in the order the edges were given.
@@ -160,27 +161,31 @@ impl Digraph {
             .flat_map(|i| self.in_neighbours(i).map(move |(j, w)| (j, i, w)))
             .collect()
     }
-    /// `eta_i = sum_j a_ij (x_i - x_j)` for every agent (the paper's `eta`), written into `out`.
-    #[inline]
-    pub fn laplacian_apply(&self, x: &[f64], out: &mut [f64]) {
-        let (rp, cols, w) = (&self.row_ptr[..], &self.cols32[..], &self.weights[..]);
-        let sum = |i: usize| {
-            let xi = x[i];
-            let mut s = 0.0;
-            for p in rp[i]..rp[i + 1] {
-                s += w[p] * (xi - x[cols[p] as usize]);
-            }
-            s
-        };
+    /// `eta_i = sum_j a_ij (x_i - x_j)` for every agent (the paper's `eta`), written into `out`:
+    /// for one run (`f64`) or lanes of runs ([`crate::real::F8`]), the same sums. Always
+    /// inlined, so that it is compiled for the instruction set of the step loop calling it.
+    #[inline(always)]
+    pub fn laplacian_apply<T: Real>(&self, x: &[T], out: &mut [T]) {
         if self.by_degree.is_empty() {
             for i in 0..self.n {
-                out[i] = sum(i);
+                out[i] = self.edge_sum(x, i);
             }
         } else {
             for &i in &self.by_degree {
-                out[i as usize] = sum(i as usize);
+                out[i as usize] = self.edge_sum(x, i as usize);
             }
         }
+    }
+    /// `sum_j a_ij (x_i - x_j)` of agent `i`, in the order of its CSR row.
+    #[inline(always)]
+    fn edge_sum<T: Real>(&self, x: &[T], i: usize) -> T {
+        let (rp, cols, w) = (&self.row_ptr[..], &self.cols32[..], &self.weights[..]);
+        let xi = x[i];
+        let mut s = T::splat(0.0);
+        for p in rp[i]..rp[i + 1] {
+            s = s + (xi - x[cols[p] as usize]) * w[p];
+        }
+        s
     }
     /// The same graph with every weight multiplied by `factor`.
     pub fn scaled(&self, factor: f64) -> Self {

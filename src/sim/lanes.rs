@@ -7,12 +7,12 @@
 //! when the processor has them, chosen at run time; SSE2 otherwise).
 //!
 //! A group qualifies when its problems agree on everything but `x0`, `v0`, `xhat0`, `b`, `tau`
-//! and the name ([`shares_structure`]), the law is written over `F8` ([`Law::LANES`]: every
-//! law of the crate, its controller state, such as the filter of Corollary 1, held per lane),
-//! and every uncertainty is a constant or a sum of sines with the same number of terms per
-//! agent in every lane. A lane whose state goes non-finite is simulated
-//! again by the scalar loop (its metrics stop at the first non-finite sample, which lockstep
-//! cannot do cheaply); this changes nothing in its result.
+//! and the name ([`shares_structure`]), and every uncertainty is a constant or a sum of sines
+//! with the same number of terms per agent in every lane. Every law qualifies: [`Law`] is
+//! written over [`Real`], its controller state (such as the filter of Corollary 1) held per
+//! lane. A lane whose state goes non-finite is simulated again by the scalar loop (its metrics
+//! stop at the first non-finite sample, which lockstep cannot do cheaply); this changes
+//! nothing in its result.
 
 use super::{Acc, RunMetrics, finish, lyapunov};
 use crate::controller::law::Law;
@@ -212,7 +212,7 @@ pub(crate) fn run_lanes<P: Plant, L: Law, M: Math>(
     law: L,
     ws: &mut LaneWorkspace,
 ) -> Option<Vec<Option<RunMetrics>>> {
-    if !L::LANES || ps.is_empty() || ps.len() > LANES || !ws.reset(ps, &law) {
+    if ps.is_empty() || ps.len() > LANES || !ws.reset(ps, &law) {
         return None;
     }
     #[cfg(target_arch = "x86_64")]
@@ -315,7 +315,7 @@ fn lanes_body<P: Plant, L: Law, M: Math>(
         }
 
         // Control sample k.
-        law.neighbour_sums_lanes::<M>(p, &ws.x[..n], &ws.v[..n], &mut ws.eta[..n]);
+        law.neighbour_sums::<M, F8>(p, &ws.x[..n], &ws.v[..n], &mut ws.eta[..n]);
         let t = k as f64 * h;
         // The control, and V in agent order in the same loop: the tanh of the reference and
         // the ln cosh of V share their exp when both are computed here.
@@ -324,13 +324,13 @@ fn lanes_body<P: Plant, L: Law, M: Math>(
             for i in 0..n {
                 let lc;
                 (ws.u[i], ws.e[i], lc) =
-                    law.control_lanes_ln_cosh::<M>(p, i, ws.eta[i], ws.x[i], ws.v[i], ws.aux[i]);
+                    law.control_ln_cosh::<M>(p, i, ws.eta[i], ws.x[i], ws.v[i], ws.aux[i]);
                 pending = pending + lc * w[i];
             }
         } else {
             for i in 0..n {
-                (ws.u[i], ws.e[i]) =
-                    law.control_lanes::<M>(p, i, ws.eta[i], ws.x[i], ws.v[i], ws.aux[i]);
+                (ws.u[i], ws.e[i], _) =
+                    law.control::<M, F8>(p, i, ws.eta[i], ws.x[i], ws.v[i], ws.aux[i]);
             }
         }
         ws.b_bank.fill(M::FAST, k, t, &mut ws.b[..n]);

@@ -309,19 +309,19 @@ pub fn run<P: Plant, L: Law, M: Math>(
         // Control sample k. First every agent's control (no reduction, no call the compiler
         // cannot inline: this loop vectorises), then the uncertainty, then metrics and the
         // plant in agent order (the sums stay in a fixed order: same bytes on any machine).
-        law.neighbour_sums::<M>(p, &ws.x, &ws.v, &mut ws.eta);
+        law.neighbour_sums::<M, f64>(p, &ws.x, &ws.v, &mut ws.eta);
         let t = k as f64 * h;
         {
             let (x, v, s, aux) = (&ws.x[..n], &ws.v[..n], &ws.eta[..n], &ws.xhat[..n]);
             let (u, e, r) = (&mut ws.u[..n], &mut ws.e[..n], &mut ws.r[..n]);
             if trace.is_some() {
                 for i in 0..n {
-                    (u[i], e[i], r[i]) = law.control::<M>(p, i, s[i], x[i], v[i], aux[i]);
+                    (u[i], e[i], r[i]) = law.control::<M, f64>(p, i, s[i], x[i], v[i], aux[i]);
                 }
             } else {
                 // `r` is recorded only in traces: not stored (less traffic on large graphs).
                 for i in 0..n {
-                    (u[i], e[i], _) = law.control::<M>(p, i, s[i], x[i], v[i], aux[i]);
+                    (u[i], e[i], _) = law.control::<M, f64>(p, i, s[i], x[i], v[i], aux[i]);
                 }
             }
         }

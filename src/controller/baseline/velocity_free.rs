@@ -12,7 +12,7 @@ use super::ren2008::{position_sums, scaled_sum};
 use crate::controller::law::Law;
 use crate::fastmath::Math;
 use crate::problem::Problem;
-use crate::real::{F8, Real};
+use crate::real::Real;
 
 #[derive(Debug, Clone, Copy)]
 pub struct VelocityFreeBounded {
@@ -21,9 +21,13 @@ pub struct VelocityFreeBounded {
     pub b: f64,
 }
 
-impl VelocityFreeBounded {
+impl Law for VelocityFreeBounded {
     #[inline(always)]
-    fn control_in<M: Math, T: Real>(
+    fn neighbour_sums<M: Math, T: Real>(&self, p: &Problem, x: &[T], _v: &[T], s: &mut [T]) {
+        position_sums::<M, T>(p, self.k_r, x, s);
+    }
+    #[inline(always)]
+    fn control<M: Math, T: Real>(
         &self,
         p: &Problem,
         i: usize,
@@ -31,46 +35,9 @@ impl VelocityFreeBounded {
         x: T,
         v: T,
         psi: T,
-    ) -> (T, T) {
+    ) -> (T, T, T) {
         let theta = psi + x * self.b;
         scaled_sum(p, i, s + M::tanh(theta), v)
-    }
-}
-
-impl Law for VelocityFreeBounded {
-    const LANES: bool = true;
-    #[inline(always)]
-    fn neighbour_sums<M: Math>(&self, p: &Problem, x: &[f64], _v: &[f64], s: &mut [f64]) {
-        position_sums::<M, f64>(p, self.k_r, x, s);
-    }
-    #[inline(always)]
-    fn neighbour_sums_lanes<M: Math>(&self, p: &Problem, x: &[F8], _v: &[F8], s: &mut [F8]) {
-        position_sums::<M, F8>(p, self.k_r, x, s);
-    }
-    #[inline(always)]
-    fn control<M: Math>(
-        &self,
-        p: &Problem,
-        i: usize,
-        s: f64,
-        x: f64,
-        v: f64,
-        psi: f64,
-    ) -> (f64, f64, f64) {
-        let (u, e) = self.control_in::<M, f64>(p, i, s, x, v, psi);
-        (u, e, p.gains.v_r)
-    }
-    #[inline(always)]
-    fn control_lanes<M: Math>(
-        &self,
-        p: &Problem,
-        i: usize,
-        s: F8,
-        x: F8,
-        v: F8,
-        psi: F8,
-    ) -> (F8, F8) {
-        self.control_in::<M, F8>(p, i, s, x, v, psi)
     }
     fn init_aux(&self, p: &Problem, psi: &mut [f64]) {
         for (q, x) in psi.iter_mut().zip(&p.x0) {
