@@ -3,9 +3,14 @@
 
 use std::path::Path;
 
+use consensus_mc::problem::Problem;
 use consensus_mc::scenario::{self, ReferenceKind, SwitchingSpec};
-use consensus_mc::sim::{self, Workspace};
-use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use consensus_mc::sim::{self, Workspace, lanes::LaneWorkspace};
+use consensus_mc::sweep::{Sweep, sample};
+use criterion::measurement::WallTime;
+use criterion::{
+    BenchmarkGroup, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main,
+};
 
 fn load(name: &str) -> scenario::Scenario {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -64,7 +69,6 @@ fn one_run(c: &mut Criterion) {
 /// One run of the peers' workload at each size (sweeps/peers: n = 7, 100, 1000; every metric,
 /// the Lyapunov function included), drawn from the sweep as the engine does.
 fn one_run_per_size(c: &mut Criterion) {
-    use consensus_mc::sweep::{Sweep, sample};
     let mut group = c.benchmark_group("one_run_peers_workload");
     for n in [7, 100, 1000] {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("sweeps/peers/n{n}.toml"));
@@ -82,38 +86,56 @@ fn one_run_per_size(c: &mut Criterion) {
     group.finish();
 }
 
-/// Eight runs of the peers' workload stepped in lockstep (`sim::lanes`) against the same eight
-/// one by one: the gain of the lanes at each size.
+/// The problems of runs 0..8 (first variant) of the sweep `sweeps/peers/<name>.toml`, each
+/// passed through `edit`, with the Lyapunov function tracked where it is defined.
+fn eight_peer_problems(name: &str, edit: impl Fn(&mut Problem)) -> Vec<Problem> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("sweeps/peers/{name}.toml"));
+    let s = Sweep::load(&path).unwrap();
+    (0..8)
+        .map(|r| {
+            let drawn = sample::draw(&s, r).unwrap();
+            let (sc, _) = sample::variant_scenario(&s, &drawn, 0);
+            let mut p = scenario::validate(&sc).unwrap();
+            edit(&mut p);
+            sim::lyapunov::attach(&mut p, s.spectrum_limit);
+            p
+        })
+        .collect()
+}
+
+/// `lanes/<id>` (the eight problems stepped in lockstep, `sim::lanes`) against
+/// `one_by_one/<id>` (the same eight through the scalar loop).
+fn lanes_against_one_by_one(
+    group: &mut BenchmarkGroup<'_, WallTime>,
+    id: impl std::fmt::Display,
+    ps: &[Problem],
+) {
+    let refs: Vec<_> = ps.iter().collect();
+    group.throughput(Throughput::Elements((8 * ps[0].n() * ps[0].steps) as u64));
+    let mut lws = LaneWorkspace::new();
+    group.bench_function(BenchmarkId::new("lanes", &id), |b| {
+        b.iter(|| sim::simulate_lanes(&refs, &mut lws).unwrap())
+    });
+    let mut ws = Workspace::new();
+    group.bench_function(BenchmarkId::new("one_by_one", &id), |b| {
+        b.iter(|| {
+            ps.iter()
+                .map(|p| sim::simulate(p, &mut ws, None))
+                .collect::<Vec<_>>()
+        })
+    });
+}
+
+/// Eight runs of the peers' workload stepped in lockstep against the same eight one by one:
+/// the gain of the lanes at each size.
 fn lanes_per_size(c: &mut Criterion) {
-    use consensus_mc::sim::lanes::LaneWorkspace;
-    use consensus_mc::sweep::{Sweep, sample};
     let mut group = c.benchmark_group("eight_runs_peers_workload");
     for n in [7, 100] {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("sweeps/peers/n{n}.toml"));
-        let s = Sweep::load(&path).unwrap();
-        let ps: Vec<_> = (0..8)
-            .map(|r| {
-                let drawn = sample::draw(&s, r).unwrap();
-                let (sc, _) = sample::variant_scenario(&s, &drawn, 0);
-                let mut p = scenario::validate(&sc).unwrap();
-                sim::lyapunov::attach(&mut p, s.spectrum_limit);
-                p
-            })
-            .collect();
-        let refs: Vec<_> = ps.iter().collect();
-        group.throughput(Throughput::Elements((8 * ps[0].n() * ps[0].steps) as u64));
-        let mut lws = LaneWorkspace::new();
-        group.bench_function(BenchmarkId::new("lanes", n), |b| {
-            b.iter(|| sim::simulate_lanes(&refs, &mut lws).unwrap())
-        });
-        let mut ws = Workspace::new();
-        group.bench_function(BenchmarkId::new("one_by_one", n), |b| {
-            b.iter(|| {
-                ps.iter()
-                    .map(|p| sim::simulate(p, &mut ws, None))
-                    .collect::<Vec<_>>()
-            })
-        });
+        lanes_against_one_by_one(
+            &mut group,
+            n,
+            &eight_peer_problems(&format!("n{n}"), |_| {}),
+        );
     }
     group.finish();
 }
@@ -123,10 +145,6 @@ fn lanes_per_size(c: &mut Criterion) {
 /// state (the velocity-free law's `psi`).
 fn lanes_per_law(c: &mut Criterion) {
     use consensus_mc::scenario::LawSpec;
-    use consensus_mc::sim::lanes::LaneWorkspace;
-    use consensus_mc::sweep::{Sweep, sample};
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/peers/n7.toml");
-    let s = Sweep::load(&path).unwrap();
     let mut group = c.benchmark_group("eight_runs_baselines_n7");
     for (name, law) in [
         ("saturated_pd", LawSpec::SaturatedPd { k_p: 1.0, k_d: 2.0 }),
@@ -143,29 +161,8 @@ fn lanes_per_law(c: &mut Criterion) {
             },
         ),
     ] {
-        let ps: Vec<_> = (0..8)
-            .map(|r| {
-                let drawn = sample::draw(&s, r).unwrap();
-                let (sc, _) = sample::variant_scenario(&s, &drawn, 0);
-                let mut p = scenario::validate(&sc).unwrap();
-                p.law = law;
-                p
-            })
-            .collect();
-        let refs: Vec<_> = ps.iter().collect();
-        group.throughput(Throughput::Elements((8 * ps[0].n() * ps[0].steps) as u64));
-        let mut lws = LaneWorkspace::new();
-        group.bench_function(BenchmarkId::new("lanes", name), |b| {
-            b.iter(|| sim::simulate_lanes(&refs, &mut lws).unwrap())
-        });
-        let mut ws = Workspace::new();
-        group.bench_function(BenchmarkId::new("one_by_one", name), |b| {
-            b.iter(|| {
-                ps.iter()
-                    .map(|p| sim::simulate(p, &mut ws, None))
-                    .collect::<Vec<_>>()
-            })
-        });
+        let ps = eight_peer_problems("n7", |p| p.law = law);
+        lanes_against_one_by_one(&mut group, name, &ps);
     }
     group.finish();
 }
@@ -174,7 +171,6 @@ fn lanes_per_law(c: &mut Criterion) {
 /// variant and the Arrow batch (tests/data/tiny.toml, 20 runs x 3 variants).
 fn small_sweep(c: &mut Criterion) {
     use consensus_mc::mc::{engine, row};
-    use consensus_mc::sweep::Sweep;
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/tiny.toml");
     let s = Sweep::load(&path).unwrap();
     let schema = std::sync::Arc::new(row::schema());
