@@ -1,9 +1,12 @@
-//! SVG figures (plotters, SVG backend; text is emitted as SVG `<text>`, no system fonts).
+//! The trajectory figure of one run (plotters, SVG backend, drawn with the report's kit in
+//! [`crate::analysis::chart`]; a PNG beside the SVG) and the categorical palette every figure
+//! uses.
 
 use std::path::Path;
 
 use plotters::prelude::*;
 
+use crate::analysis::chart::{self, Axis, Mark};
 use crate::error::OutputError;
 use crate::sim::Trace;
 
@@ -25,116 +28,175 @@ pub fn color(i: usize) -> RGBColor {
     COLORS[i % COLORS.len()]
 }
 
-fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-        (a.min(v), b.max(v))
-    });
-    if !lo.is_finite() || !hi.is_finite() {
-        return (-1.0, 1.0);
-    }
-    let pad = ((hi - lo) * 0.05).max(1e-6);
-    (lo - pad, hi + pad)
+/// Units of a trajectory figure's axes (the manipulator's: rad, rad/s).
+#[derive(Debug, Clone, Copy)]
+pub struct Units<'a> {
+    pub x: &'a str,
+    pub v: &'a str,
+    pub u: &'a str,
 }
 
-/// Positions and velocities of every agent against time, in the manner of the paper's Fig. 2:
-/// two stacked panels, the velocity bounds drawn as dashed lines.
+/// `x_i - mean_j x_j` at every row of `trace` (the mean over the agents sampled at the row's
+/// time): the disagreement, which stays visible when the positions drift together.
+pub fn deviation_from_mean(trace: &Trace) -> Vec<f64> {
+    let mut out = vec![0.0; trace.len()];
+    let mut start = 0;
+    while start < trace.len() {
+        let t = trace.t[start];
+        let end = start + trace.t[start..].iter().take_while(|s| **s == t).count();
+        let mean = trace.x[start..end].iter().sum::<f64>() / (end - start) as f64;
+        for k in start..end {
+            out[k] = trace.x[k] - mean;
+        }
+        start = end;
+    }
+    out
+}
+
+/// The three panels of the paper's Fig. 2 for one run: the disagreement `x_i - mean x`, the
+/// velocities `v_i` with the bounds `v_min`, `v_max` (dashed), and the inputs `u_i` with
+/// `±u_max` (dashed), each agent in its colour; the input is drawn as its per-window envelope
+/// (min to max over the control samples between two kept ones, shaded) under the kept samples,
+/// so a chattering input reads as a band, not as scattered points. `note` (if not empty) opens
+/// the second legend. Written as SVG with a PNG beside it ([`chart::write_svg`]).
+#[allow(clippy::too_many_arguments)]
 pub fn trajectories(
     path: &Path,
     title: &str,
+    note: &str,
     trace: &Trace,
     n: usize,
-    v_min: f64,
-    v_max: f64,
+    v_bounds: (f64, f64),
+    u_max: f64,
+    units: Units,
 ) -> Result<(), OutputError> {
-    let err = |e: String| OutputError::Plot {
-        path: path.to_path_buf(),
-        message: e,
-    };
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|source| OutputError::Io {
-            path: dir.to_path_buf(),
-            source,
-        })?;
+    let (v_min, v_max) = v_bounds;
+    // The time axis ends at a round value at or after the last sample (the horizon).
+    let last = trace.t.last().copied().unwrap_or(1.0).max(1e-9);
+    let unit = 10f64.powf(last.log10().floor()) / 2.0;
+    let t_end = (last / unit).ceil() * unit;
+    let dev = deviation_from_mean(trace);
+    let u_lo: Vec<f64> = trace.lo.iter().map(|q| q[2]).collect();
+    let u_hi: Vec<f64> = trace.hi.iter().map(|q| q[2]).collect();
+    let tx = Axis::linear_exact(0.0, t_end).without_minor();
+    let y_dev = Axis::linear(dev.iter().copied(), (-1.0, 1.0)).without_minor();
+    let y_v =
+        Axis::linear(trace.v.iter().copied().chain([v_min, v_max]), (-1.0, 1.0)).without_minor();
+    let y_u = Axis::linear(
+        trace.u.iter().copied().chain([-u_max, u_max]).chain(
+            u_lo.iter()
+                .chain(&u_hi)
+                .copied()
+                .filter(|v| v.is_finite() && v.abs() <= 10.0 * u_max.abs().max(1e-9)),
+        ),
+        (-1.0, 1.0),
+    )
+    .without_minor();
+    let agents: Vec<(Mark, String)> = (0..n)
+        .map(|i| (Mark::Line(color(i)), format!("agent {}", i + 1)))
+        .collect();
+    let mut entries: Vec<(Mark, String)> = Vec::new();
+    if !note.is_empty() {
+        entries.push((Mark::Text, note.to_string()));
     }
-    let root = SVGBackend::new(path, (900, 720)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    let root = root
-        .titled(title, ("sans-serif", 22))
-        .map_err(|e| err(e.to_string()))?;
-    let panels = root.split_evenly((2, 1));
-    let t_end = trace.t.last().copied().unwrap_or(1.0).max(1e-9);
-
-    let (xlo, xhi) = range(trace.x.iter().copied());
-    let mut cx = ChartBuilder::on(&panels[0])
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..t_end, xlo..xhi)
-        .map_err(|e| err(e.to_string()))?;
-    cx.configure_mesh()
-        .x_desc("time t (s)")
-        .y_desc("position x_i")
-        .label_style(("sans-serif", 15))
-        .axis_desc_style(("sans-serif", 17))
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
-    for i in 0..n {
-        let c = color(i);
-        cx.draw_series(LineSeries::new(
-            trace.series(i, &trace.x),
-            c.stroke_width(2),
-        ))
-        .map_err(|e| err(e.to_string()))?
-        .label(format!("agent {}", i + 1))
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
-    }
-    cx.configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
-
-    let (vlo, vhi) = range(trace.v.iter().copied().chain([v_min, v_max]));
-    let mut cv = ChartBuilder::on(&panels[1])
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..t_end, vlo..vhi)
-        .map_err(|e| err(e.to_string()))?;
-    cv.configure_mesh()
-        .x_desc("time t (s)")
-        .y_desc("velocity v_i")
-        .label_style(("sans-serif", 15))
-        .axis_desc_style(("sans-serif", 17))
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
-    for i in 0..n {
-        cv.draw_series(LineSeries::new(
-            trace.series(i, &trace.v),
-            color(i).stroke_width(2),
-        ))
-        .map_err(|e| err(e.to_string()))?;
-    }
-    for (bound, name) in [(v_min, "v_min"), (v_max, "v_max")] {
-        cv.draw_series(DashedLineSeries::new(
-            vec![(0.0, bound), (t_end, bound)],
-            8,
-            6,
-            BLACK.stroke_width(2),
-        ))
-        .map_err(|e| err(e.to_string()))?
-        .label(format!("{name} = {bound}"))
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
-    }
-    cv.configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .position(SeriesLabelPosition::LowerRight)
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
-    root.present().map_err(|e| err(e.to_string()))?;
-    Ok(())
+    entries.push((
+        Mark::Bound(chart::INK),
+        format!(
+            "bounds v_min = {}, v_max = {}, ±u_max = ±{}",
+            chart::tick_label(v_min),
+            chart::tick_label(v_max),
+            chart::tick_label(u_max)
+        ),
+    ));
+    entries.push((
+        Mark::Box(color(0)),
+        "shaded: u_i min–max between kept samples".into(),
+    ));
+    let agents_h = chart::legend_height(&agents, chart::WIDTH as i32 - 20);
+    let legend_h = agents_h + chart::legend_height(&entries, chart::WIDTH as i32 - 20);
+    let panel_h = 300;
+    let height = (40 + 3 * panel_h + legend_h) as u32;
+    let y_area = [&y_dev, &y_v, &y_u]
+        .iter()
+        .map(|a| chart::y_area_width(a))
+        .max()
+        .unwrap_or(60);
+    let x_desc = "time t (s)";
+    let dev_desc = format!("x_i − x̄ ({})", units.x);
+    let v_desc = format!("v_i ({})", units.v);
+    let u_desc = format!("u_i ({})", units.u);
+    chart::write_svg(path, (chart::WIDTH, height), |root| {
+        let body = chart::titled(root, title)?;
+        let (_, h) = body.dim_in_pixel();
+        let (top, bottom) = body.split_vertically(h as i32 - legend_h);
+        let panels = top.split_evenly((3, 1));
+        // Disagreement.
+        let mut c = chart::chart_aligned(&panels[0], &tx, &y_dev, x_desc, &dev_desc, y_area)?;
+        for i in 0..n {
+            let pts: Vec<(f64, f64)> = trace
+                .agent
+                .iter()
+                .zip(trace.t.iter().zip(&dev))
+                .filter(|(a, _)| **a as usize == i)
+                .map(|(_, (t, d))| (*t, *d))
+                .collect();
+            c.draw_series(std::iter::once(PathElement::new(
+                pts,
+                color(i).stroke_width(2),
+            )))?;
+        }
+        // Velocities and their bounds.
+        let mut c = chart::chart_aligned(&panels[1], &tx, &y_v, x_desc, &v_desc, y_area)?;
+        for i in 0..n {
+            c.draw_series(std::iter::once(PathElement::new(
+                trace.series(i, &trace.v).collect::<Vec<_>>(),
+                color(i).stroke_width(2),
+            )))?;
+        }
+        for b in [v_min, v_max] {
+            chart::dashed(
+                &mut c,
+                vec![(0.0, b), (t_end, b)],
+                chart::INK.stroke_width(3),
+                10,
+            )?;
+        }
+        // Inputs: envelope band, kept samples, bounds.
+        let mut c = chart::chart_aligned(&panels[2], &tx, &y_u, x_desc, &u_desc, y_area)?;
+        let clamp = |v: f64| y_u.clamp(v);
+        for i in 0..n {
+            let rows: Vec<usize> = (0..trace.len())
+                .filter(|&k| trace.agent[k] as usize == i)
+                .collect();
+            let mut band: Vec<(f64, f64)> =
+                rows.iter().map(|&k| (trace.t[k], clamp(u_hi[k]))).collect();
+            band.extend(rows.iter().rev().map(|&k| (trace.t[k], clamp(u_lo[k]))));
+            if band.iter().all(|p| p.1.is_finite()) && !band.is_empty() {
+                c.draw_series(std::iter::once(Polygon::new(
+                    band,
+                    color(i).mix(0.12).filled(),
+                )))?;
+            }
+        }
+        for i in 0..n {
+            c.draw_series(std::iter::once(PathElement::new(
+                trace
+                    .series(i, &trace.u)
+                    .map(|(t, u)| (t, clamp(u)))
+                    .collect::<Vec<_>>(),
+                color(i).stroke_width(1),
+            )))?;
+        }
+        for b in [-u_max, u_max] {
+            chart::dashed(
+                &mut c,
+                vec![(0.0, b), (t_end, b)],
+                chart::INK.stroke_width(3),
+                10,
+            )?;
+        }
+        let (first, second) = bottom.split_vertically(agents_h);
+        chart::legend(&first.margin(0, 0, 10, 10), &agents)?;
+        chart::legend(&second.margin(0, 6, 10, 10), &entries)
+    })
 }

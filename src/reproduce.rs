@@ -180,7 +180,8 @@ fn json<T: serde::Serialize>(x: &T) -> String {
 }
 
 /// Runs the study and writes, per case under `out/<case>/`: `scenario.json`,
-/// `conditions.txt`, `metrics.json`, `trace.arrow` and `trajectories.svg`; and `out/README.md`
+/// `conditions.txt`, `metrics.json`, `trace.arrow`, `trajectories.svg` and `trajectories.png`;
+/// and `out/README.md`
 /// with the summary. Returns the summary text.
 pub fn run(out: &Path) -> Result<String, OutputError> {
     let mut summary = String::new();
@@ -229,16 +230,22 @@ RK4 under the held input. Written by `consensus-mc reproduce`.\n"
             "a condition fails"
         };
         let title = format!(
-            "{} bounds [{}, {}], {} weights ({verdict})",
+            "{} [{}, {}], {} weights",
             case.bounds, sc.limits.v_min, sc.limits.v_max, case.weights
         );
         plot::trajectories(
             &dir.join("trajectories.svg"),
             &title,
+            &format!("a_ij = {}: {verdict}", case.weight),
             &r.trace,
             7,
-            sc.limits.v_min,
-            sc.limits.v_max,
+            (sc.limits.v_min, sc.limits.v_max),
+            sc.limits.u_max,
+            plot::Units {
+                x: "rad",
+                v: "rad/s",
+                u: "input units",
+            },
         )?;
         let m = &r.metrics;
         let opt = |x: Option<f64>| {

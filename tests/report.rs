@@ -49,7 +49,11 @@ fn svg_text(path: &Path) -> String {
     assert_eq!(root.tag_name().name(), "svg", "{path:?}");
     let width: f64 = root.attribute("width").unwrap().parse().unwrap();
     let height: f64 = root.attribute("height").unwrap().parse().unwrap();
-    assert_eq!(width, 900.0, "{path:?}");
+    assert_eq!(
+        width,
+        consensus_mc::analysis::chart::WIDTH as f64,
+        "{path:?}"
+    );
     assert!(
         (300.0..=1600.0).contains(&height),
         "{path:?}: height {height}"
@@ -106,7 +110,7 @@ fn report_of_tiny_writes_every_figure() {
         let expect: &[&str] = match f {
             "consensus_time_km.svg" => &[
                 "consensus time t (s)",
-                "share of runs not yet in consensus, S(t)",
+                "runs not yet in consensus, S(t)",
                 "tanh: med",
                 "S = 0.5",
             ],
@@ -147,7 +151,7 @@ fn report_of_several_layer_widths_draws_the_width_figure() {
     }
     let text = svg_text(&out.join("boundary_layer.svg"));
     for e in [
-        "boundary-layer width φ",
+        "layer width φ",
         "chattering (1/s)",
         "disagreement D(T)",
         "0.01",

@@ -1,13 +1,17 @@
 //! The drawing kit of the report's figures: axes whose ticks we choose (linear, log10 and
 //! categorical, all drawn on linear plotters coordinates so every figure has one chart type),
 //! legends drawn in their own panel (they never cover data), box glyphs, markers, and an SVG
-//! writer that goes through [`crate::io::write_text`] (nothing half-written is left).
+//! writer that goes through [`crate::io::write_text`] (nothing half-written is left) and puts a
+//! PNG beside every SVG, rendered from the SVG by resvg with an embedded font (DejaVu Sans,
+//! `assets/fonts/`), so no system font is needed.
 //!
-//! Font sizes are plotters sizes; the SVG backend writes `font-size = size / 1.24`, so 19 is
-//! about 15 px in a browser.
+//! Every figure is [`WIDTH`] pixels wide and laid out to be printed one journal column wide
+//! (3.5 in = 252 pt): font sizes are given in points at that width ([`pt`]). Font sizes are
+//! plotters sizes; the SVG backend writes `font-size = size / 1.24` pixels.
 
 use std::error::Error;
 use std::path::Path;
+use std::sync::{Arc, OnceLock};
 
 use plotters::coord::Shift;
 use plotters::coord::cartesian::Cartesian2d;
@@ -23,11 +27,27 @@ pub type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<Ticked, Ti
 pub type DrawResult = Result<(), Box<dyn Error>>;
 
 pub const FONT: &str = "sans-serif";
-pub const TITLE: u32 = 26;
-pub const DESC: u32 = 21;
-pub const LABEL: u32 = 19;
-pub const LEGEND: u32 = 19;
-pub const NOTE: u32 = 17;
+/// Width of every figure in SVG pixels.
+pub const WIDTH: u32 = 700;
+/// The print width the font sizes are chosen for: one journal column, 3.5 in, in points.
+pub const PRINT_WIDTH_PT: f64 = 252.0;
+/// PNG pixels per SVG pixel: 1050 pixels across 3.5 in, 300 dpi.
+pub const PNG_SCALE: f32 = 1.5;
+
+/// The plotters font size of text `points` high when the figure is printed
+/// [`PRINT_WIDTH_PT`] wide.
+pub const fn pt(points: f64) -> u32 {
+    (points * WIDTH as f64 / PRINT_WIDTH_PT * 1.24 + 0.5) as u32
+}
+
+pub const TITLE: u32 = pt(9.5);
+pub const DESC: u32 = pt(8.5);
+pub const LABEL: u32 = pt(8.0);
+pub const LEGEND: u32 = pt(8.0);
+pub const NOTE: u32 = pt(8.0);
+/// The font every text of the PNG figures is drawn with (Bitstream Vera licence,
+/// `assets/fonts/LICENSE-DejaVu.txt`).
+pub const FONT_TTF: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 pub const GRID: RGBColor = RGBColor(215, 215, 215);
 pub const GRID_LIGHT: RGBColor = RGBColor(238, 238, 238);
 pub const INK: RGBColor = RGBColor(40, 40, 40);
@@ -57,6 +77,9 @@ pub fn tick_label(v: f64) -> String {
     }
     let m = 10f64.powi(8 - v.abs().log10().floor() as i32);
     let r = (v * m).round() / m;
+    if r == 0.0 {
+        return "0".into();
+    }
     if r.abs() >= 1e6 || r.abs() < 1e-4 {
         format!("{r:e}")
     } else {
@@ -173,6 +196,50 @@ impl Axis {
             minor,
             kind: AxisKind::Log,
         }
+    }
+
+    /// A log10 axis fitted to the positive finite values in `vals` (padded by 4 % of the span
+    /// in decades, not widened to whole decades), ticks at 1, 2 and 5 times powers of ten
+    /// (every mantissa when that gives fewer than three), no minor grid; `fallback` if none.
+    pub fn log_fit(vals: impl IntoIterator<Item = f64>, fallback: (f64, f64)) -> Axis {
+        let (lo, hi) = finite_range(vals.into_iter().filter(|v| *v > 0.0)).unwrap_or(fallback);
+        let (mut a, mut b) = (lo.log10(), hi.log10());
+        if !(a.is_finite() && b.is_finite()) {
+            (a, b) = (-1.0, 1.0);
+        }
+        if b - a < 0.1 {
+            (a, b) = ((a + b) / 2.0 - 0.05, (a + b) / 2.0 + 0.05);
+        }
+        let pad = 0.04 * (b - a);
+        let (a, b) = (a - pad, b + pad);
+        let ticks_with = |mantissas: &[f64]| -> Vec<f64> {
+            let mut t: Vec<f64> = (a.floor() as i64..=b.ceil() as i64)
+                .flat_map(|d| mantissas.iter().map(move |m| d as f64 + m.log10()))
+                .filter(|p| *p >= a && *p <= b)
+                .collect();
+            t.sort_by(f64::total_cmp);
+            t
+        };
+        let mut ticks = ticks_with(&[1.0, 2.0, 5.0]);
+        if ticks.len() < 3 {
+            ticks = ticks_with(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]);
+        }
+        if (b - a) > 2.5 {
+            ticks = ticks_with(&[1.0]);
+        }
+        Axis {
+            lo: a,
+            hi: b,
+            ticks,
+            minor: vec![],
+            kind: AxisKind::Log,
+        }
+    }
+
+    /// This axis without its minor grid.
+    pub fn without_minor(mut self) -> Axis {
+        self.minor.clear();
+        self
     }
 
     /// One slot per name, the first at the top.
@@ -292,7 +359,8 @@ pub fn finite_range(vals: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
     (lo <= hi).then_some((lo, hi))
 }
 
-/// Renders one figure into an SVG string and writes it atomically to `path`.
+/// Renders one figure into an SVG string and writes it atomically to `path`, and beside it
+/// the same figure as a PNG ([`png_path`], rendered from the SVG text by [`svg_to_png`]).
 pub fn write_svg(
     path: &Path,
     size: (u32, u32),
@@ -309,7 +377,62 @@ pub fn write_svg(
         draw(&root).map_err(err)?;
         root.present().map_err(|e| err(e.into()))?;
     }
-    crate::io::write_text(path, &svg)
+    let png = svg_to_png(&svg).map_err(|message| OutputError::Plot {
+        path: png_path(path),
+        message,
+    })?;
+    crate::io::write_text(path, &svg)?;
+    let png_file = png_path(path);
+    crate::io::write_atomically(&png_file, |w| {
+        use std::io::Write;
+        w.write_all(&png).map_err(|source| OutputError::Io {
+            path: png_file.clone(),
+            source,
+        })
+    })
+}
+
+/// Where the PNG of the figure `svg` goes: the same name with `.png`.
+pub fn png_path(svg: &Path) -> std::path::PathBuf {
+    svg.with_extension("png")
+}
+
+/// The fonts of the PNG renderer: only the embedded DejaVu Sans, which also stands for the
+/// generic `sans-serif` the SVGs name.
+fn font_db() -> Arc<resvg::usvg::fontdb::Database> {
+    static DB: OnceLock<Arc<resvg::usvg::fontdb::Database>> = OnceLock::new();
+    DB.get_or_init(|| {
+        let mut db = resvg::usvg::fontdb::Database::new();
+        db.load_font_data(FONT_TTF.to_vec());
+        db.set_sans_serif_family("DejaVu Sans");
+        Arc::new(db)
+    })
+    .clone()
+}
+
+/// An SVG rendered as PNG bytes at [`PNG_SCALE`] times its size, on white, with the embedded
+/// font only (the same bytes on every machine).
+pub fn svg_to_png(svg: &str) -> Result<Vec<u8>, String> {
+    use resvg::tiny_skia::{Color, Pixmap, Transform};
+    let opt = resvg::usvg::Options {
+        font_family: "DejaVu Sans".into(),
+        fontdb: font_db(),
+        ..Default::default()
+    };
+    let tree = resvg::usvg::Tree::from_str(svg, &opt).map_err(|e| format!("SVG: {e}"))?;
+    let size = tree.size();
+    let (w, h) = (
+        (size.width() * PNG_SCALE).round() as u32,
+        (size.height() * PNG_SCALE).round() as u32,
+    );
+    let mut pixmap = Pixmap::new(w.max(1), h.max(1)).ok_or("empty or huge figure")?;
+    pixmap.fill(Color::WHITE);
+    resvg::render(
+        &tree,
+        Transform::from_scale(PNG_SCALE, PNG_SCALE),
+        &mut pixmap.as_mut(),
+    );
+    pixmap.encode_png().map_err(|e| format!("PNG: {e}"))
 }
 
 /// The figure's title at the top; returns the area below it.
@@ -322,9 +445,9 @@ pub fn titled<'a>(area: &Area<'a>, title: &str) -> Result<Area<'a>, Box<dyn Erro
 pub fn y_area_width(y: &Axis) -> i32 {
     y.label_width(LABEL)
         + if matches!(y.kind, AxisKind::Categories(_)) {
-            22
+            24
         } else {
-            52
+            62
         }
 }
 
@@ -355,7 +478,7 @@ pub fn chart_aligned<'a, 'b>(
         .margin_bottom(8)
         .margin_left(10)
         .margin_right(28)
-        .x_label_area_size(if x_desc.is_empty() { 34 } else { 62 })
+        .x_label_area_size(if x_desc.is_empty() { 44 } else { 80 })
         .y_label_area_size(y_area.max(0) as u32)
         .build_cartesian_2d(x.coord(), y.coord())?;
     let xf = |v: &f64| x.label(*v);
@@ -405,6 +528,8 @@ pub enum Shape {
 }
 
 impl Shape {
+    /// The `i`-th series' shape: shifted by one every ten series, so that series `i` and
+    /// `i + 10`, which share a colour of the palette, never share a shape too.
     pub fn nth(i: usize) -> Shape {
         [
             Shape::Circle,
@@ -412,7 +537,7 @@ impl Shape {
             Shape::Square,
             Shape::Diamond,
             Shape::Cross,
-        ][i % 5]
+        ][(i + i / 10) % 5]
     }
 }
 
@@ -482,6 +607,43 @@ pub fn draw_markers(
     Ok(())
 }
 
+/// How a series' line is drawn; cycled with the colour so that series drawn over each other
+/// stay apart (and apart in grey print).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Dash {
+    Solid,
+    Long,
+    Short,
+    Dot,
+}
+
+impl Dash {
+    pub fn nth(i: usize) -> Dash {
+        [Dash::Solid, Dash::Long, Dash::Short, Dash::Dot][i % 4]
+    }
+
+    /// (dash, gap) in pixels; `None` for a solid line.
+    fn pattern(self) -> Option<(u32, u32)> {
+        match self {
+            Dash::Solid => None,
+            Dash::Long => Some((14, 6)),
+            Dash::Short => Some((6, 5)),
+            Dash::Dot => Some((2, 4)),
+        }
+    }
+}
+
+/// A line through data points in the dash pattern `dash`.
+pub fn line(c: &mut Chart, pts: Vec<(f64, f64)>, style: ShapeStyle, dash: Dash) -> DrawResult {
+    match dash.pattern() {
+        None => c.plotting_area().draw(&PathElement::new(pts, style))?,
+        Some((d, g)) => c
+            .plotting_area()
+            .draw(&DashedPathElement::new(pts, d, g, style))?,
+    }
+    Ok(())
+}
+
 /// A dashed line through data points.
 pub fn dashed(c: &mut Chart, pts: Vec<(f64, f64)>, style: ShapeStyle, dash: u32) -> DrawResult {
     c.plotting_area()
@@ -536,12 +698,16 @@ pub enum Mark {
     Hollow(Shape, RGBColor),
     /// A light box with a dark median bar.
     Box(RGBColor),
+    /// A line in a dash pattern, with a marker on it or not.
+    Series(Dash, Option<Shape>, RGBColor),
+    /// No symbol: the label is a note (a definition, a count).
+    Text,
 }
 
-const LEGEND_ROW: i32 = 28;
-const LEGEND_SYMBOL: i32 = 34;
-const LEGEND_PAD: i32 = 10;
-const LEGEND_CHARS: usize = 52;
+const LEGEND_ROW: i32 = 32;
+const LEGEND_SYMBOL: i32 = 40;
+const LEGEND_PAD: i32 = 8;
+const LEGEND_CHARS: usize = 50;
 
 /// Column widths of a legend grid in an area `width` pixels wide: the most columns (entries
 /// row by row, each column as wide as its widest entry) that fit.
@@ -585,7 +751,25 @@ pub fn legend(area: &Area, entries: &[(Mark, String)]) -> DrawResult {
         let cy = LEGEND_PAD + (k / cols) as i32 * LEGEND_ROW + LEGEND_ROW / 2;
         let (x0, x1) = (x + 4, x + LEGEND_SYMBOL);
         let cx = (x0 + x1) / 2;
+        let text_x = if matches!(mark, Mark::Text) {
+            x0
+        } else {
+            x1 + 8
+        };
         match *mark {
+            Mark::Text => {}
+            Mark::Series(d, shape, c) => {
+                let style = c.stroke_width(3);
+                let pts = vec![(x0, cy), (x1, cy)];
+                match d.pattern() {
+                    None => area.draw(&PathElement::new(pts, style))?,
+                    Some((a, b)) => area.draw(&DashedPathElement::new(pts, a, b, style))?,
+                }
+                if let Some(s) = shape {
+                    draw_marker(area, s, (cx, cy), 5, WHITE.filled())?;
+                    draw_marker(area, s, (cx, cy), 5, c.stroke_width(2))?;
+                }
+            }
             Mark::Line(c) => area.draw(&PathElement::new(
                 vec![(x0, cy), (x1, cy)],
                 c.stroke_width(3),
@@ -627,7 +811,7 @@ pub fn legend(area: &Area, entries: &[(Mark, String)]) -> DrawResult {
         }
         area.draw(&Text::new(
             shorten(label, LEGEND_CHARS),
-            (x1 + 8, cy),
+            (text_x, cy),
             (FONT, LEGEND)
                 .into_font()
                 .color(&INK)

@@ -22,7 +22,7 @@ use crate::plot::color;
 /// the edge of the peak-velocity figure, so that one wild run does not squeeze the bounds.
 pub const VELOCITY_AXIS_LIMIT: f64 = 3.0;
 
-const WIDTH: u32 = 900;
+use super::chart::{Dash, WIDTH};
 /// Most single-run dots drawn per variant in the box plots.
 pub const MAX_DOTS: usize = 500;
 
@@ -134,7 +134,6 @@ pub fn consensus_time_km(
         _ if t_max > 0.0 => t_max * 1.05,
         _ => 1.0,
     };
-    let dashed_series = |i: usize| i % 2 == 1;
     let mut entries: Vec<(Mark, String)> = g
         .names
         .iter()
@@ -146,56 +145,46 @@ pub fn consensus_time_km(
                 None if k.n > 0 => format!("med > {}", chart::tick_label(x_end)),
                 None => "no run".into(),
             };
-            let mark = if dashed_series(i) {
-                Mark::Dashed(color(i))
-            } else {
-                Mark::Line(color(i))
-            };
-            (mark, format!("{n}: {med}, {}/{}", k.events, k.n))
+            (
+                Mark::Series(Dash::nth(i), Some(Shape::nth(i)), color(i)),
+                format!("{n}: {med}, {}/{}", k.events, k.n),
+            )
         })
         .collect();
     entries.push((
         Mark::Dashed(INK),
         "S = 0.5: crosses each curve at its median".into(),
     ));
-    // Variants whose curves are identical (e.g. several that never converge), named in the
-    // caption since one hides the others.
-    let mut same: Vec<Vec<usize>> = Vec::new();
-    for i in 0..fits.len() {
-        let curve = |k: &KaplanMeier| -> Vec<(f64, f64)> {
-            k.steps
-                .iter()
-                .filter(|s| s.events > 0.0)
-                .map(|s| (s.time, s.survival))
-                .collect()
-        };
-        match same
-            .iter_mut()
-            .find(|grp| curve(&fits[grp[0]]) == curve(&fits[i]))
-        {
-            Some(grp) => grp.push(i),
-            None => same.push(vec![i]),
-        }
-    }
-    let coincide: Vec<String> = same
-        .iter()
-        .filter(|grp| grp.len() > 1)
-        .map(|grp| {
-            let names: Vec<&str> = grp.iter().map(|&i| g.names[i].as_str()).collect();
-            names.join(", ")
-        })
+    // Variants whose curves coincide (e.g. several that never converge), named in the caption
+    // since one hides the others.
+    let named = |groups: Vec<Vec<usize>>| -> Vec<String> {
+        groups
+            .iter()
+            .filter(|grp| grp.len() > 1)
+            .map(|grp| {
+                let names: Vec<&str> = grp.iter().map(|&i| g.names[i].as_str()).collect();
+                format!("[{}]", names.join(", "))
+            })
+            .collect()
+    };
+    let coincide = named(coinciding(&fits, x_end, COINCIDE));
+    // Curves close enough to hide each other at print size, though not equal.
+    let near: Vec<String> = named(coinciding(&fits, x_end, NEARLY_COINCIDE))
+        .into_iter()
+        .filter(|grp| !coincide.contains(grp))
         .collect();
     let x = Axis::linear_exact(0.0, x_end);
     let y = Axis::linear_exact(-0.02, 1.02);
     let path = dir.join(file);
-    write_svg(&path, (WIDTH, height(560, &entries)), |root| {
+    let n_series = fits.len();
+    write_svg(&path, (WIDTH, height(480, &entries)), |root| {
         let (top, bottom) = layout(root, title, &entries)?;
         let mut c = chart::chart(
             &top,
             &x,
             &y,
             "consensus time t (s)",
-            "share of runs not yet in consensus, S(t)",
+            "runs not yet in consensus, S(t)",
         )?;
         if fits.iter().all(|k| k.events == 0) {
             empty_note(&mut c, &x, &y, "no run reached consensus")?;
@@ -225,7 +214,7 @@ pub fn consensus_time_km(
             upper.extend(lower);
             c.draw_series(std::iter::once(Polygon::new(
                 upper,
-                color(i).mix(0.13).filled(),
+                color(i).mix(0.10).filled(),
             )))?;
         }
         for (i, k) in fits.iter().enumerate() {
@@ -240,12 +229,23 @@ pub fn consensus_time_km(
                 last = st.survival;
             }
             pts.push((x_end, last));
-            let style = color(i).stroke_width(3);
-            if dashed_series(i) {
-                chart::dashed(&mut c, pts, style, 12)?;
-            } else {
-                c.draw_series(std::iter::once(PathElement::new(pts, style)))?;
+            chart::line(&mut c, pts, color(i).stroke_width(3), Dash::nth(i))?;
+        }
+        // Markers on each curve at times staggered per series, so that curves drawn over each
+        // other still show every series' marker.
+        for (i, k) in fits.iter().enumerate() {
+            if k.n == 0 {
+                continue;
             }
+            let marks: Vec<(f64, f64)> = (0..KM_MARKERS)
+                .map(|j| {
+                    let t =
+                        x_end * (j as f64 + (i as f64 + 0.5) / n_series as f64) / KM_MARKERS as f64;
+                    (t, k.survival(t))
+                })
+                .collect();
+            draw_markers(&c, &marks, Shape::nth(i), 5, WHITE.filled())?;
+            draw_markers(&c, &marks, Shape::nth(i), 5, color(i).stroke_width(2))?;
         }
         legend(&bottom, &entries)
     })?;
@@ -256,27 +256,79 @@ pub fn consensus_time_km(
             "Kaplan–Meier estimate of the share of each variant's runs not yet in consensus, \
              S(t) = P(consensus time > t), with its pointwise 95 % band (shaded; log-log \
              transform of the Greenwood variance). Runs that never converged are censored at the \
-             horizon{}, so a curve that ends above 0 counts them; every second variant is drawn \
-             dashed so that coinciding curves stay visible; the thin black dashed line at 0.5 \
+             horizon{}, so a curve that ends above 0 counts them. Each variant has its own \
+             colour, line pattern and marker (markers at times staggered per variant, so that \
+             curves drawn over each other stay visible); the thin black dashed line at 0.5 \
              crosses each curve at its median (legend: median in s, runs converged / runs \
-             simulated).{}",
+             simulated).{}{}",
             horizon
                 .map(|h| format!(" ({} s)", chart::tick_label(h)))
                 .unwrap_or_default(),
             if coincide.is_empty() {
+                format!(
+                    " No two curves coincide (every pair differs by more than {} somewhere \
+                     in [0, {} s]).",
+                    chart::tick_label(COINCIDE),
+                    chart::tick_label(x_end)
+                )
+            } else {
+                format!(
+                    " Curves that coincide (differing by at most {} at every t in [0, {} s]) \
+                     and are drawn over each other: {}.",
+                    chart::tick_label(COINCIDE),
+                    chart::tick_label(x_end),
+                    coincide.join("; ")
+                )
+            },
+            if near.is_empty() {
                 String::new()
             } else {
                 format!(
-                    " Identical curves, drawn over each other: {}.",
-                    coincide
-                        .iter()
-                        .map(|c| format!("[{c}]"))
-                        .collect::<Vec<_>>()
-                        .join("; ")
+                    " Curves within {} of each other everywhere, hard to tell apart at print \
+                     size: {}.",
+                    chart::tick_label(NEARLY_COINCIDE),
+                    near.join("; ")
                 )
             }
         ),
     })
+}
+
+/// Markers drawn on each Kaplan–Meier curve.
+const KM_MARKERS: usize = 6;
+/// Two Kaplan–Meier curves closer than this everywhere are said to coincide.
+pub const COINCIDE: f64 = 0.01;
+/// Two curves closer than this everywhere hide each other at print size.
+pub const NEARLY_COINCIDE: f64 = 0.03;
+
+/// The largest vertical distance between two Kaplan–Meier step functions over `[0, t_end]`
+/// (both are constant between the union of their step times, so checking there is exact).
+pub fn km_distance(a: &KaplanMeier, b: &KaplanMeier, t_end: f64) -> f64 {
+    a.steps
+        .iter()
+        .chain(&b.steps)
+        .map(|s| s.time)
+        .filter(|t| *t <= t_end)
+        .chain([0.0])
+        .map(|t| (a.survival(t) - b.survival(t)).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Groups of curves (indices into `fits`, in order) that coincide within `tol` over
+/// `[0, t_end]`: a curve joins the first group whose every member is within `tol` of it.
+/// Fits without runs are left out.
+pub fn coinciding(fits: &[KaplanMeier], t_end: f64, tol: f64) -> Vec<Vec<usize>> {
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for (i, k) in fits.iter().enumerate().filter(|(_, k)| k.n > 0) {
+        match groups
+            .iter_mut()
+            .find(|grp| grp.iter().all(|&j| km_distance(&fits[j], k, t_end) <= tol))
+        {
+            Some(grp) => grp.push(i),
+            None => groups.push(vec![i]),
+        }
+    }
+    groups
 }
 
 /// Per variant, the lowest and highest sampled velocity of every run relative to the bounds:
@@ -323,13 +375,29 @@ pub fn peak_velocity(t: &Table, g: &Groups, dir: &Path) -> Result<Figure, Report
         .iter()
         .flat_map(|(l, h)| l.iter().chain(h))
         .map(|v| v.clamp(-VELOCITY_AXIS_LIMIT, VELOCITY_AXIS_LIMIT));
-    let x = Axis::linear(vals.chain([-edge, edge]), (-1.0, 1.0));
+    // Every drawn box, whiskers included, fits inside the axis; only single runs beyond
+    // both the boxes and the limit are drawn at the edge.
+    let boxes: Vec<f64> = data
+        .iter()
+        .flat_map(|(l, h)| [BoxStats::of(l), BoxStats::of(h)])
+        .flatten()
+        .flat_map(|b| [b.lo, b.hi])
+        .collect();
+    let x = Axis::linear(
+        vals.chain([-edge, edge]).chain(boxes.iter().copied()),
+        (-1.0, 1.0),
+    );
     let beyond = data
         .iter()
         .flat_map(|(l, h)| l.iter().chain(h))
-        .any(|v| v.abs() > VELOCITY_AXIS_LIMIT);
+        .filter_map(|&v| x.to(v))
+        .any(|p| p < x.lo || p > x.hi);
     let y = Axis::categories(&g.names);
     let mut entries = vec![
+        (
+            Mark::Text,
+            "v_r = (v_max + v_min)/2, Δ = (v_max − v_min)/2".to_string(),
+        ),
         (
             Mark::Box(RGBColor(120, 120, 120)),
             "quartiles and median, whiskers 1.5 IQR".to_string(),
@@ -338,7 +406,7 @@ pub fn peak_velocity(t: &Table, g: &Groups, dir: &Path) -> Result<Figure, Report
             Mark::Marker(Shape::Circle, RGBColor(120, 120, 120)),
             "one run (lowest and highest v)".into(),
         ),
-        (Mark::Bound(INK), "bounds v_min, v_max".into()),
+        (Mark::Bound(INK), "bounds v_min, v_max (at ±1)".into()),
     ];
     if let Some(a) = allow {
         entries.push((
@@ -353,20 +421,14 @@ pub fn peak_velocity(t: &Table, g: &Groups, dir: &Path) -> Result<Figure, Report
     if beyond {
         entries.push((
             Mark::Hollow(Shape::Diamond, INK),
-            format!("beyond ±{VELOCITY_AXIS_LIMIT}, drawn at the edge"),
+            "beyond the axis, drawn at the edge".to_string(),
         ));
     }
     let chart_h = (110 + 58 * g.names.len() as i32).clamp(330, 1100);
     let path = dir.join(file);
     write_svg(&path, (WIDTH, height(chart_h, &entries)), |root| {
         let (top, bottom) = layout(root, title, &entries)?;
-        let mut c = chart::chart(
-            &top,
-            &x,
-            &y,
-            "sampled velocity relative to the bounds, (v − v_r)/Δ  (bounds at ±1)",
-            "",
-        )?;
+        let mut c = chart::chart(&top, &x, &y, "velocity (v − v_r)/Δ (unitless)", "")?;
         vline(&mut c, &y, 0.0, RGBColor(170, 170, 170).stroke_width(1))?;
         // The allowance is usually a few thousandths: its thin red dashes run inside the
         // thick black ones of the bounds, so both stay visible.
@@ -406,7 +468,10 @@ pub fn peak_velocity(t: &Table, g: &Groups, dir: &Path) -> Result<Figure, Report
                 .unwrap_or_default(),
             dots_words(data.iter().any(|(l, h)| l.len() + h.len() > MAX_DOTS)),
             if beyond {
-                format!(", and runs beyond ±{VELOCITY_AXIS_LIMIT} are drawn at the edge")
+                format!(
+                    "; the axis spans every box and whisker and the runs within \
+                     ±{VELOCITY_AXIS_LIMIT}, runs beyond it are drawn at its edge"
+                )
             } else {
                 String::new()
             }
@@ -591,78 +656,209 @@ pub fn chattering(t: &Table, g: &Groups, dir: &Path) -> Result<Figure, ReportErr
     })
 }
 
-/// Consensus time of every converged run against its graph's algebraic connectivity.
+/// Consensus time of every run against its graph's algebraic connectivity: converged runs
+/// at their time, the others censored at the horizon (a distinct marker), and per variant the
+/// Kaplan–Meier median of each connectivity bin with its Brookmeyer–Crowley 95 % interval.
 pub fn consensus_vs_connectivity(t: &Table, g: &Groups, dir: &Path) -> Result<Figure, ReportError> {
     let file = "consensus_vs_connectivity.svg";
     let title = "Consensus time against algebraic connectivity";
-    let (ct, lam) = (t.f64("consensus_time")?, t.f64("algebraic_connectivity")?);
-    let pts: Vec<Vec<(f64, f64)>> = g
+    let lam = t.f64("algebraic_connectivity")?;
+    let obs = crate::analysis::summary::consensus_observations(t)?;
+    // Per variant: (connectivity, observation) of every simulated run with a spectrum.
+    let data: Vec<Vec<(f64, Obs)>> = g
         .rows
         .iter()
         .map(|rows| {
             rows.iter()
-                .filter_map(|&i| Some((lam[i]?, ct[i]?)))
-                .filter(|(a, b)| a.is_finite() && b.is_finite())
+                .filter_map(|&i| Some((lam[i].filter(|l| l.is_finite())?, obs[i]?)))
+                .filter(|(_, o)| o.time.is_finite())
                 .collect()
         })
         .collect();
-    let lams = pts.iter().flatten().map(|p| p.0);
-    let log = match chart::finite_range(lams.clone().filter(|v| *v > 0.0)) {
-        Some((a, b)) => b / a > 10.0 && lams.clone().all(|v| v > 0.0),
+    let all = || data.iter().flatten();
+    let lams = all().map(|p| p.0);
+    let log = match chart::finite_range(lams.clone()) {
+        Some((a, b)) => a > 0.0 && b / a > 4.0,
         None => false,
     };
     let x = if log {
-        Axis::log(lams, (0.1, 10.0))
+        Axis::log_fit(lams.clone(), (0.1, 10.0))
     } else {
-        Axis::linear(lams, (0.0, 1.0))
+        Axis::linear(lams.clone(), (0.0, 1.0))
     };
-    let y = Axis::linear(pts.iter().flatten().map(|p| p.1), (0.0, 1.0));
-    let entries: Vec<(Mark, String)> = g
+    let y = Axis::linear(all().map(|p| p.1.time).chain([0.0]), (0.0, 1.0));
+    let horizon = all()
+        .filter(|p| !p.1.event)
+        .map(|p| p.1.time)
+        .fold(f64::NAN, f64::max);
+    // Bins of equal counts of connectivity values over every variant's runs (each run's value
+    // appears once per variant, so the bins are the same for every variant).
+    let mut sorted: Vec<f64> = lams.collect();
+    sorted.sort_by(f64::total_cmp);
+    let n_bins = (sorted.len() / g.names.len().max(1) / 40).clamp(2, 8);
+    let edges: Vec<f64> = if sorted.is_empty() {
+        vec![0.0; n_bins + 1]
+    } else {
+        (0..=n_bins)
+            .map(|k| super::stats::quantile_sorted(&sorted, k as f64 / n_bins as f64))
+            .collect()
+    };
+    let bin_of = |l: f64| -> usize {
+        edges[1..n_bins]
+            .iter()
+            .take_while(|e| l >= **e)
+            .count()
+            .min(n_bins - 1)
+    };
+    // Per variant and bin: (median connectivity of the bin's runs, KM median with its CI).
+    let medians: Vec<Vec<(f64, super::stats::Quantile)>> = data
+        .iter()
+        .map(|d| {
+            (0..n_bins)
+                .filter_map(|b| {
+                    let inside: Vec<&(f64, Obs)> = d.iter().filter(|p| bin_of(p.0) == b).collect();
+                    if inside.len() < 5 {
+                        return None;
+                    }
+                    let ls: Vec<f64> = inside.iter().map(|p| p.0).collect();
+                    let o: Vec<Obs> = inside.iter().map(|p| p.1).collect();
+                    Some((
+                        super::stats::median(&ls)?,
+                        KaplanMeier::fit(&o).quantile(0.5),
+                    ))
+                })
+                .collect()
+        })
+        .collect();
+    let mut entries: Vec<(Mark, String)> = g
         .names
         .iter()
-        .zip(&pts)
+        .zip(&data)
         .enumerate()
-        .map(|(i, (n, p))| {
-            let runs = g.rows[i].len();
+        .map(|(i, (n, d))| {
+            let conv = d.iter().filter(|p| p.1.event).count();
             (
-                Mark::Open(Shape::nth(i), color(i)),
-                format!("{n} ({} of {runs})", p.len()),
+                Mark::Series(Dash::Solid, Some(Shape::nth(i)), color(i)),
+                format!("{n}: {conv} of {} converged", d.len()),
             )
         })
         .collect();
+    let any_censored = all().any(|p| !p.1.event);
+    if any_censored {
+        entries.push((
+            Mark::Marker(Shape::Cross, RGBColor(90, 90, 90)),
+            format!(
+                "not converged: censored at T = {} s",
+                chart::tick_label(horizon)
+            ),
+        ));
+    }
+    entries.push((
+        Mark::Text,
+        "lines: KM median per bin, bars 95 % CI".to_string(),
+    ));
     let path = dir.join(file);
-    write_svg(&path, (WIDTH, height(560, &entries)), |root| {
+    write_svg(&path, (WIDTH, height(480, &entries)), |root| {
         let (top, bottom) = layout(root, title, &entries)?;
         let mut c = chart::chart(
             &top,
             &x,
             &y,
             &format!(
-                "algebraic connectivity: smallest Re λ ≠ 0 of the Laplacian (unitless{})",
+                "algebraic connectivity (unitless{})",
                 if log { ", log scale" } else { "" }
             ),
             "consensus time (s)",
         )?;
-        if pts.iter().all(|p| p.is_empty()) {
-            empty_note(&mut c, &x, &y, "no converged run with a computed spectrum")?;
+        if data.iter().all(|p| p.is_empty()) {
+            empty_note(&mut c, &x, &y, "no simulated run with a computed spectrum")?;
         }
-        for (i, p) in pts.iter().enumerate() {
-            let q: Vec<(f64, f64)> = p.iter().filter_map(|&(a, b)| Some((x.to(a)?, b))).collect();
-            // Light fill under a full outline: variants with nearly the same times (the
-            // sgn variants often are) stay apart as a circle inside a square.
-            draw_markers(&c, &q, Shape::nth(i), 5, color(i).mix(0.2).filled())?;
-            draw_markers(&c, &q, Shape::nth(i), 5, color(i).stroke_width(2))?;
+        if horizon.is_finite() {
+            chart::dashed(
+                &mut c,
+                vec![(x.lo, horizon), (x.hi, horizon)],
+                RGBColor(150, 150, 150).stroke_width(1),
+                5,
+            )?;
+        }
+        // Single runs light, so that the binned medians drawn over them stay readable.
+        for (i, d) in data.iter().enumerate() {
+            let pt = |p: &&(f64, Obs)| Some((x.to(p.0)?, p.1.time));
+            let ev: Vec<(f64, f64)> = d
+                .iter()
+                .filter(|p| p.1.event)
+                .filter_map(|p| pt(&p))
+                .collect();
+            let cens: Vec<(f64, f64)> = d
+                .iter()
+                .filter(|p| !p.1.event)
+                .filter_map(|p| pt(&p))
+                .collect();
+            draw_markers(
+                &c,
+                &thin(ev),
+                Shape::nth(i),
+                3,
+                color(i).mix(0.35).stroke_width(1),
+            )?;
+            draw_markers(
+                &c,
+                &thin(cens),
+                Shape::Cross,
+                3,
+                color(i).mix(0.6).stroke_width(1),
+            )?;
+        }
+        for (i, m) in medians.iter().enumerate() {
+            let col = color(i);
+            let mut line = Vec::new();
+            for (l, q) in m {
+                let Some(px) = x.to(*l) else { continue };
+                let top_end = q.hi.unwrap_or(y.hi);
+                if let Some(lo) = q.lo {
+                    c.plotting_area().draw(&PathElement::new(
+                        vec![(px, lo), (px, top_end.min(y.hi))],
+                        col.stroke_width(2),
+                    ))?;
+                }
+                if let Some(e) = q.estimate {
+                    line.push((px, e));
+                }
+            }
+            c.draw_series(std::iter::once(PathElement::new(
+                line.clone(),
+                col.stroke_width(3),
+            )))?;
+            draw_markers(&c, &line, Shape::nth(i), 5, WHITE.filled())?;
+            draw_markers(&c, &line, Shape::nth(i), 5, col.stroke_width(2))?;
         }
         legend(&bottom, &entries)
     })?;
+    let thinned = data.iter().any(|d| d.len() > MAX_DOTS);
     Ok(Figure {
         file: file.into(),
         title: title.into(),
         caption: format!(
-            "Consensus time of every converged run against the algebraic connectivity of its \
-             graph{}, one colour and marker per variant (legend: converged runs with a computed \
-             spectrum, of all runs).",
-            if log { " (log axis)" } else { "" }
+            "Consensus time of every simulated run against the algebraic connectivity of its \
+             graph (smallest real part of a non-zero Laplacian eigenvalue{}), one colour and \
+             marker per variant{}; runs that did not converge are censored at the horizon and \
+             drawn there as crosses. Lines join each variant's Kaplan–Meier median consensus \
+             time in {n_bins} bins of equal run counts over the connectivity (bin edges {}), \
+             drawn at the bin's median connectivity, bars its Brookmeyer–Crowley 95 % interval \
+             (open to the top where the upper limit is beyond the horizon); a bin where fewer \
+             than half the runs converged has no median and no point. The x axis spans the \
+             data.",
+            if log { ", log axis" } else { "" },
+            if thinned {
+                format!(" (an even sample of at most {MAX_DOTS} runs per variant and kind drawn)")
+            } else {
+                String::new()
+            },
+            edges
+                .iter()
+                .map(|e| chart::sig(*e, 3))
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
     })
 }
@@ -678,7 +874,7 @@ struct LayerPoint {
 /// series per reference velocity; `None` unless the table has at least two distinct widths.
 pub fn boundary_layer(t: &Table, dir: &Path) -> Result<Option<Figure>, ReportError> {
     let file = "boundary_layer.svg";
-    let title = "Boundary-layer width: smoothness against precision";
+    let title = "Layer width: smoothness against precision";
     let switching = t.str("switching")?;
     let phi = t.f64("switching_phi")?;
     let reference = t.str("reference")?;
@@ -740,7 +936,7 @@ pub fn boundary_layer(t: &Table, dir: &Path) -> Result<Option<Figure>, ReportErr
     let mut entries: Vec<(Mark, String)> = Vec::new();
     for (k, r) in refs.iter().enumerate() {
         entries.push((
-            Mark::LineMarker(Shape::nth(k), color(k)),
+            Mark::Series(Dash::Solid, Some(Shape::nth(k)), color(k)),
             format!("layer, reference {r}: median, IQR"),
         ));
         if sign[k].0.is_some() || sign[k].1.is_some() {
@@ -750,7 +946,16 @@ pub fn boundary_layer(t: &Table, dir: &Path) -> Result<Option<Figure>, ReportErr
             ));
         }
     }
-    let x = Axis::log(widths.iter().copied(), (1e-3, 1e-1));
+    // The consensus tolerance eps of the sweep, against which D(T) is judged.
+    let eps = consensus_tolerance(t);
+    entries.push((
+        Mark::Series(Dash::Dot, None, ALERT),
+        format!(
+            "consensus tolerance ε = {} (bottom)",
+            chart::tick_label(eps)
+        ),
+    ));
+    let x = Axis::log_fit(widths.iter().copied(), (1e-3, 1e-1));
     let stats = |f: &dyn Fn(&LayerPoint) -> Option<BoxStats>| -> Vec<f64> {
         series
             .iter()
@@ -768,16 +973,18 @@ pub fn boundary_layer(t: &Table, dir: &Path) -> Result<Option<Figure>, ReportErr
     let y_dis = Axis::log(
         stats(&|p| p.dis)
             .into_iter()
-            .chain(sign.iter().filter_map(|s| s.1)),
+            .chain(sign.iter().filter_map(|s| s.1))
+            .chain([eps]),
         (1e-4, 1e0),
     );
     let path = dir.join(file);
-    write_svg(&path, (WIDTH, height(760, &entries)), |root| {
+    let n_refs = series.len();
+    write_svg(&path, (WIDTH, height(820, &entries)), |root| {
         let (top, bottom) = layout(root, title, &entries)?;
         let panels = top.split_evenly((2, 1));
-        // Room between the upper panel's tick labels and the lower panel's top label.
-        let upper = panels[0].margin(0, 16, 0, 0);
-        let x_desc = "boundary-layer width φ (units of the speed error e = v − r, log scale)";
+        // Room between the upper panel's axis label and the lower panel's top label.
+        let upper = panels[0].margin(0, 12, 0, 0);
+        let x_desc = "layer width φ (units of e = v − r, log scale)";
         let y_area = chart::y_area_width(&y_chat).max(chart::y_area_width(&y_dis));
         for (panel, y, desc, pick, level) in [
             (
@@ -795,9 +1002,22 @@ pub fn boundary_layer(t: &Table, dir: &Path) -> Result<Option<Figure>, ReportErr
                 1,
             ),
         ] {
-            let xd = if level == 0 { "" } else { x_desc };
-            let mut c = chart::chart_aligned(panel, &x, y, xd, desc, y_area)?;
+            let mut c = chart::chart_aligned(panel, &x, y, x_desc, desc, y_area)?;
+            if level == 1
+                && let Some(p) = y.to(eps)
+            {
+                chart::line(
+                    &mut c,
+                    vec![(x.lo, p), (x.hi, p)],
+                    ALERT.stroke_width(2),
+                    Dash::Dot,
+                )?;
+            }
+            // Series side by side at each width, so that no bar hides another.
+            let span = x.hi - x.lo;
+            let cap = 0.012 * span;
             for (k, s) in series.iter().enumerate() {
+                let dodge = (k as f64 - (n_refs as f64 - 1.0) / 2.0) * 0.03 * span;
                 let col = color(k);
                 let lv = if level == 0 { sign[k].0 } else { sign[k].1 };
                 if let Some(p) = lv.and_then(|v| y.to(v)) {
@@ -808,18 +1028,22 @@ pub fn boundary_layer(t: &Table, dir: &Path) -> Result<Option<Figure>, ReportErr
                     let (Some(b), Some(px)) = (pick(p), x.to(p.phi)) else {
                         continue;
                     };
+                    let px = px + dodge;
                     let b = b.map(|v| y.clamp(v.log10()));
-                    c.plotting_area().draw(&PathElement::new(
-                        vec![(px, b.q1), (px, b.q3)],
-                        col.stroke_width(2),
-                    ))?;
+                    let area = c.plotting_area();
+                    let bar = col.stroke_width(2);
+                    area.draw(&PathElement::new(vec![(px, b.q1), (px, b.q3)], bar))?;
+                    for q in [b.q1, b.q3] {
+                        area.draw(&PathElement::new(vec![(px - cap, q), (px + cap, q)], bar))?;
+                    }
                     line.push((px, b.median));
                 }
                 c.draw_series(std::iter::once(PathElement::new(
                     line.clone(),
                     col.stroke_width(3),
                 )))?;
-                draw_markers(&c, &line, Shape::nth(k), 6, col.filled())?;
+                draw_markers(&c, &line, Shape::nth(k), 5, WHITE.filled())?;
+                draw_markers(&c, &line, Shape::nth(k), 5, col.stroke_width(2))?;
             }
         }
         legend(&bottom, &entries)
@@ -830,11 +1054,27 @@ pub fn boundary_layer(t: &Table, dir: &Path) -> Result<Option<Figure>, ReportErr
         caption: format!(
             "Median chattering (top) and median final disagreement D(T) = max x − min x at \
              the horizon (bottom) of the boundary-layer runs against the layer width φ ({} \
-             widths from {} to {}), bars spanning the interquartile range, dashed lines the \
-             same reference velocity with sgn switching.",
+             widths from {} to {}), bars with caps spanning the interquartile range (series \
+             side by side at each width), dashed lines the same reference velocity with sgn \
+             switching, the dotted red line the consensus tolerance ε = {} that D(T) is \
+             judged against.",
             widths.len(),
             chart::tick_label(widths[0]),
-            chart::tick_label(*widths.last().expect("two widths"))
+            chart::tick_label(*widths.last().expect("two widths")),
+            chart::tick_label(eps)
         ),
     }))
+}
+
+/// The consensus tolerance `eps` of the table's sweep (`[tolerances] consensus` in the sweep
+/// text of its metadata), the default 1e-2 if the sweep does not set it.
+pub fn consensus_tolerance(t: &Table) -> f64 {
+    t.metadata
+        .get(crate::mc::store::keys::SWEEP_TEXT)
+        .and_then(|s| s.parse::<toml::Table>().ok())
+        .and_then(|v| {
+            let c = v.get("tolerances")?.get("consensus")?;
+            c.as_float().or(c.as_integer().map(|i| i as f64))
+        })
+        .unwrap_or(crate::scenario::Tolerances::default().consensus)
 }

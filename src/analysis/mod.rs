@@ -1,6 +1,6 @@
 //! Reading results back: summaries per group, paired comparisons, reports, regression checks.
 
-mod chart;
+pub mod chart;
 pub mod check;
 pub mod compare;
 pub mod figures;

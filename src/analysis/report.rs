@@ -193,14 +193,20 @@ fn page(
         );
         s.push_str(&km_markdown(&by));
     }
-    s.push_str("\n## Figures\n");
+    s.push_str(
+        "\n## Figures\n\nEach figure is an SVG with a PNG beside it (300 dpi at one column, \
+         3.5 in, wide).\n",
+    );
     for f in figs {
+        let png = std::path::Path::new(&f.file).with_extension("png");
         s.push_str(&format!(
-            "\n### {}\n\n![{}]({})\n\n{}\n",
+            "\n### {}\n\n![{}]({})\n\n{} (PNG: [{}]({}).)\n",
             f.title,
             f.caption.replace(['[', ']'], ""),
             f.file,
-            f.caption
+            f.caption,
+            png.display(),
+            png.display()
         ));
     }
     s
