@@ -172,13 +172,13 @@ fn report_figures(t: &Table, out: &Path, with_layer: bool) {
         },
         Expect {
             file: "peak_velocity.svg",
-            axes: &["velocity (v − v_r)/Δ (unitless; bounds at ±1)"],
+            axes: &["velocity (v − v_r)/Δ (unitless)"],
             groups: groups.clone(),
             min_elements: 6,
         },
         Expect {
             file: "chattering.svg",
-            axes: &["chattering: total variation of u per agent per second (1/s, log scale)"],
+            axes: &["chattering (1/s, log scale)"],
             groups: groups.clone(),
             min_elements: 6,
         },

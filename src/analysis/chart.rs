@@ -54,9 +54,10 @@ pub const INK: RGBColor = RGBColor(40, 40, 40);
 pub const ALERT: RGBColor = RGBColor(200, 30, 30);
 
 /// Approximate rendered width in pixels of `s` at plotters font size `size` (sans-serif,
-/// about 0.53 em per character, measured on DejaVu Sans, one of the widest).
+/// about 0.6 em per character: DejaVu Sans, the font of the PNGs and one of the widest,
+/// averages 0.55 to 0.6 em over identifiers with underscores and brackets).
 pub fn text_width(s: &str, size: u32) -> i32 {
-    (s.chars().count() as f64 * size as f64 / 1.24 * 0.53).ceil() as i32
+    (s.chars().count() as f64 * size as f64 / 1.24 * 0.6).ceil() as i32
 }
 
 /// `s` cut to at most `max` characters, with an ellipsis when cut.
@@ -68,6 +69,21 @@ pub fn shorten(s: &str, max: usize) -> String {
         t.push('…');
         t
     }
+}
+
+/// `s` cut to at most `max` characters by an ellipsis in the middle, so that both the start
+/// and the end (where a variant's list value such as `[phi=0.001]` is) stay readable.
+pub fn shorten_middle(s: &str, max: usize) -> String {
+    let n = s.chars().count();
+    if n <= max {
+        return s.to_string();
+    }
+    let tail = (max.saturating_sub(1)) / 2;
+    let head = max.saturating_sub(1) - tail;
+    let mut t: String = s.chars().take(head).collect();
+    t.push('…');
+    t.extend(s.chars().skip(n - tail));
+    t
 }
 
 /// A tick label without floating-point noise (9 significant digits, shortest form).
@@ -172,12 +188,17 @@ impl Axis {
             (a, b) = (-1.0, 1.0);
         }
         let decades = (b - a).round() as i64;
-        let every = (decades as f64 / 8.0).ceil().max(1.0) as i64;
+        // At most five labelled decades (the labels are 8 pt on a 3.5 in figure); the others
+        // keep a light grid line.
+        let every = (decades as f64 / 4.0).ceil().max(1.0) as i64;
         let mut ticks: Vec<f64> = (0..=decades)
             .filter(|k| k % every == 0)
             .map(|k| a + k as f64)
             .collect();
-        let mut minor = Vec::new();
+        let mut minor: Vec<f64> = (0..=decades)
+            .filter(|k| k % every != 0)
+            .map(|k| a + k as f64)
+            .collect();
         for d in 0..decades {
             for m in 2..=9 {
                 let v = a + d as f64 + (m as f64).log10();
@@ -287,7 +308,7 @@ impl Axis {
                 if (p - k).abs() > 1e-6 || k < 0.0 || k as usize >= n {
                     return String::new();
                 }
-                shorten(&names[n - 1 - k as usize], 26)
+                shorten_middle(&names[n - 1 - k as usize], 26)
             }
         }
     }
@@ -714,7 +735,12 @@ const LEGEND_CHARS: usize = 50;
 fn legend_grid(entries: &[(Mark, String)], width: i32) -> Vec<i32> {
     let w: Vec<i32> = entries
         .iter()
-        .map(|(_, l)| LEGEND_SYMBOL + 8 + text_width(&shorten(l, LEGEND_CHARS), LEGEND) + 16)
+        .map(|(_, l)| {
+            // Legend text is mostly lowercase words: 0.56 em per character measures it
+            // closely enough (the 0.6 of `text_width` is for the tightest places).
+            let chars = shorten(l, LEGEND_CHARS).chars().count() as f64;
+            LEGEND_SYMBOL + 8 + (chars * LEGEND as f64 / 1.24 * 0.56).ceil() as i32 + 16
+        })
         .collect();
     for cols in (1..=w.len().max(1)).rev() {
         let widths: Vec<i32> = (0..cols)

@@ -588,13 +588,7 @@ pub fn chattering(t: &Table, g: &Groups, dir: &Path) -> Result<Figure, ReportErr
     let path = dir.join(file);
     write_svg(&path, (WIDTH, height(chart_h, &entries)), |root| {
         let (top, bottom) = layout(root, title, &entries)?;
-        let mut c = chart::chart(
-            &top,
-            &x,
-            &y,
-            "chattering: total variation of u per agent per second (1/s, log scale)",
-            "",
-        )?;
+        let mut c = chart::chart(&top, &x, &y, "chattering (1/s, log scale)", "")?;
         if data.iter().all(|d| d.is_empty()) {
             empty_note(&mut c, &x, &y, "no chattering recorded")?;
         }
@@ -739,7 +733,7 @@ pub fn consensus_vs_connectivity(t: &Table, g: &Groups, dir: &Path) -> Result<Fi
             let conv = d.iter().filter(|p| p.1.event).count();
             (
                 Mark::Series(Dash::Solid, Some(Shape::nth(i)), color(i)),
-                format!("{n}: {conv} of {} converged", d.len()),
+                format!("{n}: {conv}/{} converged", d.len()),
             )
         })
         .collect();
