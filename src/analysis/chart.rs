@@ -498,7 +498,7 @@ pub fn chart_aligned<'a, 'b>(
         .margin_top(14)
         .margin_bottom(8)
         .margin_left(10)
-        .margin_right(28)
+        .margin_right(40)
         .x_label_area_size(if x_desc.is_empty() { 44 } else { 80 })
         .y_label_area_size(y_area.max(0) as u32)
         .build_cartesian_2d(x.coord(), y.coord())?;
