@@ -99,12 +99,43 @@ impl F8 {
         r
     }
     #[inline(always)]
-    fn test(self, o: Self, f: impl Fn(f64, f64) -> bool) -> [bool; LANES] {
-        let mut r = [false; LANES];
+    fn test(self, o: Self, f: impl Fn(f64, f64) -> bool) -> M8 {
+        let mut r = M8([0; LANES]);
         for l in 0..LANES {
-            r[l] = f(self.0[l], o.0[l]);
+            r.0[l] = (f(self.0[l], o.0[l]) as u64).wrapping_neg();
         }
         r
+    }
+}
+
+/// A lane-wise `bool` of [`F8`], as a SIMD comparison leaves it: every bit of a lane set where
+/// it holds, none where not. [`Real::select`] on it is a bitwise blend, which the compiler
+/// keeps in vector registers (a `[bool; 8]` would be unpacked lane by lane).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(C, align(64))]
+pub struct M8(pub [u64; LANES]);
+
+impl Default for M8 {
+    fn default() -> Self {
+        M8::splat(false)
+    }
+}
+
+impl M8 {
+    /// `b` in every lane.
+    #[inline(always)]
+    pub const fn splat(b: bool) -> M8 {
+        M8([(b as u64).wrapping_neg(); LANES])
+    }
+    /// Lane `l`.
+    #[inline(always)]
+    pub fn get(&self, l: usize) -> bool {
+        self.0[l] != 0
+    }
+    /// Sets lane `l` to `b`.
+    #[inline(always)]
+    pub fn set(&mut self, l: usize, b: bool) {
+        self.0[l] = (b as u64).wrapping_neg();
     }
 }
 
@@ -137,7 +168,7 @@ impl Neg for F8 {
 }
 
 impl Real for F8 {
-    type Mask = [bool; LANES];
+    type Mask = M8;
     #[inline(always)]
     fn splat(x: f64) -> Self {
         F8([x; LANES])
@@ -170,7 +201,8 @@ impl Real for F8 {
     fn select(m: Self::Mask, a: Self, b: Self) -> Self {
         let mut r = b;
         for l in 0..LANES {
-            r.0[l] = if m[l] { a.0[l] } else { b.0[l] };
+            let (a, b, m) = (a.0[l].to_bits(), b.0[l].to_bits(), m.0[l]);
+            r.0[l] = f64::from_bits((a & m) | (b & !m));
         }
         r
     }

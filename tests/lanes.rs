@@ -7,7 +7,7 @@
 mod common;
 use common::{load, run};
 
-use consensus_mc::mc::run::{Workspaces, rows_of_group, rows_of_run};
+use consensus_mc::mc::run::{GROUP_RUNS, Workspaces, rows_of_group, rows_of_run};
 use consensus_mc::problem::Problem;
 use consensus_mc::sim::{self, lanes::LaneWorkspace};
 use consensus_mc::sweep::Sweep;
@@ -158,37 +158,228 @@ fn a_diverging_lane_is_left_to_the_scalar_loop_and_spares_the_others() {
 
 #[test]
 fn groups_that_do_not_qualify_are_refused() {
-    // Adversarial and switching uncertainties are not sums of sines.
-    for name in ["adversarial", "switching_uncertainty"] {
-        let (_, base) = load(name);
-        let ps = [base.clone(), base.clone()];
-        let refs: Vec<&Problem> = ps.iter().collect();
-        assert!(
-            sim::simulate_lanes(&refs, &mut LaneWorkspace::new()).is_none(),
-            "{name}"
-        );
-    }
     let (_, a) = load("thm1_symmetric");
     let mut b = a.clone();
     b.gains.kap[0] *= 2.0;
     assert!(consensus_mc::sim::lanes::shares_structure(&a, &a));
     assert!(!consensus_mc::sim::lanes::shares_structure(&a, &b));
+    assert!(consensus_mc::sim::lanes::compatible(&a, &b));
+    // Lanes must agree on the law, the limits and the number of agents.
+    let mut c = a.clone();
+    c.limits.u_max *= 1.5;
+    let mut d = a.clone();
+    d.law = consensus_mc::scenario::LawSpec::SaturatedPd { k_p: 1.0, k_d: 2.0 };
+    for q in [c, d] {
+        assert!(!consensus_mc::sim::lanes::compatible(&a, &q));
+        let ps = [a.clone(), q];
+        let refs: Vec<&Problem> = ps.iter().collect();
+        assert!(sim::simulate_lanes(&refs, &mut LaneWorkspace::new()).is_none());
+    }
+}
+
+/// A random digraph on `n` agents: a ring `i - 1 -> i` (strongly connected) unless `source`,
+/// where agent 0 hears nobody, plus random chords with random weights, listed in random order
+/// (the order fixes the summation order of each agent's neighbour sum).
+fn random_graph(n: usize, rng: &mut impl rand::Rng, source: bool) -> consensus_mc::graph::Digraph {
+    let mut edges = Vec::new();
+    for i in 0..n {
+        if !(source && i == 0) {
+            edges.push(((i + n - 1) % n, i, rng.random_range(0.2..0.6)));
+        }
+    }
+    for i in 0..n {
+        for j in 0..n {
+            if i != j && j != (i + n - 1) % n && !(source && i == 0) && rng.random_bool(0.3) {
+                edges.push((j, i, rng.random_range(0.2..0.6)));
+            }
+        }
+    }
+    for a in (1..edges.len()).rev() {
+        edges.swap(a, rng.random_range(0..=a));
+    }
+    consensus_mc::graph::Digraph::from_edges(n, &edges, "graph").unwrap()
+}
+
+/// A random signal of every kind in turn: constant, sums of one to three sines (lanes with
+/// different term counts), switching, adversarial.
+fn random_signal(kind: usize, level: f64, centre: f64, rng: &mut impl rand::Rng) -> Signal {
+    match kind % 4 {
+        0 => Signal::Constant(centre + rng.random_range(-1.0..1.0) * level),
+        1 => Signal::Sines {
+            offset: centre,
+            terms: (0..rng.random_range(1..=3))
+                .map(|_| {
+                    (
+                        rng.random_range(0.0..1.0) * level / 3.0,
+                        rng.random_range(0.5..3.0),
+                        rng.random_range(0.0..std::f64::consts::TAU),
+                    )
+                })
+                .collect(),
+        },
+        2 => Signal::Switching {
+            times: vec![0.4, 1.1, 2.3],
+            levels: (0..4)
+                .map(|_| centre + rng.random_range(-1.0..1.0) * level)
+                .collect(),
+        },
+        _ => Signal::Outward { level, centre: 0.0 },
+    }
+}
+
+/// `base` with its own graph, gains `k_i` (and `kap_i`, `alpha_i`, `c1_i`, `c2_i`), initial
+/// state and an uncertainty of a random kind per agent: what differs from run to run of the
+/// main job.
+fn stranger(base: &Problem, seed: u64, source: bool) -> Problem {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1000 + seed);
+    let mut p = sibling(base, seed);
+    let n = p.n();
+    p.graph = random_graph(n, &mut rng, source);
+    let g = &mut p.gains;
+    for i in 0..n {
+        g.k[i] *= rng.random_range(0.3..1.0);
+        g.kap[i] = g.k[i] / g.m;
+        g.alpha[i] *= rng.random_range(0.8..1.0);
+        g.c1[i] = p.limits.u_max - g.alpha[i];
+        g.c2[i] = g.lambda[i] * g.alpha[i];
+    }
+    let (b_mid, b_half) = (
+        0.5 * (p.limits.b_min + p.limits.b_max),
+        0.5 * (p.limits.b_max - p.limits.b_min),
+    );
+    for i in 0..n {
+        p.b[i] = match random_signal(rng.random_range(0..4), b_half, b_mid, &mut rng) {
+            // b must stay positive: its adversarial kind is not used.
+            Signal::Outward { .. } => Signal::Constant(b_mid),
+            s => s,
+        };
+        p.tau[i] = random_signal(rng.random_range(0..4), p.limits.tau_max, 0.0, &mut rng);
+    }
+    p
+}
+
+/// Heterogeneous groups, as the main job draws them: every lane its own graph (same size),
+/// gains, initial state and per-agent kinds of uncertainty (constant, sines with different
+/// numbers of terms, switching, adversarial), bit-for-bit the scalar loop on each, for every
+/// law, both math modes, with and without the Lyapunov function (whose weights differ per
+/// lane), on the double integrator and the manipulator. With `source`, agent 0 of every lane
+/// hears nobody (in-degree 0: Ren's relative law applies 0 there).
+#[test]
+fn heterogeneous_lanes_are_the_scalar_loop_bit_for_bit() {
+    use consensus_mc::scenario::{LawSpec, ReferenceKind, SwitchingSpec};
+    let baselines = [
+        LawSpec::SaturatedPd { k_p: 1.0, k_d: 2.0 },
+        LawSpec::Ren2008Bounded { k_r: 1.0, k_v: 2.0 },
+        LawSpec::Ren2008Relative { k_r: 1.0, k_v: 2.0 },
+        LawSpec::VelocityFreeBounded {
+            k_r: 1.0,
+            a: 2.0,
+            b: 2.0,
+        },
+        LawSpec::Liu2016FixedTime {
+            c1: 2.0,
+            c2: 2.0,
+            c3: 0.25,
+            c4: 1.0,
+            gamma1: 2.0,
+            gamma2: 2.0,
+            f: None,
+        },
+    ];
+    let mut laws: Vec<(LawSpec, ReferenceKind, SwitchingSpec)> = Vec::new();
+    for r in [
+        ReferenceKind::Tanh,
+        ReferenceKind::Filtered,
+        ReferenceKind::Rho,
+        ReferenceKind::Linear,
+    ] {
+        for sw in [
+            SwitchingSpec::Sign,
+            SwitchingSpec::BoundaryLayer { phi: 0.01 },
+            SwitchingSpec::Implicit,
+        ] {
+            laws.push((LawSpec::Paper, r, sw));
+        }
+    }
+    for b in baselines {
+        laws.push((b, ReferenceKind::Tanh, SwitchingSpec::Sign));
+    }
+    let mut groups = 0;
+    let mut kinds = [0usize; 4];
+    let mut tracked = 0;
+    for name in ["thm1_symmetric", "thm2_asymmetric", "thm3_manipulator"] {
+        let (_, mut base) = load(name);
+        base.steps = base.steps.min(3000);
+        for source in [false, true] {
+            for &(law, reference, switching) in &laws {
+                for math in [
+                    consensus_mc::fastmath::MathMode::Fast,
+                    consensus_mc::fastmath::MathMode::Exact,
+                ] {
+                    let mut b = base.clone();
+                    (b.law, b.reference, b.switching, b.math) = (law, reference, switching, math);
+                    let size = if groups % 3 == 2 { 5 } else { 8 };
+                    let mut ps: Vec<Problem> =
+                        (0..size).map(|k| stranger(&b, k as u64, source)).collect();
+                    if !source {
+                        for p in ps.iter_mut() {
+                            sim::lyapunov::attach(p, 1000);
+                        }
+                        // Tracked where the law and scenario allow it, in every lane or none.
+                        if ps.iter().any(|p| p.lyapunov.is_none()) {
+                            ps.iter_mut().for_each(|p| p.lyapunov = None);
+                        }
+                        tracked += ps[0].lyapunov.is_some() as usize;
+                    }
+                    for p in &ps {
+                        for s in p.b.iter().chain(&p.tau) {
+                            kinds[match s {
+                                Signal::Constant(_) => 0,
+                                Signal::Sines { .. } => 1,
+                                Signal::Switching { .. } => 2,
+                                Signal::Outward { .. } => 3,
+                            }] += 1;
+                        }
+                    }
+                    assert_ne!(ps[0].graph, ps[1].graph);
+                    assert_ne!(ps[0].gains, ps[1].gains);
+                    assert_eq!(
+                        lanes_match_scalar(&ps),
+                        size,
+                        "{name}, {law:?} {reference:?} {switching:?} {math:?}: every lane finite"
+                    );
+                    groups += 1;
+                }
+            }
+        }
+    }
+    assert_eq!(groups, 3 * 2 * 17 * 2);
+    assert!(tracked > 0, "some groups with the Lyapunov function");
+    assert!(
+        kinds.iter().all(|&c| c > 100),
+        "every kind of uncertainty: {kinds:?}"
+    );
 }
 
 /// Through the engine: the rows of groups of runs are those of the runs one by one, on the
 /// peers' workload (one graph: every run in lanes, its facts and `omega` kept from run to run
-/// by the worker's graph memo) and on the CI sweep (a new random graph per run: mostly alone,
-/// the memo renewed at each run).
+/// by the worker's graph memo), on the CI sweep and on the main job (a new random graph, gains
+/// and uncertainty kinds per run: lanes of runs of the same size, the memo renewed at each
+/// run).
 #[test]
 fn engine_groups_give_the_rows_of_single_runs() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    for (file, runs) in [("sweeps/peers/n7.toml", 16), ("sweeps/ci.toml", 12)] {
+    for (file, runs) in [
+        ("sweeps/peers/n7.toml", 16),
+        ("sweeps/ci.toml", 12),
+        ("sweeps/default.toml", 40),
+    ] {
         let mut s = Sweep::load(&root.join(file)).unwrap();
         s.horizon = 2.0;
         let mut ws = Workspaces::default();
         let grouped: Vec<String> = (0..runs)
-            .step_by(8)
-            .flat_map(|a| rows_of_group(&s, a..(a + 8).min(runs), &mut ws))
+            .step_by(GROUP_RUNS)
+            .flat_map(|a| rows_of_group(&s, a..(a + GROUP_RUNS).min(runs), &mut ws))
             .map(|r| format!("{r:?}"))
             .collect();
         let single: Vec<String> = (0..runs)

@@ -7,6 +7,7 @@
 
 use super::reference::Reference;
 use super::switching::Switching;
+use super::{GainsOf, Setting, Topology};
 use crate::fastmath::Math;
 use crate::problem::Problem;
 use crate::real::{F8, Real};
@@ -20,20 +21,33 @@ pub trait Law: Copy + Send + Sync {
     /// What agent `i` gathers from its in-neighbours at the sample, into `s[i]`. Default:
     /// `eta = L x` (relative positions).
     #[inline(always)]
-    fn neighbour_sums<M: Math, T: Real>(&self, p: &Problem, x: &[T], _v: &[T], s: &mut [T]) {
-        p.graph.laplacian_apply(x, s);
+    fn neighbour_sums<M: Math, T: Real>(
+        &self,
+        p: &impl Setting<T>,
+        x: &[T],
+        _v: &[T],
+        s: &mut [T],
+    ) {
+        p.graph().laplacian(x, s);
     }
     /// A second per-agent quantity gathered from the in-neighbours at the sample, into the
     /// auxiliary buffer that [`Law::control`] reads as `aux`. Only for a law without
     /// controller state (its `aux` is then free); called right after
     /// [`Law::neighbour_sums`]. Default: nothing.
     #[inline(always)]
-    fn gather_aux<M: Math, T: Real>(&self, _p: &Problem, _x: &[T], _v: &[T], _aux: &mut [T]) {}
+    fn gather_aux<M: Math, T: Real>(
+        &self,
+        _p: &impl Setting<T>,
+        _x: &[T],
+        _v: &[T],
+        _aux: &mut [T],
+    ) {
+    }
     /// `(u_i, e_i, r_i)` from agent `i`'s neighbour sum, position, velocity and auxiliary
     /// state; `|u_i| <= u_max` always.
     fn control<M: Math, T: Real>(
         &self,
-        p: &Problem,
+        p: &impl Setting<T>,
         i: usize,
         s: T,
         x: T,
@@ -45,7 +59,7 @@ pub trait Law: Copy + Send + Sync {
     #[inline(always)]
     fn control_ln_cosh<M: Math>(
         &self,
-        p: &Problem,
+        p: &impl Setting<F8>,
         i: usize,
         s: F8,
         x: F8,
@@ -53,7 +67,7 @@ pub trait Law: Copy + Send + Sync {
         aux: F8,
     ) -> (F8, F8, F8) {
         let (u, e, _) = self.control::<M, F8>(p, i, s, x, v, aux);
-        (u, e, M::ln_cosh(s * p.gains.kap[i]))
+        (u, e, M::ln_cosh(s * p.gains().kap(i)))
     }
     /// Initial auxiliary state (default: `xhat_i(0)`).
     fn init_aux(&self, p: &Problem, aux: &mut [f64]) {
@@ -61,7 +75,7 @@ pub trait Law: Copy + Send + Sync {
     }
     /// Advances the auxiliary state by one forward-Euler step at the sample, reading `x_k`.
     #[inline(always)]
-    fn advance<M: Math, T: Real>(&self, _p: &Problem, _x: &[T], _aux: &mut [T]) {}
+    fn advance<M: Math, T: Real>(&self, _p: &impl Setting<T>, _x: &[T], _aux: &mut [T]) {}
 }
 
 /// The paper's law, eqs. (u) and (sigma), with a reference velocity and a switching term.
@@ -75,36 +89,38 @@ impl<R: Reference, S: Switching> Law for PaperLaw<R, S> {
     #[inline(always)]
     fn control<M: Math, T: Real>(
         &self,
-        p: &Problem,
+        p: &impl Setting<T>,
         i: usize,
         eta: T,
         x: T,
         v: T,
         xhat: T,
     ) -> (T, T, T) {
-        let g = &p.gains;
+        let g = p.gains();
         let r = self.reference.r::<M, T>(g, i, eta, x, xhat);
-        let (u, e) = super::control::<S, M, T>(&self.switching, g, i, v, r, p.limits.u_max);
+        let u_max = p.problem().limits.u_max;
+        let (u, e) = super::control::<S, M, T>(&self.switching, g, i, v, r, u_max);
         (u, e, r)
     }
     /// The tanh of the reference and the ln cosh of V share their `exp`.
     #[inline(always)]
     fn control_ln_cosh<M: Math>(
         &self,
-        p: &Problem,
+        p: &impl Setting<F8>,
         i: usize,
         s: F8,
         x: F8,
         v: F8,
         xhat: F8,
     ) -> (F8, F8, F8) {
-        let g = &p.gains;
+        let g = p.gains();
         let (r, lc) = self.reference.r_ln_cosh::<M, F8>(g, i, s, x, xhat);
-        let (u, e) = super::control::<S, M, F8>(&self.switching, g, i, v, r, p.limits.u_max);
+        let u_max = p.problem().limits.u_max;
+        let (u, e) = super::control::<S, M, F8>(&self.switching, g, i, v, r, u_max);
         (u, e, lc)
     }
     #[inline(always)]
-    fn advance<M: Math, T: Real>(&self, p: &Problem, x: &[T], xhat: &mut [T]) {
+    fn advance<M: Math, T: Real>(&self, p: &impl Setting<T>, x: &[T], xhat: &mut [T]) {
         self.reference.advance::<M, T>(p, x, xhat);
     }
 }

@@ -11,8 +11,153 @@ pub mod law;
 pub mod reference;
 pub mod switching;
 
-use crate::problem::Gains;
+use crate::graph::Digraph;
+use crate::problem::{Gains, Problem};
 use crate::real::Real;
+
+/// The gains of the paper's law as a law reads them: of one run ([`Gains`], `f64`) or of
+/// lanes of runs (one value per lane, [`crate::sim::lanes`]). A lane reads its own run's
+/// value, so it computes exactly what the scalar loop computes on that run.
+pub trait GainsOf<T: Real> {
+    fn m(&self) -> T;
+    fn v_r(&self) -> T;
+    fn alpha(&self, i: usize) -> T;
+    fn z(&self, i: usize) -> T;
+    fn k(&self, i: usize) -> T;
+    fn lambda(&self, i: usize) -> T;
+    fn c1(&self, i: usize) -> T;
+    fn c2(&self, i: usize) -> T;
+    fn kap(&self, i: usize) -> T;
+    /// `gamma_i`, the exponent of eq. (sigma): the same in every lane of a group.
+    fn gamma(&self, i: usize) -> f64;
+}
+
+impl GainsOf<f64> for Gains {
+    #[inline(always)]
+    fn m(&self) -> f64 {
+        self.m
+    }
+    #[inline(always)]
+    fn v_r(&self) -> f64 {
+        self.v_r
+    }
+    #[inline(always)]
+    fn alpha(&self, i: usize) -> f64 {
+        self.alpha[i]
+    }
+    #[inline(always)]
+    fn z(&self, i: usize) -> f64 {
+        self.z[i]
+    }
+    #[inline(always)]
+    fn k(&self, i: usize) -> f64 {
+        self.k[i]
+    }
+    #[inline(always)]
+    fn lambda(&self, i: usize) -> f64 {
+        self.lambda[i]
+    }
+    #[inline(always)]
+    fn c1(&self, i: usize) -> f64 {
+        self.c1[i]
+    }
+    #[inline(always)]
+    fn c2(&self, i: usize) -> f64 {
+        self.c2[i]
+    }
+    #[inline(always)]
+    fn kap(&self, i: usize) -> f64 {
+        self.kap[i]
+    }
+    #[inline(always)]
+    fn gamma(&self, i: usize) -> f64 {
+        self.gamma[i]
+    }
+}
+
+/// The interaction graph as a law reads it: of one run ([`Digraph`]) or of lanes of runs
+/// whose graphs may differ ([`crate::sim::lanes`]).
+pub trait Topology<T: Real> {
+    /// How an in-neighbour is named (an agent, or one agent per lane).
+    type Nb: Copy;
+    fn n(&self) -> usize;
+    /// `d_i = sum_j a_ij`.
+    fn in_degree(&self, i: usize) -> T;
+    /// `xs[j]` of in-neighbour `j`.
+    fn at(&self, j: Self::Nb, xs: &[T]) -> T;
+    /// `s = 0; s = s + f(a_ij, j)` over the in-neighbours of agent `i` in the order of its
+    /// CSR row. In lanes, each lane adds exactly its own run's terms in that order.
+    fn edge_sum(&self, i: usize, f: impl FnMut(T, Self::Nb) -> T) -> T;
+    /// `eta = L x`: `eta_i = sum_j a_ij (x_i - x_j)`.
+    #[inline(always)]
+    fn laplacian(&self, x: &[T], out: &mut [T]) {
+        for i in 0..self.n() {
+            let xi = x[i];
+            out[i] = self.edge_sum(
+                i,
+                #[inline(always)]
+                |w, j| (xi - self.at(j, x)) * w,
+            );
+        }
+    }
+}
+
+impl Topology<f64> for Digraph {
+    type Nb = usize;
+    #[inline(always)]
+    fn n(&self) -> usize {
+        Digraph::n(self)
+    }
+    #[inline(always)]
+    fn in_degree(&self, i: usize) -> f64 {
+        Digraph::in_degree(self, i)
+    }
+    #[inline(always)]
+    fn at(&self, j: usize, xs: &[f64]) -> f64 {
+        xs[j]
+    }
+    #[inline(always)]
+    fn edge_sum(&self, i: usize, mut f: impl FnMut(f64, usize) -> f64) -> f64 {
+        let (rp, cols, w) = (self.row_ptr(), self.cols32(), self.weights());
+        let mut s = 0.0;
+        for p in rp[i]..rp[i + 1] {
+            s += f(w[p], cols[p] as usize);
+        }
+        s
+    }
+    #[inline(always)]
+    fn laplacian(&self, x: &[f64], out: &mut [f64]) {
+        self.laplacian_apply(x, out);
+    }
+}
+
+/// What a law reads of its run: the problem (its parts common to every lane of a group: `h`,
+/// the limits, the plant), the gains and the graph. A [`Problem`] for one run; a lane
+/// group's setting for lanes.
+pub trait Setting<T: Real> {
+    type Gains: GainsOf<T>;
+    type Graph: Topology<T>;
+    fn problem(&self) -> &Problem;
+    fn gains(&self) -> &Self::Gains;
+    fn graph(&self) -> &Self::Graph;
+}
+
+impl Setting<f64> for Problem {
+    type Gains = Gains;
+    type Graph = Digraph;
+    #[inline(always)]
+    fn problem(&self) -> &Problem {
+        self
+    }
+    #[inline(always)]
+    fn gains(&self) -> &Gains {
+        &self.gains
+    }
+    #[inline(always)]
+    fn graph(&self) -> &Digraph {
+        &self.graph
+    }
+}
 
 /// Which measurements a control law uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -71,9 +216,9 @@ pub fn sigma(e: f64, z: f64, gamma: f64, lambda: f64) -> f64 {
 
 /// eq. (sigma) with the math of the run (`|e|^1.5` as `|e| sqrt|e|` when fast).
 #[inline(always)]
-pub fn sigma_in<M: crate::fastmath::Math, T: Real>(e: T, z: f64, gamma: f64, lambda: f64) -> T {
+pub fn sigma_in<M: crate::fastmath::Math, T: Real>(e: T, z: T, gamma: f64, lambda: T) -> T {
     let a = e.abs();
-    T::select(a.ge(T::splat(z)), T::splat(lambda), M::pow(a, gamma)) * sgn(e)
+    T::select(a.ge(z), lambda, M::pow(a, gamma)) * sgn(e)
 }
 
 /// eq. (u) with the switching value `s` in `[-1, 1]` in place of `sgn(e)`:
@@ -82,7 +227,7 @@ pub fn sigma_in<M: crate::fastmath::Math, T: Real>(e: T, z: f64, gamma: f64, lam
 /// Proposition 1 gives `|u| <= u_max`; evaluated in floating point the expression can exceed
 /// `u_max` by an ulp at saturation (`docs/theory.md`), so the result is clamped to `[-u_max, u_max]`.
 #[inline(always)]
-pub fn law<T: Real>(c1: f64, c2: f64, lambda: f64, sig: T, s: T, u_max: f64) -> T {
+pub fn law<T: Real>(c1: T, c2: T, lambda: T, sig: T, s: T, u_max: f64) -> T {
     clamp_sym(-(sig * c1 + s * c2) / lambda, u_max)
 }
 
@@ -97,14 +242,14 @@ pub fn clamp_sym<T: Real>(x: T, c: f64) -> T {
 #[inline(always)]
 pub fn control<S: switching::Switching, M: crate::fastmath::Math, T: Real>(
     sw: &S,
-    g: &Gains,
+    g: &impl GainsOf<T>,
     i: usize,
     v: T,
     r: T,
     u_max: f64,
 ) -> (T, T) {
     let e = v - r;
-    let sig = sigma_in::<M, T>(e, g.z[i], g.gamma[i], g.lambda[i]);
+    let sig = sigma_in::<M, T>(e, g.z(i), g.gamma(i), g.lambda(i));
     let s = sw.value(g, i, e, sig);
-    (law(g.c1[i], g.c2[i], g.lambda[i], sig, s, u_max), e)
+    (law(g.c1(i), g.c2(i), g.lambda(i), sig, s, u_max), e)
 }

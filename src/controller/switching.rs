@@ -1,14 +1,13 @@
 //! The switching term of eq. (u): the paper's `sgn(e_i)` and two remedies for its sampled-data
 //! chattering (`docs/theory.md`). Each returns a value in `[-1, 1]`, so `|u_i| <= u_max` still holds.
 
-use super::{sat, sgn};
-use crate::problem::Gains;
+use super::{GainsOf, sat, sgn};
 use crate::real::Real;
 
 /// A switching term, chosen once per run (static dispatch in the step loop).
 pub trait Switching: Copy + Send + Sync {
     /// The value replacing `sgn(e_i)` for agent `i`, given `e_i` and `sigma(e_i)`.
-    fn value<T: Real>(&self, g: &Gains, i: usize, e: T, sigma: T) -> T;
+    fn value<T: Real>(&self, g: &impl GainsOf<T>, i: usize, e: T, sigma: T) -> T;
 }
 
 /// The paper's `sgn(e_i)`.
@@ -17,7 +16,7 @@ pub struct Sign;
 
 impl Switching for Sign {
     #[inline(always)]
-    fn value<T: Real>(&self, _: &Gains, _: usize, e: T, _: T) -> T {
+    fn value<T: Real>(&self, _: &impl GainsOf<T>, _: usize, e: T, _: T) -> T {
         sgn(e)
     }
 }
@@ -30,7 +29,7 @@ pub struct BoundaryLayer {
 
 impl Switching for BoundaryLayer {
     #[inline(always)]
-    fn value<T: Real>(&self, _: &Gains, _: usize, e: T, _: T) -> T {
+    fn value<T: Real>(&self, _: &impl GainsOf<T>, _: usize, e: T, _: T) -> T {
         sat(e * self.inv_phi)
     }
 }
@@ -49,8 +48,9 @@ pub struct Implicit {
 
 impl Switching for Implicit {
     #[inline(always)]
-    fn value<T: Real>(&self, g: &Gains, i: usize, e: T, sigma: T) -> T {
-        let w = e - sigma * (self.hb * g.c1[i]) / g.lambda[i];
-        sat(w / (self.hb * g.alpha[i]))
+    fn value<T: Real>(&self, g: &impl GainsOf<T>, i: usize, e: T, sigma: T) -> T {
+        // `c1 hb` is `hb c1` (a product is the same either way round).
+        let w = e - sigma * (g.c1(i) * self.hb) / g.lambda(i);
+        sat(w / (g.alpha(i) * self.hb))
     }
 }

@@ -20,12 +20,11 @@ use rayon::prelude::*;
 pub use super::estimate::{Estimate, LimitError, Limits, estimate};
 use super::lock::{LockError, OutputLock};
 use super::row::{self, Row};
-use super::run::{Workspaces, rows_of_group};
+use super::run::{self as per_run, Workspaces};
 use super::stopping::{self as stopping, StopRecord, Tallies};
 use super::store::{self, Format, Partial, keys};
 use crate::error::{InputError, OutputError};
 use crate::sim::StopFlag;
-use crate::sim::lanes::LANES;
 use crate::sweep::Sweep;
 
 /// Shard `k` of `n` (0-based, `0 <= k < n`).
@@ -388,26 +387,41 @@ impl WorkerSpaces {
 
 /// Rows of a range of runs, computed in parallel, returned in run order.
 ///
-/// Runs go to the workers in groups of up to [`LANES`] consecutive runs (stepped in lanes
-/// where they share their structure), as long as that leaves at least four groups per worker;
-/// results do not depend on the grouping (the lanes are bit-for-bit the scalar loop). Each
-/// group is a task of its own, so a worker that finishes early takes the next group instead
-/// of waiting for a share handed out at the start.
+/// Every run is prepared (drawn, its problems built), then each variant's runs are bucketed
+/// into lane groups of up to [`crate::sim::lanes::LANES`] runs of the same size and law over
+/// the whole range ([`per_run::lane_tasks`]), and the groups are simulated as tasks of their own,
+/// so lanes are as full as the range allows and a worker that finishes early takes the next
+/// group. The results do not depend on the threads or the grouping (the lanes are
+/// bit-for-bit the scalar loop).
 pub fn rows_of_runs(s: &Sweep, runs: std::ops::Range<usize>, spaces: &WorkerSpaces) -> Vec<Row> {
-    let group = (runs.len() / (4 * rayon::current_num_threads())).clamp(1, LANES);
-    let start = runs.start;
-    let groups = runs.len().div_ceil(group);
-    (0..groups)
+    let mut preps: Vec<per_run::Prepared> = runs
         .into_par_iter()
         .with_max_len(1)
-        .flat_map_iter(|g| {
-            let a = start + g * group;
-            let b = (a + group).min(runs.end);
-            let rows = spaces.with_mine(|ws| rows_of_group(s, a..b, ws));
-            spaces.2.fetch_add((b - a) as u64, Ordering::Relaxed);
-            rows
+        .map(|r| spaces.with_mine(|ws| per_run::prepare(s, r, &mut ws.graph)))
+        .collect();
+    let tasks = per_run::lane_tasks(&preps);
+    // The progress counter counts whole runs: a run's share is one row per variant.
+    let (variants, rows_done) = (s.variants.len().max(1) as u64, AtomicU64::new(0));
+    let results: Vec<Vec<per_run::Simulated>> = tasks
+        .par_iter()
+        .with_max_len(1)
+        .map(|t| {
+            let res = spaces.with_mine(|ws| per_run::simulate_task(&preps, t, ws));
+            let m = t.runs.len() as u64;
+            let before = rows_done.fetch_add(m, Ordering::Relaxed);
+            let runs = (before + m) / variants - before / variants;
+            spaces.2.fetch_add(runs, Ordering::Relaxed);
+            res
         })
-        .collect()
+        .collect();
+    let rows = per_run::apply(&mut preps, &tasks, results);
+    // Variants whose scenario was rejected were never simulated: count their runs at the end.
+    let counted = rows_done.load(Ordering::Relaxed) / variants;
+    let all = (rows.len() as u64) / variants;
+    spaces
+        .2
+        .fetch_add(all.saturating_sub(counted), Ordering::Relaxed);
+    rows
 }
 
 /// Refuses an output path that cannot be written before any work: a folder, or an existing

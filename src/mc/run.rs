@@ -11,7 +11,7 @@ use crate::graph::spectra::left_null_vector;
 use crate::graph::structure::{GraphFacts, facts};
 use crate::problem::Problem;
 use crate::scenario::{self, SwitchingSpec};
-use crate::sim::lanes::{LANES, LaneWorkspace, shares_structure};
+use crate::sim::lanes::{LANES, LaneWorkspace, compatible};
 use crate::sim::{self, Workspace};
 use crate::sweep::{Sweep, Variant, sample};
 
@@ -61,6 +61,10 @@ fn panic_message(e: Box<dyn std::any::Any + Send>) -> String {
         .or_else(|| e.downcast_ref::<String>().cloned())
         .unwrap_or_else(|| "panic without message".into())
 }
+
+/// Most consecutive runs the engine hands one worker at a time ([`rows_of_group`]): enough
+/// for lane groups of eight runs of one graph size when sizes are drawn from a few.
+pub const GROUP_RUNS: usize = 4 * LANES;
 
 /// Every variant's row for run `run`, in the sweep's variant order.
 pub fn rows_of_run(s: &Sweep, run: usize, ws: &mut Workspace) -> Vec<Row> {
@@ -129,63 +133,115 @@ impl GraphMemo {
 }
 
 /// The rows of consecutive runs, in run order: the same rows as [`rows_of_run`] on each run,
-/// with each variant simulated in lanes of runs sharing their structure where they do
-/// ([`crate::sim::lanes`]; bit-for-bit the same metrics).
+/// with each variant simulated in lanes of runs that can share a lane group (same number of
+/// agents and law, [`crate::sim::lanes::compatible`]; graphs, gains and uncertainties may
+/// differ; bit-for-bit the same metrics). One worker, in order: [`prepare`], [`lane_tasks`],
+/// [`simulate_task`] on each task, [`apply`]; the engine runs the same steps on its pool
+/// (`mc::engine::rows_of_runs`).
 pub fn rows_of_group(s: &Sweep, runs: std::ops::Range<usize>, ws: &mut Workspaces) -> Vec<Row> {
     let mut preps: Vec<Prepared> = runs.map(|r| prepare(s, r, &mut ws.graph)).collect();
-    for vi in 0..s.variants.len() {
-        // Greedy buckets of runs whose problem for this variant shares its structure.
-        let mut buckets: Vec<Vec<usize>> = Vec::new();
+    let tasks = lane_tasks(&preps);
+    let results: Vec<_> = tasks.iter().map(|t| simulate_task(&preps, t, ws)).collect();
+    apply(&mut preps, &tasks, results)
+}
+
+/// The runs of one variant simulated together: in lanes when there are several (indices into
+/// the prepared runs, at most [`LANES`]), alone otherwise.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LaneTask {
+    pub variant: usize,
+    pub runs: Vec<usize>,
+}
+
+/// What one simulation gives its row: the metrics, or the message of a panic.
+pub type Simulated = Result<sim::RunMetrics, String>;
+
+/// The simulations of prepared runs, variant by variant: greedy buckets (in run order) of at
+/// most [`LANES`] runs whose problems can share a lane group. A pure function of the
+/// problems, so the tasks (and, the lanes being bit-for-bit the scalar loop, the rows) do not
+/// depend on the threads.
+pub fn lane_tasks(preps: &[Prepared]) -> Vec<LaneTask> {
+    let variants = preps.first().map_or(0, |p| p.problems.len());
+    let mut tasks = Vec::new();
+    for vi in 0..variants {
+        let mut open: Vec<LaneTask> = Vec::new();
         for (ri, prep) in preps.iter().enumerate() {
             let Some(p) = &prep.problems[vi] else {
                 continue;
             };
-            let home = buckets.iter_mut().find(|b| {
-                b.len() < LANES
-                    && shares_structure(preps[b[0]].problems[vi].as_ref().expect("bucketed"), p)
+            let home = open.iter().position(|t| {
+                compatible(preps[t.runs[0]].problems[vi].as_ref().expect("bucketed"), p)
             });
             match home {
-                Some(b) => b.push(ri),
-                None => buckets.push(vec![ri]),
+                Some(h) => {
+                    open[h].runs.push(ri);
+                    if open[h].runs.len() == LANES {
+                        tasks.push(open.swap_remove(h));
+                    }
+                }
+                None => open.push(LaneTask {
+                    variant: vi,
+                    runs: vec![ri],
+                }),
             }
         }
-        for bucket in buckets {
-            let results = if bucket.len() > 1 {
-                let ps: Vec<&Problem> = bucket
-                    .iter()
-                    .map(|&ri| preps[ri].problems[vi].as_ref().expect("bucketed"))
-                    .collect();
-                catch_unwind(AssertUnwindSafe(|| sim::simulate_lanes(&ps, &mut ws.lanes)))
-                    .unwrap_or_else(|_| {
-                        let stop = std::mem::take(&mut ws.lanes.stop);
-                        ws.lanes = LaneWorkspace::new();
-                        ws.lanes.stop = stop;
-                        None
-                    })
-            } else {
+        tasks.extend(open);
+    }
+    tasks
+}
+
+/// Simulates one task: its runs in lanes (any lane that went non-finite or a group that
+/// panicked again alone, in the scalar loop), one entry per run of the task.
+pub fn simulate_task(preps: &[Prepared], t: &LaneTask, ws: &mut Workspaces) -> Vec<Simulated> {
+    let problem = |ri: usize| preps[ri].problems[t.variant].as_ref().expect("bucketed");
+    let lanes = if t.runs.len() > 1 {
+        let ps: Vec<&Problem> = t.runs.iter().map(|&ri| problem(ri)).collect();
+        catch_unwind(AssertUnwindSafe(|| sim::simulate_lanes(&ps, &mut ws.lanes))).unwrap_or_else(
+            |_| {
+                let stop = std::mem::take(&mut ws.lanes.stop);
+                ws.lanes = LaneWorkspace::new();
+                ws.lanes.stop = stop;
                 None
-            };
-            let results = results.unwrap_or_else(|| vec![None; bucket.len()]);
-            for (&ri, m) in bucket.iter().zip(results) {
-                let prep = &mut preps[ri];
-                let (row, p) = (
-                    &mut prep.rows[vi],
-                    prep.problems[vi].as_ref().expect("bucketed"),
-                );
-                match m {
-                    Some(m) => record(row, m),
-                    // Not in lanes, or its lane went non-finite or panicked: alone.
-                    None => simulate_one(row, p, &mut ws.scalar),
+            },
+        )
+    } else {
+        None
+    };
+    let lanes = lanes.unwrap_or_else(|| vec![None; t.runs.len()]);
+    t.runs
+        .iter()
+        .zip(lanes)
+        .map(|(&ri, m)| match m {
+            Some(m) => Ok(m),
+            // Not in lanes, or its lane went non-finite or panicked: alone.
+            None => simulate_alone(problem(ri), &mut ws.scalar),
+        })
+        .collect()
+}
+
+/// Writes the tasks' results into the prepared rows and returns all rows in run order.
+pub fn apply(preps: &mut [Prepared], tasks: &[LaneTask], results: Vec<Vec<Simulated>>) -> Vec<Row> {
+    for (t, res) in tasks.iter().zip(results) {
+        for (&ri, r) in t.runs.iter().zip(res) {
+            let row = &mut preps[ri].rows[t.variant];
+            match r {
+                Ok(m) => record(row, m),
+                Err(msg) => {
+                    row.outcome = "panicked".into();
+                    row.message = Some(msg);
                 }
             }
         }
     }
-    preps.into_iter().flat_map(|p| p.rows).collect()
+    preps
+        .iter_mut()
+        .flat_map(|p| std::mem::take(&mut p.rows))
+        .collect()
 }
 
 /// A run's rows before simulation, with each variant's problem where it has one (a variant
 /// whose scenario is rejected has its row complete already).
-struct Prepared {
+pub struct Prepared {
     rows: Vec<Row>,
     problems: Vec<Option<Problem>>,
 }
@@ -196,19 +252,27 @@ fn record(row: &mut Row, m: sim::RunMetrics) {
 }
 
 fn simulate_one(row: &mut Row, p: &Problem, ws: &mut Workspace) {
-    match catch_unwind(AssertUnwindSafe(|| sim::simulate(p, ws, None))) {
+    match simulate_alone(p, ws) {
         Ok(m) => record(row, m),
-        Err(e) => {
-            let stop = std::mem::take(&mut ws.stop);
-            *ws = Workspace::new();
-            ws.stop = stop;
+        Err(msg) => {
             row.outcome = "panicked".into();
-            row.message = Some(panic_message(e));
+            row.message = Some(msg);
         }
     }
 }
 
-fn prepare(s: &Sweep, run: usize, memo: &mut GraphMemo) -> Prepared {
+/// One problem in the scalar loop; a panic becomes its message (and fresh scratch buffers).
+fn simulate_alone(p: &Problem, ws: &mut Workspace) -> Simulated {
+    catch_unwind(AssertUnwindSafe(|| sim::simulate(p, ws, None))).map_err(|e| {
+        let stop = std::mem::take(&mut ws.stop);
+        *ws = Workspace::new();
+        ws.stop = stop;
+        panic_message(e)
+    })
+}
+
+/// Draws run `run` and builds each variant's row skeleton and problem.
+pub fn prepare(s: &Sweep, run: usize, memo: &mut GraphMemo) -> Prepared {
     let drawn = match catch_unwind(|| sample::draw(s, run)) {
         Ok(Ok(d)) => d,
         Ok(Err(msg)) => return Prepared::invalid(s, run, "invalid_scenario", msg),

@@ -124,8 +124,8 @@ pub fn simulate(p: &Problem, ws: &mut Workspace, trace: Option<&mut Trace>) -> R
     dispatch(p, Scalar { ws, trace })
 }
 
-/// Simulates a group of problems sharing their structure ([`lanes::shares_structure`]) in
-/// lockstep, bit-for-bit as [`simulate`] would one by one. `None` if the group does not
+/// Simulates a group of problems that can share lanes ([`lanes::compatible`]: same size and
+/// law; graphs, gains and uncertainties may differ) in lockstep, bit-for-bit as [`simulate`] would one by one. `None` if the group does not
 /// qualify for lanes; a `None` entry where a lane went non-finite (simulate that one alone).
 pub fn simulate_lanes(
     ps: &[&Problem],

@@ -33,7 +33,7 @@
 //! Like the other baselines its `e_i` and `r_i` are reported as `v_i - v_r` and `v_r`.
 
 use crate::controller::law::Law;
-use crate::controller::{clamp_sym, sgn};
+use crate::controller::{GainsOf, Setting, Topology, clamp_sym, sgn};
 use crate::fastmath::{self, Math};
 use crate::problem::Problem;
 use crate::real::Real;
@@ -87,8 +87,8 @@ fn pw<M: Math, T: Real>(a: T, g: f64) -> T {
 impl Law for Liu2016FixedTime {
     /// `zeta_i = sum_j a_ij (v_i - v_j)` into the auxiliary buffer (the law has no state).
     #[inline(always)]
-    fn gather_aux<M: Math, T: Real>(&self, p: &Problem, _x: &[T], v: &[T], zeta: &mut [T]) {
-        p.graph.laplacian_apply(v, zeta);
+    fn gather_aux<M: Math, T: Real>(&self, p: &impl Setting<T>, _x: &[T], v: &[T], zeta: &mut [T]) {
+        p.graph().laplacian(v, zeta);
     }
     fn init_aux(&self, _: &Problem, aux: &mut [f64]) {
         aux.fill(0.0);
@@ -96,19 +96,19 @@ impl Law for Liu2016FixedTime {
     #[inline(always)]
     fn control<M: Math, T: Real>(
         &self,
-        p: &Problem,
+        p: &impl Setting<T>,
         _: usize,
         s: T,
         _: T,
         v: T,
         zeta: T,
     ) -> (T, T, T) {
-        let (u_max, v_r) = (p.limits.u_max, p.gains.v_r);
+        let (u_max, v_r) = (p.problem().limits.u_max, p.gains().v_r());
         let zero = T::splat(0.0);
         let a = s.abs();
         let (sa, sb) = (pw::<M, T>(a, self.alpha), pw::<M, T>(a, self.beta));
         let sg = sgn(s);
-        let v_star = T::splat(v_r) - sa * sg * self.c1 - sb * sg * self.c2;
+        let v_star = v_r - sa * sg * self.c1 - sb * sg * self.c2;
         let e = v - v_star;
         let ae = e.abs();
         let se = sgn(e);
@@ -123,6 +123,6 @@ impl Law for Liu2016FixedTime {
             - pw::<M, T>(ae, self.q) * se * self.c4
             - slope * zeta
             - se * self.f;
-        (clamp_sym(u, u_max), v - v_r, T::splat(v_r))
+        (clamp_sym(u, u_max), v - v_r, v_r)
     }
 }

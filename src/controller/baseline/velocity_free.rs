@@ -10,6 +10,7 @@
 
 use super::ren2008::{position_sums, scaled_sum};
 use crate::controller::law::Law;
+use crate::controller::{GainsOf, Setting};
 use crate::fastmath::Math;
 use crate::problem::Problem;
 use crate::real::Real;
@@ -23,13 +24,19 @@ pub struct VelocityFreeBounded {
 
 impl Law for VelocityFreeBounded {
     #[inline(always)]
-    fn neighbour_sums<M: Math, T: Real>(&self, p: &Problem, x: &[T], _v: &[T], s: &mut [T]) {
+    fn neighbour_sums<M: Math, T: Real>(
+        &self,
+        p: &impl Setting<T>,
+        x: &[T],
+        _v: &[T],
+        s: &mut [T],
+    ) {
         position_sums::<M, T>(p, self.k_r, x, s);
     }
     #[inline(always)]
     fn control<M: Math, T: Real>(
         &self,
-        p: &Problem,
+        p: &impl Setting<T>,
         i: usize,
         s: T,
         x: T,
@@ -45,10 +52,10 @@ impl Law for VelocityFreeBounded {
         }
     }
     #[inline(always)]
-    fn advance<M: Math, T: Real>(&self, p: &Problem, x: &[T], psi: &mut [T]) {
-        let (h, v_r) = (p.h, p.gains.v_r);
+    fn advance<M: Math, T: Real>(&self, p: &impl Setting<T>, x: &[T], psi: &mut [T]) {
+        let (h, v_r) = (p.problem().h, p.gains().v_r());
         for (q, &xi) in psi.iter_mut().zip(x) {
-            *q = *q + ((*q + xi * self.b) * -self.a - self.b * v_r) * h;
+            *q = *q + ((*q + xi * self.b) * -self.a - v_r * self.b) * h;
         }
     }
 }

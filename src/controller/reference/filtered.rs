@@ -7,8 +7,8 @@
 //! speed `m`, cannot follow agents drifting at `v_r >= m`. That extension is unproven.
 
 use super::Reference;
+use crate::controller::{GainsOf, Setting, Topology};
 use crate::fastmath::Math;
-use crate::problem::{Gains, Problem};
 use crate::real::Real;
 
 #[derive(Debug, Clone, Copy)]
@@ -16,24 +16,24 @@ pub struct Filtered;
 
 impl Reference for Filtered {
     #[inline(always)]
-    fn r<M: Math, T: Real>(&self, g: &Gains, i: usize, _: T, x: T, xhat: T) -> T {
-        T::splat(g.v_r) - M::tanh((x - xhat) * g.kap[i]) * g.m
+    fn r<M: Math, T: Real>(&self, g: &impl GainsOf<T>, i: usize, _: T, x: T, xhat: T) -> T {
+        g.v_r() - M::tanh((x - xhat) * g.kap(i)) * g.m()
     }
 
     /// Forward Euler at the sample: `xhat_i += h (v_r - m tanh(d_i xhat_i - sum_j a_ij x_j))`.
     /// Each update reads only `xhat_i` and neighbours' positions, so it is done in place.
     #[inline(always)]
-    fn advance<M: Math, T: Real>(&self, p: &Problem, x: &[T], xhat: &mut [T]) {
-        let g = &p.graph;
-        let (rp, cols, w) = (g.row_ptr(), g.cols(), g.weights());
-        let (h, m, v_r) = (p.h, p.gains.m, p.gains.v_r);
+    fn advance<M: Math, T: Real>(&self, p: &impl Setting<T>, x: &[T], xhat: &mut [T]) {
+        let g = p.graph();
+        let (h, m, v_r) = (p.problem().h, p.gains().m(), p.gains().v_r());
         for i in 0..g.n() {
             let xi = xhat[i];
-            let mut s = T::splat(0.0);
-            for q in rp[i]..rp[i + 1] {
-                s = s + (xi - x[cols[q]]) * w[q];
-            }
-            xhat[i] = xi + (T::splat(v_r) - M::tanh(s) * m) * h;
+            let s = g.edge_sum(
+                i,
+                #[inline(always)]
+                |w, j| (xi - g.at(j, x)) * w,
+            );
+            xhat[i] = xi + (v_r - M::tanh(s) * m) * h;
         }
     }
 }

@@ -9,8 +9,8 @@
 //! disagreement the velocity follows the reference past its bound (`tests/ablation.rs`).
 
 use super::Reference;
+use crate::controller::GainsOf;
 use crate::fastmath::Math;
-use crate::problem::Gains;
 use crate::real::Real;
 
 #[derive(Debug, Clone, Copy)]
@@ -18,7 +18,7 @@ pub struct Linear;
 
 impl Reference for Linear {
     #[inline(always)]
-    fn r<M: Math, T: Real>(&self, g: &Gains, i: usize, eta: T, _: T, _: T) -> T {
-        T::splat(g.v_r) - eta * g.k[i]
+    fn r<M: Math, T: Real>(&self, g: &impl GainsOf<T>, i: usize, eta: T, _: T, _: T) -> T {
+        g.v_r() - eta * g.k(i)
     }
 }

@@ -2,22 +2,19 @@
 //! saturation `rho_i` of eq. (varrho) (`|rho_i| <= m`, `|rho_i'| <= k_i`).
 
 use super::Reference;
+use crate::controller::GainsOf;
 use crate::fastmath::Math;
-use crate::problem::Gains;
 use crate::real::Real;
 
-/// eq. (varrho).
+/// eq. (varrho). `m` and `k` are of the same type as `s` (a lane reads its own run's gains); each
+/// product is written with its factors either way round, which gives the same bits.
 #[inline(always)]
-pub fn rho<T: Real>(s: T, m: f64, k: f64) -> T {
+pub fn rho<T: Real>(s: T, m: T, k: T) -> T {
     let a = s.abs();
-    let lin = 2.0 * m / (3.0 * k);
-    let sat = 4.0 * m / (3.0 * k);
-    let quad = a * (2.0 * k) - a * ((3.0 / (4.0 * m)) * k * k) * a - m / 3.0;
-    let mag = T::select(
-        a.lt(T::splat(lin)),
-        a * k,
-        T::select(a.lt(T::splat(sat)), quad, T::splat(m)),
-    );
+    let lin = m * 2.0 / (k * 3.0);
+    let sat = m * 4.0 / (k * 3.0);
+    let quad = a * (k * 2.0) - a * (T::splat(3.0) / (m * 4.0) * k * k) * a - m / 3.0;
+    let mag = T::select(a.lt(lin), a * k, T::select(a.lt(sat), quad, m));
     mag.copysign(s)
 }
 
@@ -26,7 +23,7 @@ pub struct Rho;
 
 impl Reference for Rho {
     #[inline(always)]
-    fn r<M: Math, T: Real>(&self, g: &Gains, i: usize, eta: T, _: T, _: T) -> T {
-        T::splat(g.v_r) - rho(eta, g.m, g.k[i])
+    fn r<M: Math, T: Real>(&self, g: &impl GainsOf<T>, i: usize, eta: T, _: T, _: T) -> T {
+        g.v_r() - rho(eta, g.m(), g.k(i))
     }
 }
