@@ -1,10 +1,10 @@
 //! Graph layer: generating the random families at Monte-Carlo sizes, and the structural facts
 //! (SCC condensation, no spectra) computed for every generated graph.
 
+use consensus_mc::graph::facts::facts;
 use consensus_mc::graph::families::{
     Extra, Weights, erdos_renyi, spanning_tree, strongly_connected,
 };
-use consensus_mc::graph::structure::facts;
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

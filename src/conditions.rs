@@ -5,9 +5,10 @@
 use serde::Serialize;
 
 use crate::controller::reference::rho;
+use crate::design::KCondition;
 use crate::graph::structure::connectivity;
 use crate::problem::{PlantParams, Problem};
-use crate::scenario::{ReferenceKind, SwitchingSpec};
+use crate::spec::{ReferenceKind, SwitchingSpec};
 
 /// One inequality `lhs < rhs` (or `<=`), for one agent or for all.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -248,13 +249,15 @@ pub fn evaluate(p: &Problem) -> Conditions {
             delta - g.m,
             false,
         ));
-        let di = p.graph.in_degree(i);
-        let c = if graph_free { 1.0 } else { di };
-        let rhs = if c > 0.0 {
-            (l.b_min * g.alpha[i] - d.tau_eff) / (c * 2.0 * delta)
-        } else {
-            f64::INFINITY
-        };
+        let rhs = KCondition::of(
+            l.b_min,
+            g.alpha[i],
+            d.tau_eff,
+            p.graph.in_degree(i),
+            graph_free,
+            delta,
+        )
+        .bound();
         let name = if graph_free {
             "k_i < (b_min alpha_i - tau_max)/(v_max - v_min)"
         } else {
@@ -348,12 +351,15 @@ pub fn fixed_time(p: &Problem) -> FixedTime {
     let (mut tb, mut tw) = (0.0f64, 0.0f64);
     for i in 0..n {
         let a = l.b_min * (l.u_max - g.alpha[i]);
-        let c = if graph_free {
-            1.0
-        } else {
-            p.graph.in_degree(i)
-        };
-        let mu = l.b_min * g.alpha[i] - tau_eff - 2.0 * g.k[i] * c * delta;
+        let mu = KCondition::of(
+            l.b_min,
+            g.alpha[i],
+            tau_eff,
+            p.graph.in_degree(i),
+            graph_free,
+            delta,
+        )
+        .mu(g.k[i]);
         let t1i = if a > 0.0 {
             (e0[i].abs() - g.z[i]).max(0.0) / a
         } else {

@@ -91,8 +91,7 @@ pub fn place(
     let k = in_degrees
         .iter()
         .map(|&d| {
-            let c = if degree_scaled && d > 0.0 { d } else { 1.0 };
-            f.k * k_bound(b_min, alpha, tau_eff, c, delta)
+            f.k * KCondition::of(b_min, alpha, tau_eff, d, !degree_scaled, delta).placement_bound()
         })
         .collect();
     Placed {
@@ -104,9 +103,60 @@ pub fn place(
     }
 }
 
-/// The right-hand side of the k condition, `(b_min alpha - tau_eff) / (c 2 Delta)`.
-pub fn k_bound(b_min: f64, alpha: f64, tau_eff: f64, c: f64, delta: f64) -> f64 {
-    (b_min * alpha - tau_eff) / (c * 2.0 * delta)
+/// Agent i's k condition, the one place it is written: `2 k_i c_i Delta < b_min alpha_i -
+/// tau_eff` ((parameter), (parameter_new), (E2)), with `c_i = d_i` (Theorems 1-4) or `c_i = 1`
+/// (Corollary 1's graph-free gains), and `Delta = (v_max - v_min)/2`. The parameter design,
+/// the conditions report and the fixed-time bound all read it from here.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KCondition {
+    /// `c_i`: the in-degree `d_i`, or 1 for graph-free gains.
+    pub c: f64,
+    /// `b_min alpha_i - tau_eff`.
+    pub margin: f64,
+    /// `Delta`.
+    pub delta: f64,
+}
+
+impl KCondition {
+    /// The condition of an agent with in-degree `in_degree`.
+    pub fn of(
+        b_min: f64,
+        alpha: f64,
+        tau_eff: f64,
+        in_degree: f64,
+        graph_free: bool,
+        delta: f64,
+    ) -> Self {
+        Self {
+            c: if graph_free { 1.0 } else { in_degree },
+            margin: b_min * alpha - tau_eff,
+            delta,
+        }
+    }
+
+    /// The largest admissible `k_i` (exclusive): `margin / (c 2 Delta)`; unbounded when
+    /// `c = 0` (an agent that hears nobody: its `k_i` multiplies nothing).
+    pub fn bound(&self) -> f64 {
+        if self.c > 0.0 {
+            self.placement_bound()
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// The bound the design scales by its fraction: [`Self::bound`], with `c = 1` for an
+    /// agent that hears nobody (its `k_i` is irrelevant, and a finite value keeps it
+    /// printable).
+    pub fn placement_bound(&self) -> f64 {
+        let c = if self.c > 0.0 { self.c } else { 1.0 };
+        self.margin / (c * 2.0 * self.delta)
+    }
+
+    /// `mu_i = b_min alpha_i - tau_eff - 2 k_i c_i Delta`, the rate of the sliding phase of
+    /// the fixed-time bound (positive iff the condition holds).
+    pub fn mu(&self, k: f64) -> f64 {
+        self.margin - 2.0 * k * self.c * self.delta
+    }
 }
 
 /// Absolute values that replace placed ones (`[gains]` in a sweep): per agent, `m` common.
@@ -149,8 +199,7 @@ pub fn place_mixed(
             .iter()
             .zip(&alpha)
             .map(|(&d, &a)| {
-                let c = if degree_scaled && d > 0.0 { d } else { 1.0 };
-                f.k * k_bound(b_min, a, tau_eff, c, delta)
+                f.k * KCondition::of(b_min, a, tau_eff, d, !degree_scaled, delta).placement_bound()
             })
             .collect()
     });

@@ -155,7 +155,7 @@ pub trait Math: Copy + Send + Sync {
         if Self::FAST {
             ln_cosh(x)
         } else {
-            x.map(crate::sim::lyapunov::ln_cosh)
+            x.map(ln_cosh_libm)
         }
     }
     /// `(tanh(x), ln cosh(x))`, sharing their `exp` when fast.
@@ -238,6 +238,14 @@ const LG: [f64; 7] = [
 #[inline(always)]
 pub fn ln_cosh<T: Real>(y: T) -> T {
     ln_cosh_with(y, exp_2abs(y))
+}
+
+/// `ln cosh(y)` through the platform's libm, stable for large `|y|`:
+/// `|y| + ln(1 + e^{-2|y|}) - ln 2` (the Lyapunov terms of the exact math mode).
+#[inline(always)]
+pub fn ln_cosh_libm(y: f64) -> f64 {
+    let a = y.abs();
+    a + (-2.0 * a).exp().ln_1p() - std::f64::consts::LN_2
 }
 
 #[inline(always)]

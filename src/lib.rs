@@ -12,7 +12,9 @@
 //! - [`conditions::evaluate`]: the theorems' inequalities, the fixed-time bound and the
 //!   sampled-data allowance;
 //! - [`design::Fractions`]: parameters placed as fractions of the admissible ranges;
-//! - [`graph::Digraph`]: in-neighbour CSR graphs, with [`graph::structure`] facts;
+//! - [`graph::Digraph`]: in-neighbour CSR graphs, with [`graph::structure`] and
+//!   [`graph::facts`] facts;
+//! - [`spec`]: the limits, laws and information shared by scenarios, problems and controllers;
 //! - [`reproduce`]: the paper's simulation study.
 //!
 //! See `ARCHITECTURE.md` for the data flow and where each kind of change goes.
@@ -39,5 +41,6 @@ pub mod real;
 pub mod reproduce;
 pub mod scenario;
 pub mod sim;
+pub mod spec;
 pub mod sweep;
 pub mod uncertainty;

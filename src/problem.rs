@@ -3,7 +3,7 @@
 //! loop relies on (lengths, signs, bounds) holds.
 
 use crate::graph::Digraph;
-use crate::scenario::{LawSpec, Limits, ReferenceKind, SwitchingSpec};
+use crate::spec::{LawSpec, Limits, ReferenceKind, SwitchingSpec};
 use crate::uncertainty::Signal;
 
 /// Plant parameters per agent.

@@ -3,6 +3,7 @@
 //! spectra and trace identities for the eigenvalues.
 
 use consensus_mc::graph::Digraph;
+use consensus_mc::graph::facts::{GraphFacts, facts};
 use consensus_mc::graph::families::{
     Extra, FamilyError, Layers, Weights, bidirectional_ring, complete, directed_path,
     directed_ring, erdos_renyi, in_star, layered, no_spanning_tree, out_star, paper7, reweighted,
@@ -11,9 +12,7 @@ use consensus_mc::graph::families::{
 use consensus_mc::graph::spectra::{
     eigenvalues_dense, is_nonsingular_m_matrix, laplacian_dense, left_null_vector, spectrum,
 };
-use consensus_mc::graph::structure::{
-    GraphFacts, block_triangular_ordering, connectivity, facts, perron_ordering,
-};
+use consensus_mc::graph::structure::{block_triangular_ordering, connectivity, perron_ordering};
 use faer::Mat;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

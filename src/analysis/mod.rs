@@ -3,6 +3,7 @@
 pub mod chart;
 pub mod check;
 pub mod compare;
+pub mod error;
 pub mod figures;
 pub mod report;
 pub mod stats;

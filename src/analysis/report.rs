@@ -12,27 +12,13 @@
 use std::path::{Path, PathBuf};
 
 use super::compare::{self, Comparison};
+pub use super::error::ReportError;
 use super::figures::{self, Figure, Groups};
 use super::stats::{CensoredSummary, Rate};
 use super::summary::{GroupSummary, summarize};
-use super::table::{Table, TableError};
+use super::table::Table;
 use crate::error::OutputError;
 use crate::mc::store::keys;
-
-/// Errors writing a report.
-#[derive(Debug, thiserror::Error)]
-pub enum ReportError {
-    #[error(transparent)]
-    Table(#[from] TableError),
-    #[error(transparent)]
-    Output(#[from] OutputError),
-    #[error("{path}: no variant `{baseline}` to compare against; the variants are {variants}")]
-    UnknownBaseline {
-        path: PathBuf,
-        baseline: String,
-        variants: String,
-    },
-}
 
 /// What `write_report` wrote.
 #[derive(Debug, Clone, PartialEq)]

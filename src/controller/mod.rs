@@ -14,6 +14,7 @@ pub mod switching;
 use crate::graph::Digraph;
 use crate::problem::{Gains, Problem};
 use crate::real::Real;
+pub use crate::spec::Information;
 
 /// The gains of the paper's law as a law reads them: of one run ([`Gains`], `f64`) or of
 /// lanes of runs (one value per lane, [`crate::sim::lanes`]). A lane reads its own run's
@@ -156,38 +157,6 @@ impl Setting<f64> for Problem {
     #[inline(always)]
     fn graph(&self) -> &Digraph {
         &self.graph
-    }
-}
-
-/// Which measurements a control law uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Information {
-    pub own_velocity: bool,
-    pub neighbour_positions: bool,
-    pub neighbour_velocities: bool,
-}
-
-impl Information {
-    /// The paper's law: own velocity and in-neighbours' positions.
-    pub const PAPER: Information = Information {
-        own_velocity: true,
-        neighbour_positions: true,
-        neighbour_velocities: false,
-    };
-
-    /// A short description such as `own velocity + neighbour positions`.
-    pub fn describe(&self) -> String {
-        let mut parts = Vec::new();
-        if self.own_velocity {
-            parts.push("own velocity");
-        }
-        if self.neighbour_positions {
-            parts.push("neighbour positions");
-        }
-        if self.neighbour_velocities {
-            parts.push("neighbour velocities");
-        }
-        parts.join(" + ")
     }
 }
 

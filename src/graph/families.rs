@@ -581,7 +581,7 @@ pub fn layered<R: Rng + ?Sized>(
 
 /// Directed Erdős-Rényi `G(n, p)`: every ordered pair `(j, i)`, `j != i`, is an edge
 /// independently with probability `p`. No property imposed (record it with
-/// [`super::structure::facts`]). `n >= 1`, `0 <= p <= 1`.
+/// [`super::facts::facts`]). `n >= 1`, `0 <= p <= 1`.
 pub fn erdos_renyi<R: Rng + ?Sized>(
     n: usize,
     p: f64,

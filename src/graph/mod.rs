@@ -2,6 +2,7 @@
 //! hears agent `j` (edge `j -> i`), in-degree `d_i = sum_j a_ij`, Laplacian `L = D - A`
 //! (Section 2.1 of the paper). Stored as CSR over in-neighbours, the layout the step loop reads.
 
+pub mod facts;
 pub mod families;
 pub mod spectra;
 pub mod structure;

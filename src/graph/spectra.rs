@@ -1,7 +1,7 @@
 //! Dense spectral facts of the Laplacian `L = D - A` (Section 2.1), computed with faer on one
 //! thread (`Par::Seq`, so it can run inside the parallel loop over runs): the eigenvalues, the
 //! algebraic connectivity, the left null vector `omega` of Lemma 1, and Theorem 4's M-matrix
-//! blocks of eq. (Perron). Everything here is `O(n^3)`; [`super::structure::facts`] only calls
+//! blocks of eq. (Perron). Everything here is `O(n^3)`; [`super::facts::facts`] only calls
 //! it up to a size limit ([`DEFAULT_SPECTRUM_LIMIT`]).
 //!
 //! The eigenvalues are computed block by block in the SCC ordering of
@@ -18,7 +18,7 @@ use faer::linalg::evd::{self, ComputeEigenvectors, EvdError};
 use faer::linalg::lu::full_pivoting;
 use faer::{Mat, MatRef, Par, c64};
 
-/// Default largest `n` for which [`super::structure::facts`] computes dense spectra.
+/// Default largest `n` for which [`super::facts::facts`] computes dense spectra.
 pub const DEFAULT_SPECTRUM_LIMIT: usize = 500;
 
 /// An eigenvalue `lambda` counts as zero when `|lambda| <= ZERO_REL_TOL * max |lambda|`.

@@ -191,9 +191,10 @@ pub struct Summary {
     pub stop: Option<StopRecord>,
 }
 
-/// Runs per record batch: `batch_rows` (default 1,024) rows, in whole runs.
+/// Runs per record batch: `batch_rows` (default 1,024) rows, in whole runs
+/// ([`Sweep::runs_per_batch`]).
 pub fn runs_per_batch(s: &Sweep) -> usize {
-    (s.batch_rows / s.variants.len()).max(1)
+    s.runs_per_batch()
 }
 
 /// The runs of shard `k` of `n`: `[k R / n, (k + 1) R / n)` of the sweep's `R` runs, so the
@@ -389,11 +390,26 @@ impl WorkerSpaces {
 ///
 /// Every run is prepared (drawn, its problems built), then each variant's runs are bucketed
 /// into lane groups of up to [`crate::sim::lanes::LANES`] runs of the same size and law over
-/// the whole range ([`per_run::lane_tasks`]), and the groups are simulated as tasks of their own,
-/// so lanes are as full as the range allows and a worker that finishes early takes the next
-/// group. The results do not depend on the threads or the grouping (the lanes are
+/// the whole range ([`per_run::lane_tasks`]; a range whose prepared problems would exceed
+/// [`super::estimate::PREPARED_BYTES`] is taken in chunks that do not), and the groups are
+/// simulated as tasks of their own, so lanes are as full as the range allows and a worker
+/// that finishes early takes the next group. The results do not depend on the threads or the grouping (the lanes are
 /// bit-for-bit the scalar loop).
 pub fn rows_of_runs(s: &Sweep, runs: std::ops::Range<usize>, spaces: &WorkerSpaces) -> Vec<Row> {
+    // Prepared problems are held in chunks of a bounded size (large graphs), each chunk
+    // bucketed and simulated on its own; the rows do not depend on the chunks.
+    let chunk = estimate(s).prepared_runs(rayon::current_num_threads());
+    let mut rows = Vec::with_capacity(runs.len() * s.variants.len());
+    let mut a = runs.start;
+    while a < runs.end {
+        let b = (a + chunk).min(runs.end);
+        rows.extend(rows_of_chunk(s, a..b, spaces));
+        a = b;
+    }
+    rows
+}
+
+fn rows_of_chunk(s: &Sweep, runs: std::ops::Range<usize>, spaces: &WorkerSpaces) -> Vec<Row> {
     let mut preps: Vec<per_run::Prepared> = runs
         .into_par_iter()
         .with_max_len(1)

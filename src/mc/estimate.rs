@@ -9,15 +9,21 @@
 //!   eight runs in flight: each run's drawn scenario (40 bytes per edge, 150 per agent) and
 //!   one problem per variant (16 bytes per edge, 250 per agent), plus the graph generator's
 //!   edge lists and hash set (100 bytes per edge);
-//! - shared: one batch of rows (2 kB per row: rows, Arrow arrays, compressed buffers) and
-//!   the process itself (16 MB).
+//! - shared: one batch of rows (2 kB per row: rows, Arrow arrays, compressed buffers), the
+//!   runs of the batch prepared at once before they are grouped into lanes (each run's
+//!   compiled problems and rows, at most [`PREPARED_BYTES`] or one lane group per worker),
+//!   and the process itself (16 MB).
 //!
 //! Agent-steps are the expected total `runs x variants x E[n] x steps`.
 
-use super::engine::{Shard, runs_per_batch};
 use crate::sim::lanes::LANES;
 use crate::sweep::Sweep;
 use crate::sweep::param::{Axis, Num};
+
+/// Bytes of prepared runs (compiled problems and rows) the engine holds at once, at most:
+/// a record batch's runs are drawn and compiled before they are bucketed into lane groups,
+/// in chunks of [`Estimate::prepared_runs`] runs (at least one lane group per worker).
+pub const PREPARED_BYTES: f64 = (64u64 << 20) as f64;
 
 /// Default `--max-memory`: 8 GiB.
 pub const DEFAULT_MAX_MEMORY: u64 = 8 << 30;
@@ -75,6 +81,20 @@ impl Estimate {
         } else {
             self.agent_steps * runs as f64 / self.runs as f64
         }
+    }
+
+    /// Bytes of one prepared run: per variant, its compiled problem (16 bytes per edge,
+    /// 250 per agent) and its row (2 kB).
+    pub fn prepared_run_bytes(&self) -> f64 {
+        let v = self.rows.checked_div(self.runs).unwrap_or(1).max(1) as f64;
+        v * (16.0 * self.edges_max + 250.0 * self.n_max as f64 + 2048.0)
+    }
+
+    /// How many runs the engine prepares at once with `threads` workers: as many as fit in
+    /// [`PREPARED_BYTES`], but at least one lane group per worker.
+    pub fn prepared_runs(&self, threads: usize) -> usize {
+        let fit = (PREPARED_BYTES / self.prepared_run_bytes()).floor() as usize;
+        fit.max(LANES * threads.max(1))
     }
 
     /// One line for the progress display.
@@ -246,8 +266,8 @@ pub fn estimate(s: &Sweep) -> Estimate {
         n_max
     };
     let edges_max = edges_for(s, n_max);
-    let rows_per_batch = (runs_per_batch(s) as u64).saturating_mul(v) as f64;
-    Estimate {
+    let rows_per_batch = (s.runs_per_batch() as u64).saturating_mul(v) as f64;
+    let mut e = Estimate {
         runs,
         rows: runs.saturating_mul(v),
         steps_per_run: steps as u64,
@@ -256,7 +276,14 @@ pub fn estimate(s: &Sweep) -> Estimate {
         agent_steps: runs as f64 * v as f64 * n_mean * steps,
         memory_per_worker: worker_bytes(n_max, edges_max, v as f64, s.spectrum_limit),
         memory_shared: (16u64 << 20) as f64 + 2048.0 * rows_per_batch,
-    }
+    };
+    // The prepared runs of one chunk of a batch: up to PREPARED_BYTES here; a chunk raised to
+    // one lane group per worker is in the per-worker share (a lane group's problems).
+    let held = (PREPARED_BYTES / e.prepared_run_bytes())
+        .floor()
+        .min(s.runs_per_batch() as f64);
+    e.memory_shared += held * e.prepared_run_bytes();
+    e
 }
 
 /// The cost of one scenario's simulation (`simulate`): `n x steps` agent-steps, and the
@@ -286,11 +313,4 @@ pub fn estimate_scenario(sc: &crate::scenario::Scenario, trace_samples: Option<u
             + 100.0 * e,
         memory_shared: (16u64 << 20) as f64 + trace,
     }
-}
-
-/// The shard's runs, for [`Estimate::check`].
-pub fn runs_of(s: &Sweep, shard: Option<Shard>) -> u64 {
-    super::engine::shard_runs(s, shard)
-        .map(|r| r.len() as u64)
-        .unwrap_or(0)
 }

@@ -11,7 +11,7 @@ use arrow_array::{
 use arrow_schema::{ArrowError, DataType, Field, Schema};
 
 use crate::design::Fractions;
-use crate::graph::structure::GraphFacts;
+use crate::graph::facts::GraphFacts;
 use crate::sim::RunMetrics;
 
 /// What a row knows about its scenario and variant. Sections are `None` when the run could not

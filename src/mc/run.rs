@@ -7,8 +7,8 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use super::row::{CondSummary, Covariates, Params, Row};
 use crate::conditions;
 use crate::graph::Digraph;
+use crate::graph::facts::{GraphFacts, facts};
 use crate::graph::spectra::left_null_vector;
-use crate::graph::structure::{GraphFacts, facts};
 use crate::problem::Problem;
 use crate::scenario::{self, SwitchingSpec};
 use crate::sim::lanes::{LANES, LaneWorkspace, compatible};
@@ -308,8 +308,11 @@ pub fn prepare(s: &Sweep, run: usize, memo: &mut GraphMemo) -> Prepared {
             }
         };
         if let SwitchingSpec::Implicit = var.switching {
-            row.switching_phi =
-                Some(p.h * p.limits.b_min * p.gains.alpha.iter().cloned().fold(0.0, f64::max));
+            row.switching_phi = Some(var.switching.layer_width(
+                p.h,
+                p.limits.b_min,
+                &p.gains.alpha,
+            ));
         }
         if s.lyapunov {
             sim::lyapunov::attach_with(&mut p, s.spectrum_limit, |g| {

@@ -572,13 +572,7 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
     derived.sliding_band = match sc.tolerances.sliding {
         Some(d) => positive("tolerances.sliding", d)?,
         None => {
-            let layer = match c.switching {
-                SwitchingSpec::Sign => 0.0,
-                SwitchingSpec::BoundaryLayer { phi } => phi,
-                SwitchingSpec::Implicit => {
-                    h * l.b_min * gains.alpha.iter().cloned().fold(0.0, f64::max)
-                }
-            };
+            let layer = c.switching.layer_width(h, l.b_min, &gains.alpha);
             (2.0 * derived.allowance).max(layer)
         }
     };

@@ -7,14 +7,7 @@ use crate::graph::Digraph;
 use crate::graph::spectra::left_null_vector;
 use crate::graph::structure::connectivity;
 use crate::problem::Problem;
-use crate::scenario::ReferenceKind;
-
-/// `ln cosh(y)`, stable for large `|y|`: `|y| + ln(1 + e^{-2|y|}) - ln 2`.
-#[inline(always)]
-pub fn ln_cosh(y: f64) -> f64 {
-    let a = y.abs();
-    a + (-2.0 * a).exp().ln_1p() - std::f64::consts::LN_2
-}
+use crate::spec::ReferenceKind;
 
 /// Turns on tracking of `V` when it is defined: the `tanh` reference on a strongly connected
 /// graph with at most `limit` agents (`omega` comes from a dense solve). Returns whether it did.

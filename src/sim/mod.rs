@@ -25,7 +25,7 @@ use crate::controller::switching::{BoundaryLayer, Implicit, Sign};
 use crate::fastmath::{Exact, Fast, FastGamma15, Math, MathMode};
 use crate::plant::{DoubleIntegrator, Manipulator, Plant};
 use crate::problem::{PlantParams, Problem};
-use crate::scenario::{LawSpec, ReferenceKind, SwitchingSpec};
+use crate::spec::{LawSpec, ReferenceKind, SwitchingSpec};
 
 /// How often (in steps) the step loops look at the [`StopFlag`]: often enough that a run of
 /// any size stops within a fraction of a second, rarely enough to cost nothing.

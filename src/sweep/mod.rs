@@ -181,6 +181,11 @@ pub struct Sweep {
 }
 
 impl Sweep {
+    /// Runs per record batch: `batch_rows` (default 1,024) rows, in whole runs.
+    pub fn runs_per_batch(&self) -> usize {
+        (self.batch_rows / self.variants.len()).max(1)
+    }
+
     /// Reads and validates a sweep file.
     pub fn load(path: &Path) -> Result<Sweep, InputError> {
         let text = std::fs::read_to_string(path).map_err(|source| InputError::Read {

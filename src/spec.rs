@@ -1,0 +1,275 @@
+//! The shared vocabulary of the scenario files and of the compiled problem: the limits and
+//! known bounds (Assumptions 1 and 3), which law runs (the paper's, eqs. (u) and (sigma), or a
+//! baseline), its reference velocity and switching term, and which measurements a law uses.
+//! It sits at the bottom of the module graph: the scenario format ([`crate::scenario`], which
+//! re-exports these types), the compiled [`crate::problem::Problem`], the controllers and the
+//! simulator all read it, and it reads none of them.
+
+use serde::{Deserialize, Serialize};
+
+/// Constraints and the known bounds of the uncertainty (Assumptions 1 and 3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Limits {
+    /// Velocity bounds, eq. (constraints_2), `v_min < v_max`.
+    pub v_min: f64,
+    pub v_max: f64,
+    /// Input bound `|u_i| <= u_max`, > 0.
+    pub u_max: f64,
+    /// Known lower bound of `b_i(t)`, > 0 (Assumption 1).
+    pub b_min: f64,
+    /// Known upper bound of `b_i(t)`: not used by the law, only by the sampled-data allowance.
+    pub b_max: f64,
+    /// Known bound of `|tau_i(t)|`, >= 0 (Assumption 1).
+    pub tau_max: f64,
+    /// Manipulators only: bound of the damping `phi_i` (Assumption 3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phi_max: Option<f64>,
+    /// Manipulators only: bound of the gravity coefficient `g_i` (the paper's `tau_max` of
+    /// Assumption 3, kept apart from the external disturbance bound, see `docs/theory.md`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub g_max: Option<f64>,
+}
+
+/// Which control law runs (`docs/laws.md`). Baselines never promise the velocity bound; each keeps
+/// `|u_i| <= u_max` by construction. `v_r = (v_max + v_min)/2` is the velocity they steer to.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum LawSpec {
+    /// The paper's law, eqs. (u) and (sigma).
+    #[default]
+    Paper,
+    /// `u_i = sat_{u_max}(-k_p eta_i - k_d (v_i - v_r))`: what a practitioner tries first.
+    SaturatedPd {
+        #[serde(default = "one")]
+        k_p: f64,
+        #[serde(default = "two")]
+        k_d: f64,
+    },
+    /// Ren 2008 bounded, own velocity only (Ren & Beard 2008, eq. 4.21):
+    /// `u_i = -c_i [sum_j a_ij tanh(k_r (x_i - x_j)) + tanh(k_v (v_i - v_r))]`,
+    /// `c_i = u_max / (d_i + 1)`.
+    Ren2008Bounded {
+        #[serde(default = "one")]
+        k_r: f64,
+        #[serde(default = "two")]
+        k_v: f64,
+    },
+    /// Ren 2008 bounded with relative velocities (eq. 4.13), needs neighbours' velocities:
+    /// `u_i = -c_i sum_j a_ij [tanh(k_r (x_i - x_j)) + tanh(k_v (v_i - v_j))]`,
+    /// `c_i = u_max / (2 d_i)`.
+    Ren2008Relative {
+        #[serde(default = "one")]
+        k_r: f64,
+        #[serde(default = "two")]
+        k_v: f64,
+    },
+    /// Velocity-free bounded law of the Abdessameud–Tayebi type, as reconstructed in `docs/laws.md`
+    /// (not checked against their paper): `dpsi_i/dt = -a (psi_i + b x_i) - b v_r`,
+    /// `theta_i = psi_i + b x_i`, `u_i = -c_i [sum_j a_ij tanh(k_r (x_i - x_j)) + tanh(theta_i)]`,
+    /// `c_i = u_max / (d_i + 1)`. The `- b v_r` term (ours) centres `theta` on `v - v_r`.
+    VelocityFreeBounded {
+        #[serde(default = "one")]
+        k_r: f64,
+        #[serde(default = "two")]
+        a: f64,
+        #[serde(default = "two")]
+        b: f64,
+    },
+    /// Fixed-time consensus with disturbance rejection of Liu, Wang & Yu (YAC 2016), eqs.
+    /// (2), (3), (5), saturated at `u_max` (the source has no input bound); needs neighbours'
+    /// velocities: `v*_i = v_r - c1 sig(s_i)^alpha - c2 sig(s_i)^beta`, `e_i = v_i - v*_i`,
+    /// `u_i = sat(-c3 sig(e_i)^p - c4 sig(e_i)^q - (c1 alpha |s_i|^(alpha-1)
+    /// + c2 beta |s_i|^(beta-1)) zeta_i - F sgn(e_i))` with `s_i = sum_j a_ij (x_i - x_j)`,
+    /// `zeta_i = sum_j a_ij (v_i - v_j)`, `alpha, beta = 1 -+ 1/gamma2`, `p, q = 1 -+ 1/gamma1`
+    /// (`gamma1, gamma2 > 1`). Defaults: the source's example (Sec. IV). `f` is `F`, the
+    /// known bound of the disturbance; default the scenario's `tau_max`. See `docs/laws.md`.
+    Liu2016FixedTime {
+        #[serde(default = "two")]
+        c1: f64,
+        #[serde(default = "two")]
+        c2: f64,
+        #[serde(default = "quarter")]
+        c3: f64,
+        #[serde(default = "one")]
+        c4: f64,
+        #[serde(default = "two")]
+        gamma1: f64,
+        #[serde(default = "two")]
+        gamma2: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        f: Option<f64>,
+    },
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn two() -> f64 {
+    2.0
+}
+fn quarter() -> f64 {
+    0.25
+}
+
+impl LawSpec {
+    pub fn is_paper(&self) -> bool {
+        matches!(self, LawSpec::Paper)
+    }
+    /// The law's name as in output columns.
+    pub fn name(&self) -> &'static str {
+        match self {
+            LawSpec::Paper => "paper",
+            LawSpec::SaturatedPd { .. } => "saturated_pd",
+            LawSpec::Ren2008Bounded { .. } => "ren2008_bounded",
+            LawSpec::Ren2008Relative { .. } => "ren2008_relative",
+            LawSpec::VelocityFreeBounded { .. } => "velocity_free_bounded",
+            LawSpec::Liu2016FixedTime { .. } => "liu2016_fixed_time",
+        }
+    }
+    /// Which measurements the law uses.
+    pub fn information(&self) -> Information {
+        match self {
+            LawSpec::Paper | LawSpec::SaturatedPd { .. } | LawSpec::Ren2008Bounded { .. } => {
+                Information::PAPER
+            }
+            LawSpec::Ren2008Relative { .. } | LawSpec::Liu2016FixedTime { .. } => Information {
+                own_velocity: true,
+                neighbour_positions: true,
+                neighbour_velocities: true,
+            },
+            LawSpec::VelocityFreeBounded { .. } => Information {
+                own_velocity: false,
+                neighbour_positions: true,
+                neighbour_velocities: false,
+            },
+        }
+    }
+    /// The gains as `(name, value)` pairs.
+    pub fn gains(&self) -> Vec<(&'static str, f64)> {
+        match *self {
+            LawSpec::Paper => vec![],
+            LawSpec::SaturatedPd { k_p, k_d } => vec![("k_p", k_p), ("k_d", k_d)],
+            LawSpec::Ren2008Bounded { k_r, k_v } | LawSpec::Ren2008Relative { k_r, k_v } => {
+                vec![("k_r", k_r), ("k_v", k_v)]
+            }
+            LawSpec::VelocityFreeBounded { k_r, a, b } => vec![("k_r", k_r), ("a", a), ("b", b)],
+            LawSpec::Liu2016FixedTime {
+                c1,
+                c2,
+                c3,
+                c4,
+                gamma1,
+                gamma2,
+                f,
+            } => {
+                let mut g = vec![
+                    ("c1", c1),
+                    ("c2", c2),
+                    ("c3", c3),
+                    ("c4", c4),
+                    ("gamma1", gamma1),
+                    ("gamma2", gamma2),
+                ];
+                g.extend(f.map(|f| ("f", f)));
+                g
+            }
+        }
+    }
+    /// Checks the gains: each finite and > 0, and what a law needs beyond that (Liu et al.'s
+    /// `gamma1, gamma2 > 1`). On failure, the gain's name and the reason.
+    pub fn check_gains(&self) -> Result<(), (&'static str, String)> {
+        for (g, v) in self.gains() {
+            if !(v.is_finite() && v > 0.0) {
+                return Err((g, format!("must be finite and > 0, got {v}")));
+            }
+        }
+        if let LawSpec::Liu2016FixedTime { gamma1, gamma2, .. } = *self {
+            for (g, v) in [("gamma1", gamma1), ("gamma2", gamma2)] {
+                if v <= 1.0 {
+                    return Err((
+                        g,
+                        format!(
+                            "must be > 1 (exponents 1 - 1/{g} in (0, 1) and 1 + 1/{g}), got {v}"
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Reference velocity `r_i`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReferenceKind {
+    /// eqs. (r) / (r_new): `v_r - m tanh(k_i eta_i / m)` (Theorems 1, 2, 3).
+    Tanh,
+    /// eq. (E1) with the drifting filter of `docs/theory.md` (Corollary 1; unproven for `v_r != 0`).
+    Filtered,
+    /// eq. (r_R2_new): `v_r - rho_i(eta_i)`, `rho` of eq. (varrho) (Theorem 4).
+    Rho,
+    /// The ablation: `v_r - k_i eta_i`, eq. (r_new) without its saturation (no theorem;
+    /// `docs/laws.md`).
+    Linear,
+}
+
+/// The switching term that replaces `sgn(e_i)` in eq. (u).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SwitchingSpec {
+    /// The paper's `sgn(e_i)`.
+    #[default]
+    Sign,
+    /// `sat(e_i / phi)`, a boundary layer of width `phi` > 0 (beyond the paper).
+    BoundaryLayer { phi: f64 },
+    /// Implicit (consistent) discretisation with nominal `b_min`: `sat(w / (h b_min alpha_i))`,
+    /// `w` the predicted next error (`docs/theory.md`, Acary & Brogliato 2010).
+    Implicit,
+}
+
+impl SwitchingSpec {
+    /// The width of the layer in which the term is not `±1`: 0 for `sgn`, `phi` for the
+    /// boundary layer, and `h b_min max_i alpha_i` for the implicit discretisation (the
+    /// error its predicted step can cancel), with sampling period `h` and gains `alpha`.
+    pub fn layer_width(&self, h: f64, b_min: f64, alpha: &[f64]) -> f64 {
+        match *self {
+            SwitchingSpec::Sign => 0.0,
+            SwitchingSpec::BoundaryLayer { phi } => phi,
+            SwitchingSpec::Implicit => h * b_min * alpha.iter().cloned().fold(0.0, f64::max),
+        }
+    }
+}
+
+/// Which measurements a control law uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Information {
+    pub own_velocity: bool,
+    pub neighbour_positions: bool,
+    pub neighbour_velocities: bool,
+}
+
+impl Information {
+    /// The paper's law: own velocity and in-neighbours' positions.
+    pub const PAPER: Information = Information {
+        own_velocity: true,
+        neighbour_positions: true,
+        neighbour_velocities: false,
+    };
+
+    /// A short description such as `own velocity + neighbour positions`.
+    pub fn describe(&self) -> String {
+        let mut parts = Vec::new();
+        if self.own_velocity {
+            parts.push("own velocity");
+        }
+        if self.neighbour_positions {
+            parts.push("neighbour positions");
+        }
+        if self.neighbour_velocities {
+            parts.push("neighbour velocities");
+        }
+        parts.join(" + ")
+    }
+}

@@ -1,0 +1,233 @@
+//! The module graph of `src/` has no import cycles: every file is a module, and module `a`
+//! depends on module `b` when `a`'s code (comments and its `#[cfg(test)]` part left out)
+//! names a path `crate::b::...` or imports `super::b`. Edges between a module and its own
+//! ancestors or descendants (a `mod.rs` and the files it declares) are not counted: Rust
+//! requires those. Everything else must form a DAG, so that the shared vocabulary
+//! (`spec`, `real`, `error`, ...) sits at the bottom and each layer reads only those below it.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+
+type Module = Vec<String>;
+
+fn modules(root: &Path) -> BTreeMap<Module, String> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(dir) = stack.pop() {
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+                continue;
+            }
+            if p.extension().and_then(|x| x.to_str()) != Some("rs") {
+                continue;
+            }
+            let rel = p.strip_prefix(root).unwrap().with_extension("");
+            let mut m: Module = rel
+                .components()
+                .map(|c| c.as_os_str().to_string_lossy().into_owned())
+                .collect();
+            if m.last().map(String::as_str) == Some("mod") {
+                m.pop();
+            }
+            if m == ["lib"] || m == ["main"] {
+                continue;
+            }
+            out.insert(m, std::fs::read_to_string(&p).unwrap());
+        }
+    }
+    out
+}
+
+/// The code of a file without its comments and without its `#[cfg(test)]` tail.
+fn code(text: &str) -> String {
+    let text = match text.find("#[cfg(test)]") {
+        Some(i) => &text[..i],
+        None => text,
+    };
+    text.lines()
+        .map(|l| match l.find("//") {
+            Some(i) => &l[..i],
+            None => l,
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+fn ident_char(c: char) -> bool {
+    c.is_ascii_alphanumeric() || c == '_'
+}
+
+/// The paths that follow each occurrence of `prefix` (`crate::`, `super::`), as segments;
+/// a brace group `{a, b::c}` gives each of its members.
+fn paths_after(code: &str, prefix: &str) -> Vec<Vec<String>> {
+    let mut out = Vec::new();
+    let mut rest = code;
+    while let Some(i) = rest.find(prefix) {
+        let before = rest[..i].chars().last();
+        rest = &rest[i + prefix.len()..];
+        if before.is_some_and(ident_char) {
+            continue;
+        }
+        if let Some(group) = rest.strip_prefix('{') {
+            let end = group.find('}').unwrap_or(group.len());
+            for member in group[..end].split(',') {
+                let segs: Vec<String> = member
+                    .trim()
+                    .split("::")
+                    .map(|s| s.trim().to_string())
+                    .filter(|s| !s.is_empty() && s.chars().all(ident_char))
+                    .collect();
+                if !segs.is_empty() {
+                    out.push(segs);
+                }
+            }
+            continue;
+        }
+        let mut segs = Vec::new();
+        let mut s = rest;
+        loop {
+            let n = s.find(|c: char| !ident_char(c)).unwrap_or(s.len());
+            if n == 0 {
+                break;
+            }
+            segs.push(s[..n].to_string());
+            match s[n..].strip_prefix("::") {
+                Some(t) => s = t,
+                None => break,
+            }
+        }
+        if !segs.is_empty() {
+            out.push(segs);
+        }
+    }
+    out
+}
+
+/// The deepest module a path names.
+fn resolve(mods: &BTreeMap<Module, String>, path: &[String]) -> Option<Module> {
+    (1..=path.len())
+        .rev()
+        .map(|k| path[..k].to_vec())
+        .find(|m| mods.contains_key(m))
+}
+
+fn related(a: &Module, b: &Module) -> bool {
+    a.starts_with(b) || b.starts_with(a)
+}
+
+fn edges(mods: &BTreeMap<Module, String>) -> BTreeMap<Module, BTreeSet<Module>> {
+    let mut out = BTreeMap::new();
+    for (m, text) in mods {
+        let c = code(text);
+        let mut deps = BTreeSet::new();
+        for p in paths_after(&c, "crate::") {
+            deps.extend(resolve(mods, &p));
+        }
+        // `super::` from a file is its parent module's child; `mod.rs` files count the same,
+        // since their module path already dropped the `mod`.
+        let parent: Module = m[..m.len().saturating_sub(1)].to_vec();
+        for p in paths_after(&c, "super::") {
+            let full: Vec<String> = parent.iter().cloned().chain(p).collect();
+            deps.extend(resolve(mods, &full));
+        }
+        deps.retain(|d| !related(d, m));
+        out.insert(m.clone(), deps);
+    }
+    out
+}
+
+/// A cycle of the graph, if there is one (depth-first search with colours).
+fn find_cycle(g: &BTreeMap<Module, BTreeSet<Module>>) -> Option<Vec<Module>> {
+    fn visit(
+        v: &Module,
+        g: &BTreeMap<Module, BTreeSet<Module>>,
+        state: &mut BTreeMap<Module, u8>,
+        path: &mut Vec<Module>,
+    ) -> Option<Vec<Module>> {
+        state.insert(v.clone(), 1);
+        path.push(v.clone());
+        for w in g.get(v).into_iter().flatten() {
+            match state.get(w).copied().unwrap_or(0) {
+                0 => {
+                    if let Some(c) = visit(w, g, state, path) {
+                        return Some(c);
+                    }
+                }
+                1 => {
+                    let i = path.iter().position(|p| p == w).unwrap();
+                    let mut c = path[i..].to_vec();
+                    c.push(w.clone());
+                    return Some(c);
+                }
+                _ => {}
+            }
+        }
+        path.pop();
+        state.insert(v.clone(), 2);
+        None
+    }
+    let mut state = BTreeMap::new();
+    for v in g.keys() {
+        if state.get(v).copied().unwrap_or(0) == 0 {
+            if let Some(c) = visit(v, g, &mut state, &mut Vec::new()) {
+                return Some(c);
+            }
+        }
+    }
+    None
+}
+
+fn name(m: &Module) -> String {
+    m.join("::")
+}
+
+#[test]
+fn the_module_graph_has_no_cycles() {
+    let mods = modules(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/src")));
+    assert!(mods.len() > 40, "{} modules found", mods.len());
+    let g = edges(&mods);
+    // The reading sees the imports it should: the problem reads the shared vocabulary, the
+    // engine reads the per-run code, a file's `super::` import of a sibling counts.
+    let has = |a: &str, b: &str| {
+        let key: Module = a.split("::").map(String::from).collect();
+        g[&key].iter().any(|d| name(d) == b)
+    };
+    assert!(has("problem", "spec"));
+    assert!(has("mc::engine", "mc::run"));
+    assert!(has("graph::facts", "graph::spectra"));
+    if let Some(c) = find_cycle(&g) {
+        let c: Vec<String> = c.iter().map(name).collect();
+        panic!("import cycle: {}", c.join(" -> "));
+    }
+}
+
+#[test]
+fn a_cycle_is_found_when_there_is_one() {
+    let m = |s: &str| -> Module { s.split("::").map(String::from).collect() };
+    let mut g = BTreeMap::new();
+    g.insert(m("a"), BTreeSet::from([m("b")]));
+    g.insert(m("b"), BTreeSet::from([m("c::d")]));
+    g.insert(m("c::d"), BTreeSet::from([m("a")]));
+    let c = find_cycle(&g).expect("a -> b -> c::d -> a");
+    assert_eq!(c.first(), c.last());
+    assert_eq!(c.len(), 4);
+    g.insert(m("c::d"), BTreeSet::new());
+    assert_eq!(find_cycle(&g), None);
+    // The reader: crate paths, brace groups, super imports; comments left out.
+    let text = "use crate::{spec::Limits, graph};\n// crate::mc::engine\nuse super::x::Y;\nlet a = crate::real::F8::splat(0.0);";
+    let p = paths_after(&code(text), "crate::");
+    assert_eq!(
+        p,
+        vec![
+            vec!["spec".to_string(), "Limits".into()],
+            vec!["graph".into()],
+            vec!["real".into(), "F8".into(), "splat".into()],
+        ]
+    );
+    assert_eq!(
+        paths_after(&code(text), "super::"),
+        vec![vec!["x".to_string(), "Y".into()]]
+    );
+}
