@@ -205,6 +205,13 @@ fn report_figures(t: &Table, out: &Path, with_layer: bool) {
     if hi / lo <= 4.0 {
         expect[3].axes = &["algebraic connectivity (unitless)", "consensus time (s)"];
     }
+    // The velocity axis turns symmetric-log when a variant reaches far past the bounds, and
+    // then both its label and the caption say so.
+    let page = std::fs::read_to_string(out.join("README.md")).unwrap();
+    let symlog = page.contains("(symmetric log)");
+    if symlog {
+        expect[1].axes = &["(v − v_r)/Δ (unitless, symlog)"];
+    }
     if with_layer {
         expect.push(Expect {
             file: "boundary_layer.svg",
@@ -347,4 +354,32 @@ fn fitted_log_axis_spans_the_data() {
     let labels: Vec<String> = ax.ticks.iter().map(|&p| ax.label(p)).collect();
     assert_eq!(labels, ["0.2", "0.5", "1"]);
     assert!(ax.minor.is_empty());
+}
+
+#[test]
+fn symmetric_log_axis_keeps_the_core_linear() {
+    let ax = Axis::symlog([-12.0, 0.3, 11.0], (-1.0, 1.0), 1.2);
+    assert!(ax.is_symlog());
+    // Linear inside ±1.2: the bounds at ±1 stay where a linear axis puts them.
+    assert_eq!(ax.to(1.0), Some(1.0));
+    assert_eq!(ax.to(-0.5), Some(-0.5));
+    // One decade past the core per 1.2 of plot coordinate, continuous at the core's edge.
+    assert!((ax.to(12.0).unwrap() - 2.4).abs() < 1e-12);
+    assert!((ax.to(-12.0).unwrap() + 2.4).abs() < 1e-12);
+    assert!((ax.to(1.2 + 1e-9).unwrap() - 1.2).abs() < 1e-8);
+    // Spans the data, padded by 4 % of its span.
+    assert!(ax.lo < -2.4 && ax.lo > -2.6, "{ax:?}");
+    assert!(ax.hi > 2.4 && ax.hi < 2.6, "{ax:?}");
+    // Labels read back the data values: the bounds and 0 in the core, then 2 and 10 (the
+    // data reach past a decade beyond the core, so 5 would crowd 10).
+    let labels: Vec<String> = ax.ticks.iter().map(|&p| ax.label(p)).collect();
+    assert_eq!(labels, ["-10", "-2", "-1", "0", "1", "2", "10"]);
+    // Within a decade of the core: 2 and 5.
+    let mid = Axis::symlog([-5.0, 5.0], (-1.0, 1.0), 1.2);
+    let labels: Vec<String> = mid.ticks.iter().map(|&p| mid.label(p)).collect();
+    assert_eq!(labels, ["-5", "-2", "-1", "0", "1", "2", "5"]);
+    // A core-only range has no log ticks.
+    let narrow = Axis::symlog([-1.0, 1.0], (-1.0, 1.0), 1.2);
+    let labels: Vec<String> = narrow.ticks.iter().map(|&p| narrow.label(p)).collect();
+    assert_eq!(labels, ["-1", "-0.5", "0", "0.5", "1"]);
 }

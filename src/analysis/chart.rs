@@ -127,8 +127,27 @@ enum AxisKind {
     Linear,
     /// Plot coordinate = log10(value).
     Log,
+    /// Symmetric log with linear core `[-c, c]`: plot coordinate = v inside it,
+    /// sign(v) c (1 + log10(|v| / c)) outside (continuous at ±c, one decade per c).
+    SymLog(f64),
     /// Plot coordinate = n - 1 - index, so the first category is at the top.
     Categories(Vec<String>),
+}
+
+fn symlog(v: f64, c: f64) -> f64 {
+    if v.abs() <= c {
+        v
+    } else {
+        v.signum() * c * (1.0 + (v.abs() / c).log10())
+    }
+}
+
+fn symlog_inverse(p: f64, c: f64) -> f64 {
+    if p.abs() <= c {
+        p
+    } else {
+        p.signum() * c * 10f64.powf(p.abs() / c - 1.0)
+    }
 }
 
 /// A tick step of 1, 2, 2.5 or 5 times a power of ten giving at most `max` intervals.
@@ -257,6 +276,59 @@ impl Axis {
         }
     }
 
+    /// A symmetric-log axis (linear on `[-c, c]`, logarithmic beyond, see `SymLog`) over the
+    /// finite values in `vals`, padded by 4 % of its span in plot coordinates; `fallback`
+    /// if none. Ticks inside the core at a nice step (halves of `c` when the data stay in
+    /// it, 1 and 0 otherwise), and beyond it at 2, 5 and 10 times powers of ten (1 and 2
+    /// past most of a decade, powers of ten alone past two), so the labels never crowd.
+    pub fn symlog(vals: impl IntoIterator<Item = f64>, fallback: (f64, f64), c: f64) -> Axis {
+        let (lo, hi) = finite_range(vals).unwrap_or(fallback);
+        let (a, b) = (symlog(lo.min(-c), c), symlog(hi.max(c), c));
+        let pad = 0.04 * (b - a);
+        let (a, b) = (a - pad, b + pad);
+        let far = symlog_inverse(a.abs().max(b.abs()), c);
+        let beyond = far >= 1.5 * c;
+        let step = if beyond {
+            nice_step(2.0 * c, 3)
+        } else {
+            nice_step(2.0 * c, 5)
+        };
+        let mut ticks: Vec<f64> = ((-c / step).ceil() as i64..=(c / step).floor() as i64)
+            .map(|k| k as f64 * step)
+            .collect();
+        let decades = (far / c).log10();
+        let mantissas: &[f64] = if decades > 2.0 {
+            &[1.0]
+        } else if decades > 1.0 {
+            &[1.0, 2.0]
+        } else {
+            &[1.0, 2.0, 5.0]
+        };
+        // The first log tick at least 1.5 c out, so it does not crowd the core's last one.
+        for d in (1.5 * c).log10().floor() as i64..=far.log10().ceil() as i64 {
+            for m in mantissas {
+                let v = m * 10f64.powi(d as i32);
+                if v >= 1.5 * c && v <= far {
+                    ticks.extend([symlog(v, c), -symlog(v, c)]);
+                }
+            }
+        }
+        ticks.retain(|p| *p >= a && *p <= b);
+        ticks.sort_by(f64::total_cmp);
+        Axis {
+            lo: a,
+            hi: b,
+            ticks,
+            minor: vec![],
+            kind: AxisKind::SymLog(c),
+        }
+    }
+
+    /// Whether the axis is a symmetric log one.
+    pub fn is_symlog(&self) -> bool {
+        matches!(self.kind, AxisKind::SymLog(_))
+    }
+
     /// This axis without its minor grid.
     pub fn without_minor(mut self) -> Axis {
         self.minor.clear();
@@ -280,6 +352,7 @@ impl Axis {
     pub fn to(&self, v: f64) -> Option<f64> {
         match self.kind {
             AxisKind::Log => (v > 0.0 && v.is_finite()).then(|| v.log10()),
+            AxisKind::SymLog(c) => v.is_finite().then(|| symlog(v, c)),
             _ => v.is_finite().then_some(v),
         }
     }
@@ -302,6 +375,7 @@ impl Axis {
         match &self.kind {
             AxisKind::Linear => tick_label(p),
             AxisKind::Log => tick_label(10f64.powf(p)),
+            AxisKind::SymLog(c) => sig(symlog_inverse(p, *c), 6),
             AxisKind::Categories(names) => {
                 let n = names.len();
                 let k = p.round();

@@ -12,7 +12,7 @@ use super::chart::{
     self, ALERT, Area, Axis, Chart, DrawResult, INK, Mark, Shape, draw_markers, empty_note, legend,
     legend_height, write_svg,
 };
-use super::report::ReportError;
+use super::error::ReportError;
 pub use super::stats::{BoxStats, ecdf};
 use super::stats::{KaplanMeier, Obs};
 use super::table::Table;
@@ -21,6 +21,11 @@ use crate::plot::color;
 /// Velocities further than this many half-ranges from the centre of the bounds are drawn at
 /// the edge of the peak-velocity figure, so that one wild run does not squeeze the bounds.
 pub const VELOCITY_AXIS_LIMIT: f64 = 3.0;
+/// When the peak-velocity axis would reach beyond this many half-ranges, it turns
+/// symmetric-log ([`Axis::symlog`]) with a linear core of ±[`VELOCITY_SYMLOG_CORE`].
+pub const VELOCITY_SYMLOG_FROM: f64 = 2.5;
+/// The linear core of the symmetric-log peak-velocity axis, in half-ranges of the bounds.
+pub const VELOCITY_SYMLOG_CORE: f64 = 1.2;
 
 use super::chart::{Dash, WIDTH};
 /// Most single-run dots drawn per variant in the box plots.
@@ -383,10 +388,21 @@ pub fn peak_velocity(t: &Table, g: &Groups, dir: &Path) -> Result<Figure, Report
         .flatten()
         .flat_map(|b| [b.lo, b.hi])
         .collect();
-    let x = Axis::linear(
-        vals.chain([-edge, edge]).chain(boxes.iter().copied()),
-        (-1.0, 1.0),
-    );
+    let span: Vec<f64> = vals
+        .chain([-edge, edge])
+        .chain(boxes.iter().copied())
+        .collect();
+    // One variant far outside (a baseline with whiskers at ±12) would squeeze every other
+    // one into a sliver around the bounds: past ±VELOCITY_SYMLOG_FROM the axis turns
+    // symmetric-log, linear on the bounds' neighbourhood and logarithmic beyond.
+    let wide = chart::finite_range(span.iter().copied())
+        .is_some_and(|(lo, hi)| lo.abs().max(hi.abs()) > VELOCITY_SYMLOG_FROM);
+    let x = if wide {
+        Axis::symlog(span.iter().copied(), (-1.0, 1.0), VELOCITY_SYMLOG_CORE)
+    } else {
+        Axis::linear(span.iter().copied(), (-1.0, 1.0))
+    };
+    let at = |v: f64| x.to(v).unwrap_or(v);
     let beyond = data
         .iter()
         .flat_map(|(l, h)| l.iter().chain(h))
@@ -424,18 +440,24 @@ pub fn peak_velocity(t: &Table, g: &Groups, dir: &Path) -> Result<Figure, Report
             "beyond the axis, drawn at the edge".to_string(),
         ));
     }
+    let x_label = if wide {
+        "(v − v_r)/Δ (unitless, symlog)".to_string()
+    } else {
+        "velocity (v − v_r)/Δ (unitless)".to_string()
+    };
     let chart_h = (110 + 58 * g.names.len() as i32).clamp(330, 1100);
     let path = dir.join(file);
     write_svg(&path, (WIDTH, height(chart_h, &entries)), |root| {
         let (top, bottom) = layout(root, title, &entries)?;
-        let mut c = chart::chart(&top, &x, &y, "velocity (v − v_r)/Δ (unitless)", "")?;
-        vline(&mut c, &y, 0.0, RGBColor(170, 170, 170).stroke_width(1))?;
+        let mut c = chart::chart(&top, &x, &y, &x_label, "")?;
+        vline(&mut c, &y, at(0.0), RGBColor(170, 170, 170).stroke_width(1))?;
         // The allowance is usually a few thousandths: its thin red dashes run inside the
         // thick black ones of the bounds, so both stay visible.
         for s in [-1.0, 1.0] {
-            chart::dashed(&mut c, vec![(s, y.lo), (s, y.hi)], INK.stroke_width(3), 10)?;
+            let b = at(s);
+            chart::dashed(&mut c, vec![(b, y.lo), (b, y.hi)], INK.stroke_width(3), 10)?;
             if let Some(a) = allow {
-                let v = s * (1.0 + a);
+                let v = at(s * (1.0 + a));
                 chart::dashed(&mut c, vec![(v, y.lo), (v, y.hi)], ALERT.stroke_width(2), 5)?;
             }
         }
@@ -447,7 +469,7 @@ pub fn peak_velocity(t: &Table, g: &Groups, dir: &Path) -> Result<Figure, Report
             strip(&mut c, &x, slot, l.iter().chain(h).copied(), color(i))?;
             for side in [l, h] {
                 if let Some(b) = BoxStats::of(side) {
-                    chart::hbox(&mut c, &b.map(|v| x.clamp(v)), slot, 0.3, color(i))?;
+                    chart::hbox(&mut c, &b.map(|v| x.clamp(at(v))), slot, 0.3, color(i))?;
                 }
             }
         }
@@ -459,7 +481,7 @@ pub fn peak_velocity(t: &Table, g: &Groups, dir: &Path) -> Result<Figure, Report
         caption: format!(
             "Lowest and highest sampled velocity of every run relative to the bounds, \
              (v − v_r)/Δ with v_r = (v_max + v_min)/2 and Δ = (v_max − v_min)/2, so the bounds \
-             are at ±1{}; boxes show quartiles and median, whiskers 1.5 IQR, {}{}.",
+             are at ±1{}; boxes show quartiles and median, whiskers 1.5 IQR, {}{}{}.",
             allow
                 .map(|a| format!(
                     " and the sampled-data allowance h a_max at ±{}",
@@ -471,6 +493,15 @@ pub fn peak_velocity(t: &Table, g: &Groups, dir: &Path) -> Result<Figure, Report
                 format!(
                     "; the axis spans every box and whisker and the runs within \
                      ±{VELOCITY_AXIS_LIMIT}, runs beyond it are drawn at its edge"
+                )
+            } else {
+                String::new()
+            },
+            if wide {
+                format!(
+                    "; the axis is linear on ±{VELOCITY_SYMLOG_CORE} and logarithmic \
+                     beyond (symmetric log), so the bounds stay readable beside the widest \
+                     excursions"
                 )
             } else {
                 String::new()
