@@ -4,7 +4,8 @@
 # on sweeps/peers/n{7,100,1000}.toml with 1 and 2 threads (wall time of the whole command:
 # scenario sampling, simulation with every metric, writing the Arrow file).
 #   pip install numpy numba jax jaxlib && bash benches/side_by_side.sh
-# Prints Markdown tables of agent-steps per second (median of 3 timed repetitions each).
+# Prints Markdown tables of agent-steps per second (median of 3 timed repetitions each); the
+# last one is the heterogeneous main-job workload against the JAX peer of heterogeneous sweeps.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PEERS=${PEERS:-../shared/peers}
@@ -65,3 +66,29 @@ for n in 1000 10000; do
     r=$(engine "sweeps/peers/edges5_n$n.toml" 2)
     printf '| n = %s | %s M | %.2fx |\n' "$n" "$r" "$(echo "$r / $base" | bc -l)"
 done
+
+# The main job's heterogeneous workload (sweeps/peers/hetero_tanh.toml: a graph, gains and
+# disturbance kinds drawn per run) against the JAX peer of heterogeneous sweeps
+# (peer_jax_hetero.py, sharded over 2 host devices), which reads the same runs exported as
+# scenario files. Useful agent-steps: the sum over runs of n x steps, from the engine's file.
+echo
+echo "| heterogeneous workload (750 runs) | JAX flat, sharded, 2 cores | engine 2 threads | engine / JAX |"
+echo "|---|---|---|---|"
+hetero=sweeps/peers/hetero_tanh.toml
+runs=$(grep -E '^runs = ' "$hetero" | awk '{print $3}')
+for ((r = 0; r < runs; r++)); do
+    "$BIN" scenario "$hetero" --run "$r" --variant tanh_sign >"$tmp/$(printf 'run_%05d.json' "$r")"
+done
+mkdir -p "$tmp/scen" && mv "$tmp"/run_*.json "$tmp/scen/"
+jx=$(peer jax-hetero XLA_FLAGS=--xla_force_host_platform_device_count=2 -- peer_jax_hetero.py --scenarios "$tmp/scen" --variant sharded)
+times=()
+for _ in 1 2 3; do
+    t0=$(date +%s.%N)
+    "$BIN" run "$hetero" --quiet --force --threads 2 --out "$tmp/h.arrow" 2>/dev/null
+    t1=$(date +%s.%N)
+    times+=("$(echo "$t1 - $t0" | bc -l)")
+done
+med=$(printf '%s\n' "${times[@]}" | sort -g | sed -n 2p)
+useful=$(python3 -c "import pyarrow.ipc as i,pyarrow.compute as c; t=i.open_file('$tmp/h.arrow').read_all(); print(c.sum(c.multiply(t['n'], t['steps'])).as_py())")
+e2=$(echo "$useful $med" | awk '{printf "%.1f", $1 / $2 / 1e6}')
+printf '| tanh_sign, n in {5, 7, 10, 15} | %s M | %s M | %.2fx |\n' "$jx" "$e2" "$(echo "$e2 / $jx" | bc -l)"
