@@ -4,8 +4,9 @@
 
 use serde::Serialize;
 
-use crate::controller::reference::rho;
+use crate::controller::reference::{self, Reference};
 use crate::design::KCondition;
+use crate::fastmath::Exact;
 use crate::graph::structure::connectivity;
 use crate::problem::{PlantParams, Problem};
 use crate::spec::{ReferenceKind, SwitchingSpec};
@@ -99,23 +100,23 @@ pub struct FixedTime {
     pub bound_worst: Option<f64>,
 }
 
-/// The tracking errors `e_i(0) = v_i(0) - r_i(0)` at the first sample.
+/// The tracking errors `e_i(0) = v_i(0) - r_i(0)` at the first sample, with each reference's
+/// own `r_i` (`controller::reference`, in the exact math mode: libm's `tanh`), so that a
+/// reference is written once, for the step loop and for this report alike.
 pub fn initial_errors(p: &Problem) -> Vec<f64> {
-    let n = p.n();
-    let g = &p.gains;
-    let mut eta = vec![0.0; n];
+    fn with<R: Reference>(rf: R, p: &Problem, eta: &[f64]) -> Vec<f64> {
+        (0..p.n())
+            .map(|i| p.v0[i] - rf.r::<Exact, f64>(&p.gains, i, eta[i], p.x0[i], p.xhat0[i]))
+            .collect()
+    }
+    let mut eta = vec![0.0; p.n()];
     p.graph.laplacian_apply(&p.x0, &mut eta);
-    (0..n)
-        .map(|i| {
-            let r = match p.reference {
-                ReferenceKind::Tanh => g.v_r - g.m * (g.kap[i] * eta[i]).tanh(),
-                ReferenceKind::Rho => g.v_r - rho(eta[i], g.m, g.k[i]),
-                ReferenceKind::Filtered => g.v_r - g.m * (g.kap[i] * (p.x0[i] - p.xhat0[i])).tanh(),
-                ReferenceKind::Linear => g.v_r - g.k[i] * eta[i],
-            };
-            p.v0[i] - r
-        })
-        .collect()
+    match p.reference {
+        ReferenceKind::Tanh => with(reference::Tanh, p, &eta),
+        ReferenceKind::Rho => with(reference::Rho, p, &eta),
+        ReferenceKind::Filtered => with(reference::Filtered, p, &eta),
+        ReferenceKind::Linear => with(reference::Linear, p, &eta),
+    }
 }
 
 fn opt(x: f64) -> Option<f64> {
