@@ -88,10 +88,12 @@ const TQ: [f64; 3] = [
     4.84406305325125486048e3,
 ];
 
-/// `tanh(x)`, branch-free (Cephes). Returns NaN for NaN.
+/// `tanh(x)`, branch-free (Cephes). Returns NaN for NaN. In lanes whose every argument is
+/// below 0.625 the `exp` of the other branch is skipped ([`Real::all_lanes`]): the same
+/// operations on the same inputs give the same bits, only the discarded branch is not computed.
 #[inline(always)]
 pub fn tanh<T: Real>(x: T) -> T {
-    tanh_with(x, exp_2abs(x))
+    tanh_lazy(x, || exp_2abs(x))
 }
 
 /// `exp(2|x|)`, the argument clamped at 40 where tanh = 1 in f64 (a select rather than `min`,
@@ -112,14 +114,25 @@ pub fn tanh_ln_cosh<T: Real>(x: T) -> (T, T) {
 
 #[inline(always)]
 fn tanh_with<T: Real>(x: T, e: T) -> T {
+    tanh_lazy(x, || e)
+}
+
+/// [`tanh_with`] with `exp(2|x|)` computed by `e` only when some lane needs it.
+#[inline(always)]
+fn tanh_lazy<T: Real>(x: T, e: impl FnOnce() -> T) -> T {
     let a = x.abs();
     // |x| < 0.625: x + x^3 P(x^2) / Q(x^2).
     let s = x * x;
     let p = (s * TP[0] + TP[1]) * s + TP[2];
     let q = ((s + TQ[0]) * s + TQ[1]) * s + TQ[2];
+    let is_small = a.lt(T::splat(0.625));
+    if T::all_lanes(is_small) {
+        // What the selects below give when every lane is small.
+        return x + x * s * (p / q);
+    }
+    let e = e();
     // |x| >= 0.625: 1 - 2 / (exp(2|x|) + 1). One division serves both branches: p / q where
     // |x| < 0.625, 2 / (e + 1) beyond.
-    let is_small = a.lt(T::splat(0.625));
     let d = T::select(is_small, p, T::splat(2.0)) / T::select(is_small, q, e + 1.0);
     let small = x + x * s * d;
     let big = (T::splat(1.0) - d).copysign(x);

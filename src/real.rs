@@ -10,6 +10,7 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 /// applies it to every lane.
 pub trait Real:
     Copy
+    + std::fmt::Debug
     + Add<Output = Self>
     + Sub<Output = Self>
     + Mul<Output = Self>
@@ -21,24 +22,107 @@ pub trait Real:
     + Div<f64, Output = Self>
 {
     /// A lane-wise `bool`.
-    type Mask: Copy;
+    type Mask: LaneMask;
+    /// The number of lanes: 1 for `f64`, [`LANES`] for [`F8`].
+    const WIDTH: usize;
     fn splat(x: f64) -> Self;
+    /// Lane `l` (`l < WIDTH`). By reference: a value indexed by a loop counter would be
+    /// copied to the stack first, which keeps the compiler from vectorising the lane loop.
+    fn lane(&self, l: usize) -> f64;
+    /// Sets lane `l` (`l < WIDTH`) to `x`.
+    fn set_lane(&mut self, l: usize, x: f64);
+    /// The value whose lane `l` is `f(l)`.
+    fn from_lanes(f: impl FnMut(usize) -> f64) -> Self;
     fn abs(self) -> Self;
     fn sqrt(self) -> Self;
+    /// `f64::min` lane by lane (a NaN lane takes the other operand).
+    fn min(self, o: Self) -> Self;
+    /// `f64::max` lane by lane (a NaN lane takes the other operand).
+    fn max(self, o: Self) -> Self;
     fn copysign(self, sign: Self) -> Self;
     fn lt(self, o: Self) -> Self::Mask;
     fn gt(self, o: Self) -> Self::Mask;
     fn ge(self, o: Self) -> Self::Mask;
     /// `if m { a } else { b }` lane by lane.
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+    /// Whether every lane of `m` is set, for code that may skip work no lane needs: always
+    /// `false` for `f64`, whose loops vectorise across agents and must stay branch-free; a
+    /// caller must give the same bits on either side of the test.
+    fn all_lanes(m: Self::Mask) -> bool;
     /// `f` on every lane (the libm calls of exact math).
     fn map(self, f: impl Fn(f64) -> f64) -> Self;
     /// `2^n` where `x = n + 1.5 * 2^52` holds the integer `n` in `[0, 1023)` in its low bits.
     fn exp2_of_magic(self) -> Self;
 }
 
+/// A lane-wise `bool` ([`Real::Mask`]): `bool` for `f64`, [`M8`] for [`F8`].
+pub trait LaneMask: Copy + std::fmt::Debug {
+    fn splat(b: bool) -> Self;
+    /// Lane `l`.
+    fn get(&self, l: usize) -> bool;
+    /// Sets lane `l` to `b`.
+    fn set(&mut self, l: usize, b: bool);
+    /// Lane-wise `or`.
+    fn or(self, o: Self) -> Self;
+}
+
+impl LaneMask for bool {
+    #[inline(always)]
+    fn splat(b: bool) -> Self {
+        b
+    }
+    #[inline(always)]
+    fn get(&self, _: usize) -> bool {
+        *self
+    }
+    #[inline(always)]
+    fn set(&mut self, _: usize, b: bool) {
+        *self = b;
+    }
+    #[inline(always)]
+    fn or(self, o: Self) -> Self {
+        self | o
+    }
+}
+
+impl LaneMask for M8 {
+    #[inline(always)]
+    fn splat(b: bool) -> Self {
+        M8::splat(b)
+    }
+    #[inline(always)]
+    fn get(&self, l: usize) -> bool {
+        M8::get(self, l)
+    }
+    #[inline(always)]
+    fn set(&mut self, l: usize, b: bool) {
+        M8::set(self, l, b)
+    }
+    #[inline(always)]
+    fn or(self, o: Self) -> Self {
+        M8(std::array::from_fn(|l| self.0[l] | o.0[l]))
+    }
+}
+
 impl Real for f64 {
     type Mask = bool;
+    const WIDTH: usize = 1;
+    #[inline(always)]
+    fn lane(&self, _: usize) -> f64 {
+        *self
+    }
+    #[inline(always)]
+    fn set_lane(&mut self, _: usize, x: f64) {
+        *self = x;
+    }
+    #[inline(always)]
+    fn from_lanes(mut f: impl FnMut(usize) -> f64) -> Self {
+        f(0)
+    }
+    #[inline(always)]
+    fn all_lanes(_: bool) -> bool {
+        false
+    }
     #[inline(always)]
     fn splat(x: f64) -> Self {
         x
@@ -46,6 +130,14 @@ impl Real for f64 {
     #[inline(always)]
     fn abs(self) -> Self {
         f64::abs(self)
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        f64::min(self, o)
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        f64::max(self, o)
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
@@ -169,6 +261,23 @@ impl Neg for F8 {
 
 impl Real for F8 {
     type Mask = M8;
+    const WIDTH: usize = LANES;
+    #[inline(always)]
+    fn lane(&self, l: usize) -> f64 {
+        self.0[l]
+    }
+    #[inline(always)]
+    fn set_lane(&mut self, l: usize, x: f64) {
+        self.0[l] = x;
+    }
+    #[inline(always)]
+    fn from_lanes(f: impl FnMut(usize) -> f64) -> Self {
+        F8(std::array::from_fn(f))
+    }
+    #[inline(always)]
+    fn all_lanes(m: M8) -> bool {
+        m.0.iter().fold(!0u64, |a, &b| a & b) != 0
+    }
     #[inline(always)]
     fn splat(x: f64) -> Self {
         F8([x; LANES])
@@ -176,6 +285,14 @@ impl Real for F8 {
     #[inline(always)]
     fn abs(self) -> Self {
         self.map(f64::abs)
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        self.zip(o, f64::min)
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        self.zip(o, f64::max)
     }
     #[inline(always)]
     fn sqrt(self) -> Self {

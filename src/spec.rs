@@ -273,3 +273,15 @@ impl Information {
         parts.join(" + ")
     }
 }
+
+/// The number of sampling periods `step` in `horizon` when `horizon` is a positive whole
+/// multiple of `step` (to 1e-9 relative), `None` otherwise: the one rule sweeps and scenarios
+/// check their `step` and `horizon` by (`step` itself is checked finite and > 0 first).
+pub fn whole_steps(step: f64, horizon: f64) -> Option<usize> {
+    let k = (horizon / step).round();
+    (horizon.is_finite()
+        && horizon > 0.0
+        && k >= 1.0
+        && (k * step - horizon).abs() <= 1e-9 * horizon.max(1.0))
+    .then_some(k as usize)
+}

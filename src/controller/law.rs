@@ -10,12 +10,12 @@ use super::switching::Switching;
 use super::{GainsOf, Setting, Topology};
 use crate::fastmath::Math;
 use crate::problem::Problem;
-use crate::real::{F8, Real};
+use crate::real::Real;
 
 /// A control law, chosen once per run (static dispatch in the step loop).
 ///
-/// Every method is written once over [`Real`]: `f64` for one run, [`F8`] for eight runs in
-/// lockstep ([`crate::sim::lanes`]), so each lane computes exactly what the scalar loop
+/// Every method is written once over [`Real`]: `f64` for one run, [`crate::real::F8`] for
+/// eight runs in lockstep ([`crate::sim::lanes`]), so each lane computes exactly what the run alone
 /// computes and every law can be stepped in lanes.
 pub trait Law: Copy + Send + Sync {
     /// What agent `i` gathers from its in-neighbours at the sample, into `s[i]`. Default:
@@ -57,16 +57,16 @@ pub trait Law: Copy + Send + Sync {
     /// `(u_i, e_i)` of [`Law::control`] and `ln cosh(k_i eta_i / m)` (the Lyapunov term) of
     /// each lane.
     #[inline(always)]
-    fn control_ln_cosh<M: Math>(
+    fn control_ln_cosh<M: Math, T: Real>(
         &self,
-        p: &impl Setting<F8>,
+        p: &impl Setting<T>,
         i: usize,
-        s: F8,
-        x: F8,
-        v: F8,
-        aux: F8,
-    ) -> (F8, F8, F8) {
-        let (u, e, _) = self.control::<M, F8>(p, i, s, x, v, aux);
+        s: T,
+        x: T,
+        v: T,
+        aux: T,
+    ) -> (T, T, T) {
+        let (u, e, _) = self.control::<M, T>(p, i, s, x, v, aux);
         (u, e, M::ln_cosh(s * p.gains().kap(i)))
     }
     /// Initial auxiliary state (default: `xhat_i(0)`).
@@ -104,19 +104,19 @@ impl<R: Reference, S: Switching> Law for PaperLaw<R, S> {
     }
     /// The tanh of the reference and the ln cosh of V share their `exp`.
     #[inline(always)]
-    fn control_ln_cosh<M: Math>(
+    fn control_ln_cosh<M: Math, T: Real>(
         &self,
-        p: &impl Setting<F8>,
+        p: &impl Setting<T>,
         i: usize,
-        s: F8,
-        x: F8,
-        v: F8,
-        xhat: F8,
-    ) -> (F8, F8, F8) {
+        s: T,
+        x: T,
+        v: T,
+        xhat: T,
+    ) -> (T, T, T) {
         let g = p.gains();
-        let (r, lc) = self.reference.r_ln_cosh::<M, F8>(g, i, s, x, xhat);
+        let (r, lc) = self.reference.r_ln_cosh::<M, T>(g, i, s, x, xhat);
         let u_max = p.problem().limits.u_max;
-        let (u, e) = super::control::<S, M, F8>(&self.switching, g, i, v, r, u_max);
+        let (u, e) = super::control::<S, M, T>(&self.switching, g, i, v, r, u_max);
         (u, e, lc)
     }
     #[inline(always)]

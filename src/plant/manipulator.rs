@@ -4,6 +4,7 @@
 //! evaluated inside it.
 
 use super::Plant;
+use crate::real::Real;
 
 #[derive(Debug, Clone, Copy)]
 pub struct Manipulator<'a> {
@@ -13,27 +14,20 @@ pub struct Manipulator<'a> {
 
 impl Plant for Manipulator<'_> {
     #[inline(always)]
-    fn step(
-        &self,
-        i: usize,
-        x: f64,
-        v: f64,
-        u: f64,
-        b: f64,
-        tau: f64,
-        h: f64,
-        _: f64,
-    ) -> (f64, f64) {
+    fn step<T: Real>(&self, i: usize, x: T, v: T, u: T, b: T, tau: T, h: f64, _: f64) -> (T, T) {
         let (phi, g) = (self.phi[i], self.g[i]);
         let f0 = b * u + tau;
-        let acc = |x: f64, v: f64| f0 - phi * v - g * x.sin();
+        // `f0 - phi v - g sin x`, with the constants on the right of each product (the same
+        // bits: IEEE multiplication commutes); `sin` lane by lane (libm).
+        let acc = |x: T, v: T| f0 - v * phi - x.map(f64::sin) * g;
+        let (hh, h6) = (0.5 * h, h / 6.0);
         let (k1x, k1v) = (v, acc(x, v));
-        let (k2x, k2v) = (v + 0.5 * h * k1v, acc(x + 0.5 * h * k1x, v + 0.5 * h * k1v));
-        let (k3x, k3v) = (v + 0.5 * h * k2v, acc(x + 0.5 * h * k2x, v + 0.5 * h * k2v));
-        let (k4x, k4v) = (v + h * k3v, acc(x + h * k3x, v + h * k3v));
+        let (k2x, k2v) = (v + k1v * hh, acc(x + k1x * hh, v + k1v * hh));
+        let (k3x, k3v) = (v + k2v * hh, acc(x + k2x * hh, v + k2v * hh));
+        let (k4x, k4v) = (v + k3v * h, acc(x + k3x * h, v + k3v * h));
         (
-            x + h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x),
-            v + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v),
+            x + (k1x + k2x * 2.0 + k3x * 2.0 + k4x) * h6,
+            v + (k1v + k2v * 2.0 + k3v * 2.0 + k4v) * h6,
         )
     }
 }

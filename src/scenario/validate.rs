@@ -403,14 +403,12 @@ fn check_law(c: &ControllerSpec) -> Result<(ReferenceKind, ParamSpec), FieldErro
 pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
     let h = positive("step", sc.step)?;
     let horizon = positive("horizon", sc.horizon)?;
-    let steps = (horizon / h).round();
-    if steps < 1.0 || ((steps * h - horizon).abs() > 1e-9 * horizon.max(1.0)) {
+    let Some(steps) = crate::spec::whole_steps(h, horizon) else {
         return Err(FieldError::new(
             "horizon",
             format!("must be a positive multiple of step = {h}, got {horizon}"),
         ));
-    }
-    let steps = steps as usize;
+    };
 
     // `graph.n` comes from the file: compare it with the per-agent lists before anything is
     // allocated for it (n = 10^12 is an error, not an aborted allocation).

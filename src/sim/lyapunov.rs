@@ -41,8 +41,6 @@ pub fn attach_with(
 /// measured `sliding_time`.
 #[derive(Debug, Clone, Copy)]
 pub struct Tracker {
-    /// `V` of the current sample, recorded by [`Tracker::sample`] once the sample's band check is known.
-    pub pending: f64,
     pub at_start: Option<f64>,
     pub last: Option<f64>,
     pub min: f64,
@@ -52,7 +50,6 @@ pub struct Tracker {
 impl Default for Tracker {
     fn default() -> Self {
         Self {
-            pending: 0.0,
             at_start: None,
             last: None,
             min: f64::INFINITY,

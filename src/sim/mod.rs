@@ -10,6 +10,7 @@ pub mod lanes;
 pub mod lyapunov;
 pub mod metrics;
 pub mod signals;
+pub mod step;
 pub mod trace;
 
 pub use metrics::{Outcome, RunMetrics, render};
@@ -55,58 +56,20 @@ impl StopFlag {
 pub struct Workspace {
     /// Stops the step loop early (the run's metrics are then incomplete).
     pub stop: StopFlag,
-    x: Vec<f64>,
-    v: Vec<f64>,
-    xhat: Vec<f64>,
-    eta: Vec<f64>,
-    u_prev: Vec<f64>,
-    u: Vec<f64>,
-    e: Vec<f64>,
-    r: Vec<f64>,
-    b: Vec<f64>,
-    tau: Vec<f64>,
-    e_aux: Vec<f64>,
-    b_bank: signals::Bank,
-    tau_bank: signals::Bank,
+    bufs: step::Buffers<f64>,
 }
 
 impl Workspace {
     pub fn new() -> Self {
         Self::default()
     }
-    fn reset(&mut self, p: &Problem) {
-        let n = p.n();
-        for (buf, src) in [
-            (&mut self.x, &p.x0),
-            (&mut self.v, &p.v0),
-            (&mut self.xhat, &p.xhat0),
-        ] {
-            buf.clear();
-            buf.extend_from_slice(src);
-        }
-        for buf in [
-            &mut self.eta,
-            &mut self.u_prev,
-            &mut self.u,
-            &mut self.e,
-            &mut self.r,
-            &mut self.b,
-            &mut self.tau,
-            &mut self.e_aux,
-        ] {
-            buf.clear();
-            buf.resize(n, 0.0);
-        }
-        self.b_bank.load(&p.b, p.h);
-        self.tau_bank.load(&p.tau, p.h);
-    }
     /// Positions after the last simulated sample.
     pub fn x(&self) -> &[f64] {
-        &self.x
+        &self.bufs.x
     }
     /// Velocities after the last simulated sample.
     pub fn v(&self) -> &[f64] {
-        &self.v
+        &self.bufs.v
     }
 }
 
@@ -150,20 +113,6 @@ struct Scalar<'a, 'b> {
 impl Kernel for Scalar<'_, '_> {
     type Out = RunMetrics;
     fn call<P: Plant, L: Law, M: Math>(self, p: &Problem, plant: P, law: L) -> RunMetrics {
-        #[cfg(target_arch = "x86_64")]
-        {
-            // AVX-512 pays from a few dozen agents on; below, the masked remainders of the
-            // agent loops cost more than the wider vectors gain (the default sweep, n <= 15,
-            // ran 38 % slower with it).
-            if p.n() >= 64 && std::arch::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the processor has the features the function is compiled for.
-                return unsafe { run_avx512::<P, L, M>(p, plant, law, self.ws, self.trace) };
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: as above.
-                return unsafe { run_avx2::<P, L, M>(p, plant, law, self.ws, self.trace) };
-            }
-        }
         run::<P, L, M>(p, plant, law, self.ws, self.trace)
     }
 }
@@ -268,172 +217,35 @@ fn with_math<P: Plant, L: Law, K: Kernel>(p: &Problem, plant: P, law: L, k: K) -
     }
 }
 
-/// [`run`] compiled for AVX-512 (no fused multiply-add is formed: the same bits as SSE2).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn run_avx512<P: Plant, L: Law, M: Math>(
-    p: &Problem,
-    plant: P,
-    law: L,
-    ws: &mut Workspace,
-    trace: Option<&mut Trace>,
-) -> RunMetrics {
-    run::<P, L, M>(p, plant, law, ws, trace)
-}
-
-/// [`run`] compiled for AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn run_avx2<P: Plant, L: Law, M: Math>(
-    p: &Problem,
-    plant: P,
-    law: L,
-    ws: &mut Workspace,
-    trace: Option<&mut Trace>,
-) -> RunMetrics {
-    run::<P, L, M>(p, plant, law, ws, trace)
-}
-
-/// The step loop, monomorphised per (plant, reference, switching).
-#[inline(always)]
+/// One run: the step loop ([`step::step_loop`]) at width one, monomorphised per (plant,
+/// law, math), with the run's trace if asked for.
 pub fn run<P: Plant, L: Law, M: Math>(
     p: &Problem,
     plant: P,
     law: L,
     ws: &mut Workspace,
-    mut trace: Option<&mut Trace>,
+    trace: Option<&mut Trace>,
 ) -> RunMetrics {
-    ws.reset(p);
-    law.init_aux(p, &mut ws.xhat);
-    let n = p.n();
-    p.gains.check_len(n);
-    let (h, hh) = (p.h, 0.5 * p.h * p.h);
-    let g = &p.gains;
-    let eps = p.consensus_tol;
-    let band = p.derived.sliding_band;
-    let stride = trace
-        .as_ref()
-        .map(|t| t.stride_for(p.steps))
-        .unwrap_or(usize::MAX);
-
-    let mut a = Acc::new();
-    let mut k = 0usize;
-    let lyap = p.lyapunov.as_deref();
-    let marks = disagreement_marks(p.steps);
-
-    loop {
-        // State sample k.
-        let (x, v) = (&ws.x[..], &ws.v[..]);
-        let (mut xmin, mut xmax) = (f64::INFINITY, f64::NEG_INFINITY);
-        let mut finite = true;
-        for i in 0..n {
-            let (xi, vi) = (x[i], v[i]);
-            finite &= xi.is_finite() & vi.is_finite();
-            xmin = xmin.min(xi);
-            xmax = xmax.max(xi);
-            a.v_lo = a.v_lo.min(vi);
-            a.v_hi = a.v_hi.max(vi);
-        }
-        if !finite {
-            a.nonfinite_at = Some(k);
-            break;
-        }
-        a.d_last = xmax - xmin;
-        if a.d_last > eps {
-            a.last_bad = Some(k);
-        }
-        a.disagreement(k, &marks);
-        if k == p.steps {
-            break;
-        }
-        if k.is_multiple_of(STOP_EVERY) && ws.stop.requested() {
-            break;
-        }
-
-        // Control sample k. First every agent's control (no reduction, no call the compiler
-        // cannot inline: this loop vectorises), then the uncertainty, then metrics and the
-        // plant in agent order (the sums stay in a fixed order: same bytes on any machine).
-        law.neighbour_sums::<M, f64>(p, &ws.x, &ws.v, &mut ws.eta);
-        law.gather_aux::<M, f64>(p, &ws.x, &ws.v, &mut ws.xhat);
-        let t = k as f64 * h;
-        {
-            let (x, v, s, aux) = (&ws.x[..n], &ws.v[..n], &ws.eta[..n], &ws.xhat[..n]);
-            let (u, e, r) = (&mut ws.u[..n], &mut ws.e[..n], &mut ws.r[..n]);
-            if trace.is_some() {
-                for i in 0..n {
-                    (u[i], e[i], r[i]) = law.control::<M, f64>(p, i, s[i], x[i], v[i], aux[i]);
-                }
-            } else {
-                // `r` is recorded only in traces: not stored (less traffic on large graphs).
-                for i in 0..n {
-                    (u[i], e[i], _) = law.control::<M, f64>(p, i, s[i], x[i], v[i], aux[i]);
-                }
-            }
-        }
-        ws.b_bank.fill(M::FAST, &p.b, k, t, &ws.v, &mut ws.b);
-        ws.tau_bank.fill(M::FAST, &p.tau, k, t, &ws.v, &mut ws.tau);
-        if let Some(w) = lyap {
-            // ln cosh into a buffer (vectorises), then the weighted sum in agent order.
-            let (lc, eta, kap) = (&mut ws.e_aux[..n], &ws.eta[..n], &g.kap[..n]);
-            for i in 0..n {
-                lc[i] = M::ln_cosh(kap[i] * eta[i]);
-            }
-            a.ly.pending = w[..n]
-                .iter()
-                .zip(lc.iter())
-                .fold(0.0, |acc, (w, l)| acc + w * l);
-        }
-        if let Some(tr) = trace.as_deref_mut() {
-            tr.observe(&ws.x[..n], &ws.v[..n], &ws.u[..n], &ws.e[..n], &ws.r[..n]);
-            if k.is_multiple_of(stride) {
-                for i in 0..n {
-                    tr.push(t, i, ws.x[i], ws.v[i], ws.u[i], ws.e[i], ws.r[i]);
-                }
-            }
-        }
-        let first = k == 0;
-        let mut out = false;
-        {
-            let (x, v, u, e) = (&ws.x[..n], &mut ws.v[..n], &ws.u[..n], &ws.e[..n]);
-            let (bb, tt, up_buf, next_x) = (
-                &ws.b[..n],
-                &ws.tau[..n],
-                &mut ws.u_prev[..n],
-                &mut ws.eta[..n],
-            );
-            for i in 0..n {
-                let ui = u[i];
-                out |= e[i].abs() > band;
-                let up = if first { ui } else { up_buf[i] };
-                a.u_peak = a.u_peak.max(ui.abs());
-                a.tv += (ui - up).abs();
-                a.switches += (ui * up < 0.0) as u64;
-                a.energy += ui * ui;
-                up_buf[i] = ui;
-                let (xn, vn) = plant.step(i, x[i], v[i], ui, bb[i], tt[i], h, hh);
-                // The controller read x_k; the new positions go into the eta buffer (dead
-                // now) and are swapped in after the controller state has advanced.
-                next_x[i] = xn;
-                v[i] = vn;
-            }
-        }
-        if out {
-            a.last_out = Some(k);
-        }
-        if lyap.is_some() {
-            a.ly.sample(a.ly.pending, out);
-        }
-        law.advance::<M, f64>(p, &ws.x, &mut ws.xhat);
-        std::mem::swap(&mut ws.x, &mut ws.eta);
-        k += 1;
-    }
-
-    a.steps_done = k;
-    finish(p, &a, &ws.v)
+    ws.bufs.load(&[p], &law);
+    let mut obs = trace.map(|trace| step::Traced {
+        stride: trace.stride_for(p.steps),
+        trace,
+    });
+    let [acc] = step::run_loop::<P, L, M, f64, 1, _, _>(
+        p.n() >= 64,
+        &[p],
+        p,
+        plant,
+        law,
+        &mut ws.bufs,
+        &ws.stop,
+        &mut obs,
+    );
+    finish(p, &acc, &ws.bufs.v)
 }
 
-/// What the step loop accumulates over one run; [`finish`] turns it into the metrics. Shared by
-/// the scalar loop and the lanes of [`lanes`], so both derive the metrics by the same code.
+/// What the step loop accumulates over one run (one lane); [`finish`] turns it into the
+/// metrics.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Acc {
     pub steps_done: usize,
@@ -493,7 +305,7 @@ impl Acc {
     }
 
     /// The disagreement metrics of state sample `k`, whose `D_k` is `self.d_last`: a few
-    /// comparisons per sample, no per-agent work (the scalar loop and every lane call this).
+    /// comparisons per sample, no per-agent work (every lane of the step loop calls this).
     #[inline(always)]
     pub fn disagreement(&mut self, k: usize, marks: &[usize; 3]) {
         let d = self.d_last;

@@ -277,11 +277,7 @@ impl Sweep {
                 format!("must be finite and > 0, got {}", s.step),
             ));
         }
-        let k = (s.horizon / s.step).round();
-        if !(s.horizon.is_finite() && s.horizon > 0.0)
-            || k < 1.0
-            || (k * s.step - s.horizon).abs() > 1e-9 * s.horizon.max(1.0)
-        {
+        if crate::spec::whole_steps(s.step, s.horizon).is_none() {
             return Err(SpecError::new(
                 "horizon",
                 format!(

@@ -1,0 +1,481 @@
+//! The one step loop: one run (`T = f64`, a lane of one) or [`crate::real::LANES`] runs in
+//! lockstep (`T = F8`), the same code at either width. Per sample: the state sample's checks
+//! and disagreement metrics, the law's neighbour sums and every agent's control, the
+//! uncertainty banks, the Lyapunov terms if tracked, then one ordered pass for the metrics
+//! and the plant step (sums in agent order: the same bytes on any machine and thread count).
+//! Each lane's accumulators are those of its run alone, so a lane's metrics are bit-for-bit
+//! those of the run at width one.
+//!
+//! What differs with the width is only how a few things are computed, never what:
+//! finiteness (a `bool` per run at width one; at width eight `x - x` summed per lane, float
+//! operations that stay in vectors), and the Lyapunov sum (at width one `ln cosh` into a
+//! buffer then summed in agent order, so the control loop has no reduction and vectorises
+//! across agents; at width eight in the control loop, sharing the `exp` of the reference's
+//! tanh).
+
+use super::signals::Bank;
+use super::trace::Trace;
+use super::{Acc, StopFlag, disagreement_marks, lyapunov};
+use crate::controller::law::Law;
+use crate::controller::{GainsOf, Setting};
+use crate::fastmath::Math;
+use crate::plant::Plant;
+use crate::problem::Problem;
+use crate::real::{LaneMask, Real};
+use crate::uncertainty::Signal;
+
+/// The buffers of the step loop at one width, reused across runs (nothing is allocated per
+/// step), laid out `[agent]` of `T` (one run, or `[agent][lane]`).
+#[derive(Debug, Clone)]
+pub(crate) struct Buffers<T: Real> {
+    pub x: Vec<T>,
+    pub v: Vec<T>,
+    next_x: Vec<T>,
+    eta: Vec<T>,
+    u: Vec<T>,
+    e: Vec<T>,
+    r: Vec<T>,
+    u_prev: Vec<T>,
+    aux: Vec<T>,
+    b: Vec<T>,
+    tau: Vec<T>,
+    /// `ln cosh(k_i eta_i / m)` of the sample (width one, when tracked).
+    lc: Vec<T>,
+    /// The Lyapunov weights (when tracked).
+    ly_w: Vec<T>,
+    /// One lane's auxiliary state, as `Law::init_aux` writes it.
+    aux0: Vec<f64>,
+    b_bank: Bank<T>,
+    tau_bank: Bank<T>,
+}
+
+impl<T: Real> Default for Buffers<T> {
+    fn default() -> Self {
+        Self {
+            x: Vec::new(),
+            v: Vec::new(),
+            next_x: Vec::new(),
+            eta: Vec::new(),
+            u: Vec::new(),
+            e: Vec::new(),
+            r: Vec::new(),
+            u_prev: Vec::new(),
+            aux: Vec::new(),
+            b: Vec::new(),
+            tau: Vec::new(),
+            lc: Vec::new(),
+            ly_w: Vec::new(),
+            aux0: Vec::new(),
+            b_bank: Bank::default(),
+            tau_bank: Bank::default(),
+        }
+    }
+}
+
+/// The problem of each lane: `ps[l]`, lanes past `ps.len()` repeating the last (computed,
+/// discarded).
+#[inline(always)]
+pub(crate) fn lane_problem<'a>(ps: &[&'a Problem], l: usize) -> &'a Problem {
+    ps[l.min(ps.len() - 1)]
+}
+
+impl<T: Real> Buffers<T> {
+    /// Loads the initial state, auxiliary state, Lyapunov weights and uncertainties of the
+    /// lanes' problems (`1..=T::WIDTH` of them).
+    pub fn load<L: Law>(&mut self, ps: &[&Problem], law: &L) {
+        let n = ps[0].n();
+        let column = |buf: &mut Vec<T>, of: &dyn Fn(&Problem) -> &[f64]| {
+            buf.clear();
+            buf.extend((0..n).map(|i| T::from_lanes(|l| of(lane_problem(ps, l))[i])));
+        };
+        column(&mut self.x, &|p| &p.x0);
+        column(&mut self.v, &|p| &p.v0);
+        self.ly_w.clear();
+        if ps[0].lyapunov.is_some() {
+            column(&mut self.ly_w, &|p| {
+                p.lyapunov.as_deref().expect("tracked in every lane")
+            });
+        }
+        let zero = T::splat(0.0);
+        for buf in [
+            &mut self.next_x,
+            &mut self.eta,
+            &mut self.u,
+            &mut self.e,
+            &mut self.r,
+            &mut self.u_prev,
+            &mut self.aux,
+            &mut self.b,
+            &mut self.tau,
+            &mut self.lc,
+        ] {
+            buf.clear();
+            buf.resize(n, zero);
+        }
+        self.aux0.clear();
+        self.aux0.resize(n, 0.0);
+        for l in 0..T::WIDTH {
+            law.init_aux(lane_problem(ps, l), &mut self.aux0);
+            for (a, &v) in self.aux.iter_mut().zip(&self.aux0) {
+                a.set_lane(l, v);
+            }
+        }
+        let h = ps[0].h;
+        let lanes = |of: fn(&Problem) -> &[Signal]| -> Vec<&[Signal]> {
+            (0..T::WIDTH).map(|l| of(lane_problem(ps, l))).collect()
+        };
+        self.b_bank.load(&lanes(|p| &p.b), h);
+        self.tau_bank.load(&lanes(|p| &p.tau), h);
+    }
+}
+
+/// What the step loop shows an observer at every control sample (the trace of one run).
+pub(crate) trait Observer<T> {
+    /// Whether the observer wants `r` (otherwise it is not stored: less traffic).
+    fn active(&self) -> bool;
+    #[allow(clippy::too_many_arguments)]
+    fn observe(&mut self, k: usize, t: f64, x: &[T], v: &[T], u: &[T], e: &[T], r: &[T]);
+}
+
+/// No observer (lanes, and runs without a trace).
+pub(crate) struct Unobserved;
+
+impl<T> Observer<T> for Unobserved {
+    #[inline(always)]
+    fn active(&self) -> bool {
+        false
+    }
+    #[inline(always)]
+    fn observe(&mut self, _: usize, _: f64, _: &[T], _: &[T], _: &[T], _: &[T], _: &[T]) {}
+}
+
+/// A run's trace, fed every control sample and keeping every `stride`-th.
+pub(crate) struct Traced<'a> {
+    pub trace: &'a mut Trace,
+    pub stride: usize,
+}
+
+impl Observer<f64> for Option<Traced<'_>> {
+    #[inline(always)]
+    fn active(&self) -> bool {
+        self.is_some()
+    }
+    #[inline(always)]
+    fn observe(&mut self, k: usize, t: f64, x: &[f64], v: &[f64], u: &[f64], e: &[f64], r: &[f64]) {
+        if let Some(Traced { trace, stride }) = self {
+            trace.observe(x, v, u, e, r);
+            if k.is_multiple_of(*stride) {
+                for i in 0..x.len() {
+                    trace.push(t, i, x[i], v[i], u[i], e[i], r[i]);
+                }
+            }
+        }
+    }
+}
+
+/// The step loop over the lanes' problems `ps` (`1..=W` of them, `W = T::WIDTH`), with the
+/// law reading its gains and graph through `c`, from the state `bufs` was loaded with.
+/// Returns each lane's accumulators (lanes past `ps.len()` are discarded); a lane whose
+/// state went non-finite has `nonfinite_at` set, its other accumulators valid up to that
+/// sample only when it is the only lane (`W = 1`: the loop stops there; in lanes the
+/// others go on and that lane is simulated again alone).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn step_loop<P, L, M, T, const W: usize, S, O>(
+    ps: &[&Problem],
+    c: &S,
+    plant: P,
+    law: L,
+    bufs: &mut Buffers<T>,
+    stop: &StopFlag,
+    obs: &mut O,
+) -> [Acc; W]
+where
+    P: Plant,
+    L: Law,
+    M: Math,
+    T: Real,
+    S: Setting<T>,
+    O: Observer<T>,
+{
+    debug_assert_eq!(T::WIDTH, W);
+    let p = ps[0];
+    let n = p.n();
+    p.gains.check_len(n);
+    let (h, hh) = (p.h, 0.5 * p.h * p.h);
+    let eps = p.consensus_tol;
+    let band = p.derived.sliding_band;
+    let lyap = p.lyapunov.is_some();
+    let signals_b: [&[Signal]; W] = std::array::from_fn(|l| &lane_problem(ps, l).b[..]);
+    let signals_tau: [&[Signal]; W] = std::array::from_fn(|l| &lane_problem(ps, l).tau[..]);
+    let Buffers {
+        x,
+        v,
+        next_x,
+        eta,
+        u,
+        e,
+        r,
+        u_prev,
+        aux,
+        b,
+        tau,
+        lc,
+        ly_w,
+        b_bank,
+        tau_bank,
+        ..
+    } = bufs;
+
+    // The accumulators over agents and samples as whole values of `T` (each lane its run's,
+    // the same operations in the same order as at width one; one SIMD operation each in
+    // lanes), the indices per lane (`-1` = `None`); the disagreement metrics by
+    // `Acc::disagreement`, per lane. Switches are counted in `f64` (exact below 2^53).
+    let zero = T::splat(0.0);
+    let mut v_lo = T::splat(f64::INFINITY);
+    let mut v_hi = T::splat(f64::NEG_INFINITY);
+    let mut u_peak = zero;
+    let mut tv = zero;
+    let mut energy = zero;
+    let mut switches = zero;
+    let mut d_last = zero;
+    let mut last_bad = [-1i64; W];
+    let mut last_out = [-1i64; W];
+    let mut nonfinite_at = [-1i64; W];
+    let mut ly = [lyapunov::Tracker::default(); W];
+    let mut dis = [Acc::new(); W];
+    let marks = disagreement_marks(p.steps);
+    let mut alive = ps.len();
+    let mut k = 0usize;
+
+    loop {
+        // State sample k.
+        let mut xmin = T::splat(f64::INFINITY);
+        let mut xmax = T::splat(f64::NEG_INFINITY);
+        let mut finite = true;
+        // `x - x` is `+0` for a finite `x` and NaN otherwise (used in lanes, see the module).
+        let mut nonfinite = zero;
+        for (&xi, &vi) in x[..n].iter().zip(&v[..n]) {
+            if W == 1 {
+                finite &= xi.lane(0).is_finite() & vi.lane(0).is_finite();
+            } else {
+                nonfinite = nonfinite + ((xi - xi) + (vi - vi));
+            }
+            xmin = xmin.min(xi);
+            xmax = xmax.max(xi);
+            v_lo = v_lo.min(vi);
+            v_hi = v_hi.max(vi);
+        }
+        for l in 0..ps.len() {
+            let bad = if W == 1 {
+                !finite
+            } else {
+                nonfinite.lane(l) != 0.0
+            };
+            if bad && nonfinite_at[l] < 0 {
+                nonfinite_at[l] = k as i64;
+                alive -= 1;
+            }
+        }
+        if alive == 0 {
+            break;
+        }
+        d_last = xmax - xmin;
+        for l in 0..W {
+            let d = d_last.lane(l);
+            if d > eps {
+                last_bad[l] = k as i64;
+            }
+            dis[l].d_last = d;
+            dis[l].disagreement(k, &marks);
+        }
+        if k == p.steps {
+            break;
+        }
+        if k.is_multiple_of(super::STOP_EVERY) && stop.requested() {
+            break;
+        }
+
+        // Control sample k. First every agent's control, then the uncertainty, then metrics
+        // and the plant in agent order.
+        law.neighbour_sums::<M, T>(c, &x[..n], &v[..n], &mut eta[..n]);
+        law.gather_aux::<M, T>(c, &x[..n], &v[..n], &mut aux[..n]);
+        let t = k as f64 * h;
+        let mut pending = T::splat(0.0);
+        {
+            let (x, v, s, a) = (&x[..n], &v[..n], &eta[..n], &aux[..n]);
+            let (u, e, r) = (&mut u[..n], &mut e[..n], &mut r[..n]);
+            if lyap && W > 1 {
+                let w = &ly_w[..n];
+                for i in 0..n {
+                    let lc;
+                    (u[i], e[i], lc) = law.control_ln_cosh::<M, T>(c, i, s[i], x[i], v[i], a[i]);
+                    pending = pending + lc * w[i];
+                }
+            } else if obs.active() {
+                for i in 0..n {
+                    (u[i], e[i], r[i]) = law.control::<M, T>(c, i, s[i], x[i], v[i], a[i]);
+                }
+            } else {
+                // `r` is recorded only in traces: not stored.
+                for i in 0..n {
+                    (u[i], e[i], _) = law.control::<M, T>(c, i, s[i], x[i], v[i], a[i]);
+                }
+            }
+        }
+        b_bank.fill(M::FAST, &signals_b, k, t, &v[..n], &mut b[..n]);
+        tau_bank.fill(M::FAST, &signals_tau, k, t, &v[..n], &mut tau[..n]);
+        if lyap && W == 1 {
+            // ln cosh into a buffer (vectorises across agents), then the weighted sum in
+            // agent order.
+            let (lc, s, g) = (&mut lc[..n], &eta[..n], c.gains());
+            for i in 0..n {
+                lc[i] = M::ln_cosh(g.kap(i) * s[i]);
+            }
+            pending = ly_w[..n]
+                .iter()
+                .zip(lc.iter())
+                .fold(T::splat(0.0), |acc, (&w, &l)| acc + w * l);
+        }
+        obs.observe(k, t, &x[..n], &v[..n], &u[..n], &e[..n], &r[..n]);
+        let first = k == 0;
+        let mut out = <T::Mask as LaneMask>::splat(false);
+        let (one, band) = (T::splat(1.0), T::splat(band));
+        let (xs, vs, us, es) = (&x[..n], &mut v[..n], &u[..n], &e[..n]);
+        let (bs, taus, ups, nxs) = (&b[..n], &tau[..n], &mut u_prev[..n], &mut next_x[..n]);
+        for i in 0..n {
+            let (ui, ei) = (us[i], es[i]);
+            let up = if first { ui } else { ups[i] };
+            out = out.or(ei.abs().gt(band));
+            u_peak = u_peak.max(ui.abs());
+            tv = tv + (ui - up).abs();
+            switches = switches + T::select((ui * up).lt(zero), one, zero);
+            energy = energy + ui * ui;
+            ups[i] = ui;
+            // The controller read x_k: the new positions go to `next_x`, swapped in after the
+            // controller state has advanced.
+            (nxs[i], vs[i]) = plant.step(i, xs[i], vs[i], ui, bs[i], taus[i], h, hh);
+        }
+        for (l, last) in last_out.iter_mut().enumerate() {
+            if out.get(l) {
+                *last = k as i64;
+            }
+        }
+        if lyap {
+            for l in 0..ps.len() {
+                ly[l].sample(pending.lane(l), out.get(l));
+            }
+        }
+        law.advance::<M, T>(c, &x[..n], &mut aux[..n]);
+        std::mem::swap(x, next_x);
+        k += 1;
+    }
+
+    let opt = |k: i64| (k >= 0).then_some(k as usize);
+    let mut accs = [Acc::new(); W];
+    for (l, a) in accs.iter_mut().enumerate() {
+        *a = Acc {
+            steps_done: k,
+            nonfinite_at: opt(nonfinite_at[l]),
+            last_bad: opt(last_bad[l]),
+            last_out: opt(last_out[l]),
+            d_last: d_last.lane(l),
+            v_lo: v_lo.lane(l),
+            v_hi: v_hi.lane(l),
+            u_peak: u_peak.lane(l),
+            tv: tv.lane(l),
+            energy: energy.lane(l),
+            switches: switches.lane(l) as u64,
+            ly: ly[l],
+            ..dis[l]
+        };
+    }
+    accs
+}
+
+/// [`step_loop`] compiled for the processor's widest vectors, chosen at run time: AVX-512
+/// when `wide` (lanes, or a run of a few dozen agents or more: below, the masked remainders of
+/// the agent loops cost more than the wider vectors gain; the default sweep, n <= 15, ran
+/// 38 % slower with it) and the processor has it, AVX2 otherwise, SSE2 without either. No
+/// fused multiply-add is formed: the same bits on every path.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn run_loop<P, L, M, T, const W: usize, S, O>(
+    wide: bool,
+    ps: &[&Problem],
+    c: &S,
+    plant: P,
+    law: L,
+    bufs: &mut Buffers<T>,
+    stop: &StopFlag,
+    obs: &mut O,
+) -> [Acc; W]
+where
+    P: Plant,
+    L: Law,
+    M: Math,
+    T: Real,
+    S: Setting<T>,
+    O: Observer<T>,
+{
+    #[cfg(target_arch = "x86_64")]
+    {
+        if wide && std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the processor has the features the function is compiled for.
+            return unsafe {
+                loop_avx512::<P, L, M, T, W, S, O>(ps, c, plant, law, bufs, stop, obs)
+            };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: as above.
+            return unsafe { loop_avx2::<P, L, M, T, W, S, O>(ps, c, plant, law, bufs, stop, obs) };
+        }
+    }
+    step_loop::<P, L, M, T, W, S, O>(ps, c, plant, law, bufs, stop, obs)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn loop_avx512<P, L, M, T, const W: usize, S, O>(
+    ps: &[&Problem],
+    c: &S,
+    plant: P,
+    law: L,
+    bufs: &mut Buffers<T>,
+    stop: &StopFlag,
+    obs: &mut O,
+) -> [Acc; W]
+where
+    P: Plant,
+    L: Law,
+    M: Math,
+    T: Real,
+    S: Setting<T>,
+    O: Observer<T>,
+{
+    step_loop::<P, L, M, T, W, S, O>(ps, c, plant, law, bufs, stop, obs)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn loop_avx2<P, L, M, T, const W: usize, S, O>(
+    ps: &[&Problem],
+    c: &S,
+    plant: P,
+    law: L,
+    bufs: &mut Buffers<T>,
+    stop: &StopFlag,
+    obs: &mut O,
+) -> [Acc; W]
+where
+    P: Plant,
+    L: Law,
+    M: Math,
+    T: Real,
+    S: Setting<T>,
+    O: Observer<T>,
+{
+    step_loop::<P, L, M, T, W, S, O>(ps, c, plant, law, bufs, stop, obs)
+}
