@@ -415,7 +415,7 @@ fn rows_of_chunk(s: &Sweep, runs: std::ops::Range<usize>, spaces: &WorkerSpaces)
         .with_max_len(1)
         .map(|r| spaces.with_mine(|ws| per_run::prepare(s, r, &mut ws.graph)))
         .collect();
-    let tasks = per_run::lane_tasks(&preps);
+    let tasks = per_run::lane_tasks(&preps, rayon::current_num_threads());
     // The progress counter counts whole runs: a run's share is one row per variant.
     let (variants, rows_done) = (s.variants.len().max(1) as u64, AtomicU64::new(0));
     let results: Vec<Vec<per_run::Simulated>> = tasks

@@ -140,7 +140,7 @@ impl GraphMemo {
 /// (`mc::engine::rows_of_runs`).
 pub fn rows_of_group(s: &Sweep, runs: std::ops::Range<usize>, ws: &mut Workspaces) -> Vec<Row> {
     let mut preps: Vec<Prepared> = runs.map(|r| prepare(s, r, &mut ws.graph)).collect();
-    let tasks = lane_tasks(&preps);
+    let tasks = lane_tasks(&preps, 1);
     let results: Vec<_> = tasks.iter().map(|t| simulate_task(&preps, t, ws)).collect();
     apply(&mut preps, &tasks, results)
 }
@@ -157,10 +157,12 @@ pub struct LaneTask {
 pub type Simulated = Result<sim::RunMetrics, String>;
 
 /// The simulations of prepared runs, variant by variant: greedy buckets (in run order) of at
-/// most [`LANES`] runs whose problems can share a lane group. A pure function of the
-/// problems, so the tasks (and, the lanes being bit-for-bit the scalar loop, the rows) do not
-/// depend on the threads.
-pub fn lane_tasks(preps: &[Prepared]) -> Vec<LaneTask> {
+/// most [`LANES`] runs whose problems can share a lane group. When that leaves fewer tasks
+/// than `workers` (a few runs of a large graph: `sweeps/peers/n1000.toml` has four), the
+/// groups are split into runs alone, so that every worker has one: four runs of 1,000
+/// agents in one lane group kept one of two workers idle. The tasks depend on the problems
+/// and on `workers`; the rows do not (a lane is bit-for-bit its run alone).
+pub fn lane_tasks(preps: &[Prepared], workers: usize) -> Vec<LaneTask> {
     let variants = preps.first().map_or(0, |p| p.problems.len());
     let mut tasks = Vec::new();
     for vi in 0..variants {
@@ -186,6 +188,17 @@ pub fn lane_tasks(preps: &[Prepared]) -> Vec<LaneTask> {
             }
         }
         tasks.extend(open);
+    }
+    if tasks.len() < workers {
+        tasks = tasks
+            .into_iter()
+            .flat_map(|t| {
+                t.runs.into_iter().map(move |r| LaneTask {
+                    variant: t.variant,
+                    runs: vec![r],
+                })
+            })
+            .collect();
     }
     tasks
 }

@@ -3,8 +3,9 @@
 //! under the held input with `b_i(t_k)`, `tau_i(t_k)` held over the step.
 //!
 //! [`simulate`] is a pure function of the [`Problem`]: the variant is turned into concrete
-//! types once per run (`match` → [`run`]), the step loop allocates nothing and reads agent
-//! state as columns and in-neighbours as CSR.
+//! types once per run (`match` → [`run`]), and [`step::step_loop`], the one step loop for a
+//! run alone and for eight runs in lanes ([`simulate_lanes`]), allocates nothing and reads
+//! agent state as columns and in-neighbours as CSR.
 
 pub mod lanes;
 pub mod lyapunov;
