@@ -224,6 +224,7 @@ fn traces_are_the_golden_traces() {
         );
         let want = golden(&format!("{name}.trace.arrow"));
         if blessing() {
+            std::fs::create_dir_all(want.parent().unwrap()).unwrap();
             std::fs::copy(&out, &want).unwrap();
             continue;
         }
