@@ -187,7 +187,7 @@ fn small_sweep(c: &mut Criterion) {
     use consensus_mc::mc::{engine, row};
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/tiny.toml");
     let s = Sweep::load(&path).unwrap();
-    let schema = std::sync::Arc::new(row::schema());
+    let schema = std::sync::Arc::new(row::schema(false));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
@@ -204,9 +204,94 @@ fn small_sweep(c: &mut Criterion) {
     group.finish();
 }
 
+/// One run of the peers' scenario alone (width one) with each implementation effect
+/// (`docs/effects.md`): its cost against the ideal run alone, and against every effect at
+/// level zero (the stage doing nothing but copying).
+fn effects(c: &mut Criterion) {
+    use consensus_mc::scenario::{
+        DelayPerEdge, DelaySpec, EffectsSpec, NoiseKind, NoiseSpec, QuantSpec, World,
+    };
+    let mut group = c.benchmark_group("effects_n7_20k_steps");
+    let base = load("peer_sym");
+    let none = EffectsSpec::default();
+    let cases: Vec<(&str, Option<EffectsSpec>)> = vec![
+        ("ideal", None),
+        ("stage_at_zero", Some(none.clone())),
+        (
+            "delay_10",
+            Some(EffectsSpec {
+                delay: Some(DelaySpec {
+                    samples: 10.0,
+                    per_edge: DelayPerEdge::Constant,
+                }),
+                ..none.clone()
+            }),
+        ),
+        (
+            "loss_0.2",
+            Some(EffectsSpec {
+                p_loss: Some(0.2),
+                ..none.clone()
+            }),
+        ),
+        (
+            "noise_gaussian",
+            Some(EffectsSpec {
+                noise: Some(NoiseSpec {
+                    kind: NoiseKind::Gaussian,
+                    position: 1e-3,
+                    velocity: 1e-3,
+                    received: 1e-3,
+                }),
+                ..none.clone()
+            }),
+        ),
+        (
+            "quantisation_uniform",
+            Some(EffectsSpec {
+                quantisation: Some(QuantSpec::Uniform { step: 1e-3 }),
+                ..none.clone()
+            }),
+        ),
+        (
+            "quantisation_log",
+            Some(EffectsSpec {
+                quantisation: Some(QuantSpec::Logarithmic { ratio: 0.9 }),
+                ..none.clone()
+            }),
+        ),
+        (
+            "actuator",
+            Some(EffectsSpec {
+                rate_limit: Some(50.0),
+                actuator_lag: Some(0.01),
+                ..none.clone()
+            }),
+        ),
+        (
+            "world_continuous",
+            Some(EffectsSpec {
+                world: World::Continuous,
+                ..none.clone()
+            }),
+        ),
+    ];
+    for (label, e) in cases {
+        let mut sc = base.clone();
+        sc.effects = e;
+        let p = scenario::validate(&sc).unwrap();
+        group.throughput(Throughput::Elements((p.n() * p.steps) as u64));
+        let mut ws = Workspace::new();
+        group.bench_with_input(BenchmarkId::from_parameter(label), &p, |b, p| {
+            b.iter(|| sim::simulate(p, &mut ws, None))
+        });
+    }
+    group.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(3));
-    targets = one_run, one_run_per_size, lanes_per_size, lanes_per_law, small_sweep
+    targets = one_run, one_run_per_size, lanes_per_size, lanes_per_law, small_sweep, effects
 }
 criterion_main!(benches);

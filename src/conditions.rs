@@ -4,12 +4,12 @@
 
 use serde::Serialize;
 
-use crate::controller::reference::{self, Reference};
+use crate::controller::reference::{self, GraphNeed, Reference, WithReference};
 use crate::design::KCondition;
 use crate::fastmath::Exact;
 use crate::graph::structure::connectivity;
 use crate::problem::{PlantParams, Problem};
-use crate::spec::{ReferenceKind, SwitchingSpec};
+use crate::spec::SwitchingSpec;
 
 /// One inequality `lhs < rhs` (or `<=`), for one agent or for all.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -104,30 +104,43 @@ pub struct FixedTime {
 /// own `r_i` (`controller::reference`, in the exact math mode: libm's `tanh`), so that a
 /// reference is written once, for the step loop and for this report alike.
 pub fn initial_errors(p: &Problem) -> Vec<f64> {
-    fn with<R: Reference>(rf: R, p: &Problem, eta: &[f64]) -> Vec<f64> {
-        (0..p.n())
-            .map(|i| p.v0[i] - rf.r::<Exact, f64>(&p.gains, i, eta[i], p.x0[i], p.xhat0[i]))
-            .collect()
+    struct Errors<'a>(&'a Problem, Vec<f64>);
+    impl WithReference for Errors<'_> {
+        type Out = Vec<f64>;
+        fn call<R: Reference>(self, rf: R) -> Vec<f64> {
+            let Errors(p, eta) = self;
+            (0..p.n())
+                .map(|i| p.v0[i] - rf.r::<Exact, f64>(&p.gains, i, eta[i], p.x0[i], p.xhat0[i]))
+                .collect()
+        }
     }
     let mut eta = vec![0.0; p.n()];
     p.graph.laplacian_apply(&p.x0, &mut eta);
-    match p.reference {
-        ReferenceKind::Tanh => with(reference::Tanh, p, &eta),
-        ReferenceKind::Rho => with(reference::Rho, p, &eta),
-        ReferenceKind::Filtered => with(reference::Filtered, p, &eta),
-        ReferenceKind::Linear => with(reference::Linear, p, &eta),
-    }
+    reference::with(p.reference, Errors(p, eta))
 }
 
 fn opt(x: f64) -> Option<f64> {
     x.is_finite().then_some(x)
 }
 
-/// Evaluates the conditions of the result that covers `p`.
+/// Evaluates the conditions of the result that covers `p`. With implementation effects on
+/// (`docs/effects.md`) no theorem covers the run: the conditions of the ideal loop are shown
+/// for orientation only.
 pub fn evaluate(p: &Problem) -> Conditions {
-    if !p.law.is_paper() {
-        return baseline(p);
+    let mut c = if p.law.is_paper() {
+        paper(p)
+    } else {
+        baseline(p)
+    };
+    if p.effects.is_some() {
+        c.theorem = false;
+        c.proven = false;
+        c.notes.push("implementation effects are on (delay, packet loss, noise, quantisation or actuator): no theorem of the paper covers the run; the conditions of the ideal loop are shown for orientation only");
     }
+    c
+}
+
+fn paper(p: &Problem) -> Conditions {
     let l = &p.limits;
     let d = &p.derived;
     let g = &p.gains;
@@ -136,50 +149,11 @@ pub fn evaluate(p: &Problem) -> Conditions {
     let symmetric = p.symmetric();
     let mut notes = Vec::new();
 
-    let (result, equations, mut proven) = match (manipulator, p.reference, symmetric) {
-        (false, ReferenceKind::Tanh, true) => ("Theorem 1 (symmetric bounds)", "(parameter)", true),
-        (false, ReferenceKind::Tanh, false) => {
-            ("Theorem 2 (asymmetric bounds)", "(parameter_new)", true)
-        }
-        (false, ReferenceKind::Filtered, true) => {
-            ("Corollary 1 (filtered, graph-free gains)", "(E2)", true)
-        }
-        (false, ReferenceKind::Filtered, false) => {
-            notes.push("the filtered reference with asymmetric bounds (drifting filter, docs/theory.md) is not proven; (E2) with v_max - v_min in place of 2 v_max is shown for orientation");
-            (
-                "Corollary 1, extended to asymmetric bounds (unproven)",
-                "(E2)",
-                false,
-            )
-        }
-        (false, ReferenceKind::Rho, _) => ("Theorem 4 (spanning tree)", "(parameter_new)", true),
-        (true, ReferenceKind::Tanh, _) => ("Theorem 3 (manipulators)", "(parameter_new2)", true),
-        (true, ReferenceKind::Filtered, _) => {
-            notes.push("the paper proves the filtered reference only for eq. (agent); shown with (E2) and the manipulator's disturbance bound");
-            (
-                "Corollary 1 on manipulators (unproven)",
-                "(E2) with (parameter_new2)'s disturbance",
-                false,
-            )
-        }
-        (true, ReferenceKind::Rho, _) => {
-            notes.push("the paper proves the rho reference only for eq. (agent); shown with (parameter_new2)");
-            (
-                "Theorem 4 on manipulators (unproven)",
-                "(parameter_new2)",
-                false,
-            )
-        }
-        (_, ReferenceKind::Linear, _) => {
-            notes.push("the ablation: eq. (u) with the unsaturated reference v_r - k_i eta_i. No theorem covers it and the velocity bound is not promised: |r_i - v_r| = k_i |eta_i| is unbounded, so Proposition 1's argument holds only while k_i |eta_i| <= m. The conditions of the tanh reference, whose gains it keeps, are shown for orientation, with k_i |eta_i(0)| <= m at the first sample (necessary for that argument at t = 0, not sufficient later)");
-            (
-                "ablation: linear reference v_r - k_i eta_i (no theorem)",
-                "none; (parameter_new) / (parameter_new2) shown for orientation",
-                false,
-            )
-        }
-    };
-    let theorem = p.reference != ReferenceKind::Linear;
+    let facts = reference::facts(p.reference);
+    let cover = facts.cover(manipulator, symmetric);
+    let (result, equations, mut proven, theorem) =
+        (cover.result, cover.equations, cover.proven, cover.theorem);
+    notes.extend(cover.note);
     if !matches!(p.switching, SwitchingSpec::Sign) {
         notes.push("the theorems use sgn(e); with a boundary layer or implicit switching |u| <= u_max still holds but e settles in a band, not at 0, so the fixed-time argument does not apply as stated");
         proven = false;
@@ -189,13 +163,14 @@ pub fn evaluate(p: &Problem) -> Conditions {
     }
 
     let conn = connectivity(&p.graph);
-    let (graph_requirement, graph_holds) = match p.reference {
-        ReferenceKind::Rho => ("has a spanning tree", conn.has_spanning_tree),
-        _ => ("strongly connected", conn.strongly_connected),
+    let graph_requirement = facts.graph.describe();
+    let graph_holds = match facts.graph {
+        GraphNeed::SpanningTree => conn.has_spanning_tree,
+        GraphNeed::StronglyConnected => conn.strongly_connected,
     };
 
     let delta = d.delta;
-    let graph_free = p.reference == ReferenceKind::Filtered;
+    let graph_free = facts.graph_free;
     let mut q = Vec::new();
     if manipulator {
         q.push(Inequality::new(
@@ -331,7 +306,8 @@ fn baseline(p: &Problem) -> Conditions {
 /// (empty, without a bound, for a baseline law and for the linear reference, which no theorem
 /// covers).
 pub fn fixed_time(p: &Problem) -> FixedTime {
-    if !p.law.is_paper() || p.reference == ReferenceKind::Linear {
+    let facts = reference::facts(p.reference);
+    if !p.law.is_paper() || !facts.theorem() {
         return FixedTime::default();
     }
     let l = &p.limits;
@@ -339,7 +315,7 @@ pub fn fixed_time(p: &Problem) -> FixedTime {
     let n = p.n();
     let delta = p.derived.delta;
     let tau_eff = p.derived.tau_eff;
-    let graph_free = p.reference == ReferenceKind::Filtered;
+    let graph_free = facts.graph_free;
     let e0 = initial_errors(p);
     let mut ft = FixedTime {
         t1_instance: Vec::with_capacity(n),

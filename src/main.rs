@@ -55,6 +55,9 @@ enum Command {
     Check(CheckArgs),
     /// Write a Markdown report with SVG figures of a results file into a folder.
     Report(ReportArgs),
+    /// Write the robustness study's report (docs/effects.md): one results file per effect,
+    /// each with that effect's level as its only grid axis.
+    Robustness(RobustnessArgs),
     /// Convert a results file between Arrow IPC and Parquet (same rows, columns and metadata).
     Convert(ConvertArgs),
     /// Print the results schema (one row per run and variant) as Markdown.
@@ -286,6 +289,19 @@ struct ReportArgs {
 }
 
 #[derive(Args)]
+struct RobustnessArgs {
+    /// Results files, one per effect (Arrow IPC or Parquet), in the report's order.
+    #[arg(required = true)]
+    files: Vec<PathBuf>,
+    /// Output folder (README.md).
+    #[arg(long)]
+    out: PathBuf,
+    /// Overwrite the report in an existing, non-empty output folder.
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(Args)]
 struct ConvertArgs {
     /// Results file to convert (Arrow IPC or Parquet, recognised by its content).
     file: PathBuf,
@@ -396,6 +412,7 @@ fn main() -> ExitCode {
         Command::Compare(a) => compare(a),
         Command::Check(a) => check(a),
         Command::Report(a) => report(a),
+        Command::Robustness(a) => robustness(a),
         Command::Convert(a) => convert(a),
         Command::Schema => out(&mc::row::schema_markdown()).map(|()| Done::Ok),
         Command::Tune(a) => tune(a),
@@ -516,20 +533,6 @@ fn json<T: serde::Serialize>(x: &T) -> anyhow::Result<()> {
     outln(&consensus_mc::json::to_string_pretty(x).context("to JSON")?)
 }
 
-fn variant_index(s: &sweep::Sweep, label: Option<&str>) -> anyhow::Result<usize> {
-    match label {
-        None => Ok(0),
-        Some(l) => s.variants.iter().position(|v| v.label == l).ok_or_else(|| {
-            let all: Vec<_> = s.variants.iter().map(|v| v.label.as_str()).collect();
-            anyhow::anyhow!(
-                "no variant `{l}` in {}; the variants are {}",
-                s.path.display(),
-                all.join(", ")
-            )
-        }),
-    }
-}
-
 fn simulate(a: SimulateArgs) -> anyhow::Result<Done> {
     let (sc, mut p) = scenario::load(&a.scenario)?;
     let trace_samples = a.trace.as_ref().map(|_| a.trace_samples);
@@ -538,27 +541,22 @@ fn simulate(a: SimulateArgs) -> anyhow::Result<Done> {
     let mut tr = a.trace.as_ref().map(|_| sim::Trace::new(a.trace_samples));
     let m = sim::simulate(&p, &mut sim::Workspace::new(), tr.as_mut());
     if let (Some(path), Some(tr)) = (&a.trace, &tr) {
-        let label = sc.name.clone().unwrap_or_else(|| {
-            a.scenario
-                .file_stem()
-                .map_or_else(String::new, |x| x.to_string_lossy().to_string())
-        });
-        let info = sim::trace::TraceInfo {
-            scenario_json: consensus_mc::json::to_string_pretty(&sc).context("to JSON")?,
-            source: a.scenario.display().to_string(),
-        };
-        sim::trace::write_traces(path, &[(label.as_str(), tr, info)])?;
         eprintln!(
-            "{}: trace of {} rows ({} agents; t, x, v, u, e, r and their envelopes)",
-            path.display(),
-            tr.len(),
-            p.n()
+            "{}",
+            sim::trace::write_scenario_trace(path, &a.scenario, &sc, tr, p.n())?
+        );
+    }
+    if let Some(e) = &p.effects {
+        eprintln!(
+            "{}: implementation effects on ({}): no theorem covers this run (docs/effects.md)",
+            a.scenario.display(),
+            e.describe()
         );
     }
     if a.json {
-        json(&m)?;
+        json(&m)?
     } else {
-        out(&sim::render(&m))?;
+        out(&sim::render(&m))?
     }
     Ok(Done::Ok)
 }
@@ -584,21 +582,6 @@ fn run(a: RunArgs) -> anyhow::Result<Done> {
     let out = a
         .out
         .unwrap_or_else(|| mc::engine::default_out(&s, a.shard, format));
-    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        let _ = ctrlc::set_handler(move || {
-            if stop.swap(true, std::sync::atomic::Ordering::SeqCst) {
-                eprintln!(
-                    "\nsecond interrupt: exiting now (the partial file keeps the complete batches; --resume continues it)"
-                );
-                std::process::exit(130);
-            }
-            eprintln!(
-                "\ninterrupt: stopping the runs in flight (they are not written); press Ctrl-C again to exit at once"
-            );
-        });
-    }
     let opts = mc::engine::Options {
         threads: a.threads.map(usize::from),
         shard: a.shard,
@@ -606,72 +589,15 @@ fn run(a: RunArgs) -> anyhow::Result<Done> {
         force: a.force,
         resume: a.resume,
         progress: !a.quiet,
-        stop: Some(stop),
+        stop: Some(mc::engine::stop_on_ctrl_c()),
         allow_other_build: a.allow_other_build,
         limits: a.limits.limits(),
         dry_run: a.dry_run,
         ..mc::engine::Options::new(out, format!("consensus-mc run {}", a.sweep.display()))
     };
     let sum = mc::engine::run(&s, &opts)?;
-    if a.dry_run {
-        eprintln!(
-            "{}: would write {} runs x {} variants ({})",
-            sum.out.display(),
-            sum.runs,
-            s.variants.len(),
-            sum.estimate
-        );
-        return Ok(Done::Ok);
-    }
-    if let Some(b) = &sum.other_build {
-        eprintln!(
-            "note: the first {} runs come from build {b}, the rest from build {} (recorded in the file)",
-            sum.resumed_runs,
-            mc::engine::this_build()
-        );
-    }
-    if sum.interrupt_ignored {
-        eprintln!("the interrupt came after the last run had finished: the sweep is complete");
-    }
-    if let Some(st) = &sum.stop {
-        eprintln!("{}", mc::stopping::describe(st));
-    }
-    eprintln!(
-        "{}: {} runs x {} variants = {} rows in {:.1} s{}",
-        sum.out.display(),
-        sum.runs,
-        s.variants.len(),
-        sum.rows,
-        sum.seconds,
-        if sum.resumed_runs > 0 {
-            format!(" ({} runs taken from the partial file)", sum.resumed_runs)
-        } else {
-            String::new()
-        }
-    );
-    if !a.quiet {
-        let o = sum.out.display();
-        eprintln!(
-            "{}",
-            if a.shard.is_some() {
-                format!(
-                    "next: when every shard is done, `consensus-mc merge {}/*.{} --out FILE`",
-                    sum.out
-                        .parent()
-                        .map_or(".".into(), |p| p.display().to_string()),
-                    format.name()
-                )
-            } else {
-                let stem = sum
-                    .out
-                    .file_stem()
-                    .map_or("results".into(), |x| x.to_string_lossy().to_string());
-                format!(
-                    "next: `consensus-mc summarize {o}`, `consensus-mc compare {o} --baseline {}`, `consensus-mc report {o} --out results/studies/{stem}`",
-                    s.variants[0].label
-                )
-            }
-        );
+    for m in sum.messages(&s, &opts) {
+        eprintln!("{m}");
     }
     Ok(Done::Ok)
 }
@@ -684,80 +610,28 @@ fn merge(a: MergeArgs) -> anyhow::Result<Done> {
 
 fn scenario_cmd(a: ScenarioArgs) -> anyhow::Result<Done> {
     let s = sweep::Sweep::load(&a.sweep)?;
-    anyhow::ensure!(
-        a.run < s.total_runs(),
-        "--run {} is outside 0..{} of {}",
-        a.run,
-        s.total_runs(),
-        a.sweep.display()
-    );
-    let v = variant_index(&s, a.variant.as_deref())?;
-    let drawn = sweep::sample::draw(&s, a.run)
-        .map_err(|m| anyhow::anyhow!("run {} cannot be drawn: {m}", a.run))?;
-    let (sc, _) = sweep::sample::variant_scenario(&s, &drawn, v);
-    json(&sc)?;
+    json(
+        &s.scenario_of(a.run, a.variant.as_deref())
+            .map_err(anyhow::Error::msg)?,
+    )?;
     Ok(Done::Ok)
 }
 
 fn replay(a: ReplayArgs) -> anyhow::Result<Done> {
-    let run = a.run;
-    let mismatches = mc::replay::replay(&a.file, run, a.variant.as_deref())?;
-    let (theirs, ours) = (mc::replay::file_build(&a.file)?, mc::engine::this_build());
-    outln(&if theirs == ours {
-        format!("file and replay: build {ours}")
-    } else {
-        format!("file written by build {theirs}; replayed by build {ours} (a different build)")
-    })?;
-    if let Some(path) = a.trace {
-        // One variant with --variant, else every variant of the run, told apart by the
-        // trace's `variant` column.
-        let s = mc::replay::embedded_sweep(&a.file)?;
-        let which: Vec<usize> = match a.variant.as_deref() {
-            Some(l) => vec![variant_index(&s, Some(l))?],
-            None => (0..s.variants.len()).collect(),
-        };
-        let drawn = sweep::sample::draw(&s, run)
-            .map_err(|m| anyhow::anyhow!("run {run} cannot be drawn: {m}"))?;
-        let mut traces = Vec::new();
-        for v in which {
-            let (sc, _) = sweep::sample::variant_scenario(&s, &drawn, v);
-            let p = scenario::validate(&sc).map_err(|e| anyhow::anyhow!("run {run}: {e}"))?;
-            let mut tr = sim::Trace::new(2000);
-            sim::simulate(&p, &mut sim::Workspace::new(), Some(&mut tr));
-            let info = sim::trace::TraceInfo {
-                scenario_json: consensus_mc::json::to_string_pretty(&sc).context("to JSON")?,
-                source: format!("{} run {run}", a.file.display()),
-            };
-            traces.push((s.variants[v].label.clone(), tr, info));
-        }
-        let refs: Vec<(&str, &sim::Trace, sim::trace::TraceInfo)> = traces
-            .iter()
-            .map(|(l, t, i)| (l.as_str(), t, i.clone()))
-            .collect();
-        sim::trace::write_traces(&path, &refs)?;
-        let labels: Vec<&str> = refs.iter().map(|r| r.0).collect();
+    let mismatches = mc::replay::replay(&a.file, a.run, a.variant.as_deref())?;
+    outln(&mc::replay::build_line(&a.file)?)?;
+    if let Some(path) = &a.trace {
         eprintln!(
-            "{}: trace of run {run}, {} (column `variant`)",
-            path.display(),
-            if labels.len() == 1 {
-                format!("variant {}", labels[0])
-            } else {
-                format!("{} variants: {}", labels.len(), labels.join(", "))
-            }
+            "{}",
+            mc::replay::write_trace(&a.file, a.run, a.variant.as_deref(), path)?
         );
     }
-    if mismatches.is_empty() {
-        outln(&format!("run {run}: every column matches the file"))?;
-        Ok(Done::Ok)
+    out(&mc::replay::render(a.run, &mismatches))?;
+    Ok(if mismatches.is_empty() {
+        Done::Ok
     } else {
-        for m in &mismatches {
-            outln(&format!(
-                "run {run} variant {}: {} differs: file {} vs now {}",
-                m.variant, m.column, m.file, m.now
-            ))?;
-        }
-        Ok(Done::CheckFailed)
-    }
+        Done::CheckFailed
+    })
 }
 
 fn summarize(a: SummarizeArgs) -> anyhow::Result<Done> {
@@ -791,10 +665,8 @@ fn check(a: CheckArgs) -> anyhow::Result<Done> {
             return Err(mc::engine::EngineError::Exists { path: a.reference }.into());
         }
         let r = analysis::check::reference_of(&t)?;
-        consensus_mc::io::write_text(
-            &a.reference,
-            &(consensus_mc::json::to_string_pretty(&r)? + "\n"),
-        )?;
+        let text = consensus_mc::json::to_string_pretty(&r)? + "\n";
+        consensus_mc::io::write_text(&a.reference, &text)?;
         eprintln!(
             "{}: reference written from {}",
             a.reference.display(),
@@ -802,18 +674,7 @@ fn check(a: CheckArgs) -> anyhow::Result<Done> {
         );
         return Ok(Done::Ok);
     }
-    let text = std::fs::read_to_string(&a.reference).map_err(|source| error::InputError::Read {
-        path: a.reference.clone(),
-        source,
-    })?;
-    let r: analysis::check::Reference =
-        serde_json::from_str(&text).map_err(|e| error::InputError::Parse {
-            path: a.reference.clone(),
-            line: e.line(),
-            column: e.column(),
-            message: format!("not a reference file: {e}"),
-        })?;
-    let c = analysis::check::check(&t, &r)?;
+    let c = analysis::check::check(&t, &analysis::check::Reference::load(&a.reference)?)?;
     out(&analysis::check::render(&c))?;
     Ok(if c.passed() {
         Done::Ok
@@ -843,14 +704,9 @@ fn check_out_dir(out: &std::path::Path, force: bool) -> anyhow::Result<()> {
 
 fn validate(a: ValidateArgs) -> anyhow::Result<Done> {
     let s = sweep::Sweep::load(&a.sweep)?;
-    let threads = a.threads.map_or_else(
-        || {
-            std::thread::available_parallelism()
-                .map(|n| n.get())
-                .unwrap_or(1)
-        },
-        usize::from,
-    );
+    let threads = a
+        .threads
+        .map_or_else(mc::engine::default_threads, usize::from);
     let p = mc::plan::plan(&s, a.shard, threads, &a.limits.limits(), !a.no_time)?;
     out(&mc::plan::render(&s, &p))?;
     Ok(Done::Ok)
@@ -865,6 +721,17 @@ fn report(a: ReportArgs) -> anyhow::Result<Done> {
         r.readme.display(),
         r.rows,
         r.figures.len()
+    );
+    Ok(Done::Ok)
+}
+
+fn robustness(a: RobustnessArgs) -> anyhow::Result<Done> {
+    check_out_dir(&a.out, a.force)?;
+    let r = analysis::robustness::write(&a.files, &a.out)?;
+    eprintln!(
+        "{}: robustness report of {} effects",
+        r.readme.display(),
+        r.effects
     );
     Ok(Done::Ok)
 }

@@ -3,7 +3,9 @@
 //! loop relies on (lengths, signs, bounds) holds.
 
 use crate::graph::Digraph;
-use crate::spec::{LawSpec, Limits, ReferenceKind, SwitchingSpec};
+use crate::spec::{
+    EffectsSpec, LawSpec, Limits, NoiseKind, QuantSpec, ReferenceKind, SwitchingSpec,
+};
 use crate::uncertainty::Signal;
 
 /// Plant parameters per agent.
@@ -115,6 +117,69 @@ pub struct Problem {
     pub lyapunov: Option<Vec<f64>>,
     /// tanh, pow and sinusoids: vectorisable (default) or libm ([`crate::fastmath`]).
     pub math: crate::fastmath::MathMode,
+    /// Implementation effects (delay, loss, noise, quantisation, actuator); `None` = the
+    /// paper's ideal loop.
+    pub effects: Option<Effects>,
+}
+
+/// The checked implementation effects of a run ([`EffectsSpec`]): what the step loop's
+/// effect stage ([`crate::sim::effects`]) reads.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Effects {
+    /// The scenario's effects as given (recorded in rows).
+    pub spec: EffectsSpec,
+    /// Delay of every edge in samples, in the graph's CSR order (in-neighbours of agent 0
+    /// first), all 0 without a delay.
+    pub delays: Vec<u32>,
+    /// Loss probability per edge and sample (0 = none).
+    pub p_loss: f64,
+    /// Noise kind and levels of own position, own velocity and received positions.
+    pub noise: Option<(NoiseKind, [f64; 3])>,
+    pub quantiser: Option<QuantSpec>,
+    /// Largest change of the applied input per sample, `rate_limit h`.
+    pub rate_step: Option<f64>,
+    /// `1 - exp(-h / T_a)` of the actuator lag.
+    pub lag_gain: Option<f64>,
+}
+
+impl Effects {
+    /// `max_ij d_ij`.
+    pub fn max_delay(&self) -> u32 {
+        self.delays.iter().copied().max().unwrap_or(0)
+    }
+    /// The effects in a few words, e.g. `delay 3, loss 0.1`.
+    pub fn describe(&self) -> String {
+        let s = &self.spec;
+        let mut parts = Vec::new();
+        if let Some(d) = &s.delay {
+            parts.push(format!("delay {} samples ({:?})", d.samples, d.per_edge).to_lowercase());
+        }
+        if let Some(p) = s.p_loss {
+            parts.push(format!("packet loss {p}"));
+        }
+        if let Some(n) = &s.noise {
+            parts.push(format!(
+                "{} noise ({}, {}, {})",
+                n.kind.name(),
+                n.position,
+                n.velocity,
+                n.received
+            ));
+        }
+        if let Some(q) = &s.quantisation {
+            parts.push(format!("{} quantisation {}", q.name(), q.level()));
+        }
+        if let Some(r) = s.rate_limit {
+            parts.push(format!("rate limit {r}"));
+        }
+        if let Some(t) = s.actuator_lag {
+            parts.push(format!("actuator lag {t}"));
+        }
+        if !s.world.is_held() {
+            parts.push("b and tau continuous between samples".to_string());
+        }
+        parts.join(", ")
+    }
 }
 
 impl Problem {

@@ -150,6 +150,7 @@ impl Case {
             horizon: self.horizon,
             tolerances: Tolerances::default(),
             math: Default::default(),
+            effects: None,
         }
     }
 }

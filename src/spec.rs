@@ -200,20 +200,51 @@ impl LawSpec {
     }
 }
 
-/// Reference velocity `r_i`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ReferenceKind {
-    /// eqs. (r) / (r_new): `v_r - m tanh(k_i eta_i / m)` (Theorems 1, 2, 3).
-    Tanh,
-    /// eq. (E1) with the drifting filter of `docs/theory.md` (Corollary 1; unproven for `v_r != 0`).
-    Filtered,
-    /// eq. (r_R2_new): `v_r - rho_i(eta_i)`, `rho` of eq. (varrho) (Theorem 4).
-    Rho,
-    /// The ablation: `v_r - k_i eta_i`, eq. (r_new) without its saturation (no theorem;
-    /// `docs/laws.md`).
-    Linear,
+/// The one list of reference velocities. Each entry `Type file` is a variant of
+/// [`ReferenceKind`] (named `file` in scenarios, sweeps and the `reference` column) and the
+/// type `controller::reference::Type` of `src/controller/reference/file.rs`, the file that
+/// holds everything about it: its law, the result that covers it and the conditions that
+/// result asks for. Adding a reference is that file and one entry here (ARCHITECTURE.md).
+#[macro_export]
+macro_rules! for_each_reference {
+    ($then:ident) => {
+        $then! {
+            Tanh tanh,
+            Filtered filtered,
+            Rho rho,
+            Linear linear,
+        }
+    };
 }
+
+macro_rules! reference_kind {
+    ($($kind:ident $file:ident,)*) => {
+        /// Reference velocity `r_i`: one of the types of `controller::reference`, whose
+        /// documentation gives its law and the result that covers it.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+        #[serde(rename_all = "snake_case")]
+        pub enum ReferenceKind {
+            $(
+                #[doc = concat!("`", stringify!($file), "`: `controller::reference::", stringify!($kind), "`.")]
+                $kind,
+            )*
+        }
+
+        impl ReferenceKind {
+            /// Every reference, in the order of [`for_each_reference`].
+            pub const ALL: &'static [ReferenceKind] = &[$(ReferenceKind::$kind,)*];
+
+            /// Its name in scenarios, sweeps and the `reference` column.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(ReferenceKind::$kind => stringify!($file),)*
+                }
+            }
+        }
+    };
+}
+
+for_each_reference!(reference_kind);
 
 /// The switching term that replaces `sgn(e_i)` in eq. (u).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -284,4 +315,158 @@ pub fn whole_steps(step: f64, horizon: f64) -> Option<usize> {
         && k >= 1.0
         && (k * step - horizon).abs() <= 1e-9 * horizon.max(1.0))
     .then_some(k as usize)
+}
+
+/// The largest communication delay, in samples, a scenario may ask for: each agent keeps a
+/// ring buffer of its last `delay + 1` messages, so the limit bounds the memory of a run
+/// (`(delay + 1) n` positions and velocities).
+pub const MAX_DELAY: u32 = 10_000;
+
+/// Implementation effects between the paper's ideal loop and a digital network of agents
+/// (`docs/effects.md`). Every effect is off unless given; with none given the loop is the
+/// ideal one, bit for bit. With any given, no theorem of the paper covers the run.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EffectsSpec {
+    /// Key of the run's effect streams (packet loss, noise, drawn delays):
+    /// `ChaCha8Rng::seed_from_u64(seed)` on stream `stream`, agent `i` reading from word
+    /// `(i + 1) 2^48` of it (the drawn delays from word 0). A sweep writes its master seed
+    /// and `64 replicate + 7`.
+    #[serde(default)]
+    pub seed: u64,
+    #[serde(default)]
+    pub stream: u64,
+    /// Agent `i` uses in-neighbour `j`'s message from `d_ij` samples ago (its own state is
+    /// not delayed); before `t = 0` every agent's messages are its initial one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delay: Option<DelaySpec>,
+    /// Probability that a message on an edge is lost at a sample, in `[0, 1]` (independent
+    /// per edge and sample); the receiver holds the last message it received, and an edge
+    /// that has delivered nothing yet adds nothing to the receiver's sums.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p_loss: Option<f64>,
+    /// Measurement noise on the agent's own position and velocity and on what it receives.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise: Option<NoiseSpec>,
+    /// Quantisation of the transmitted positions.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quantisation: Option<QuantSpec>,
+    /// Actuator rate limit `|du/dt| <= rate_limit` (units of `u` per second), > 0: the applied
+    /// input moves at most `rate_limit h` per sample, from 0 before the first sample.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rate_limit: Option<f64>,
+    /// First-order actuator lag `T_a` > 0, s: the applied input follows the computed one as
+    /// `u_a <- u_a + (u - u_a)(1 - exp(-h / T_a))` at each sample, from 0, held over the step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub actuator_lag: Option<f64>,
+    /// What the plant sees of `b` and `tau` between two samples: `held` (their values at the
+    /// sample, the paper's sampled loop) or `continuous` (the signals as they are inside the
+    /// step, `docs/effects.md`).
+    #[serde(default, skip_serializing_if = "World::is_held")]
+    pub world: World,
+}
+
+/// What the plant sees of the uncertainty between two samples (the controller holds `u`
+/// either way).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum World {
+    /// `b(t_k)` and `tau(t_k)` held over the step, like the input.
+    #[default]
+    Held,
+    /// `b(t)` and `tau(t)` at every instant of the step.
+    Continuous,
+}
+
+impl World {
+    pub fn is_held(&self) -> bool {
+        *self == World::Held
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            World::Held => "held",
+            World::Continuous => "continuous",
+        }
+    }
+}
+
+/// A communication delay in whole samples.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DelaySpec {
+    /// The delay `d` (constant) or the largest delay (drawn), samples: a whole number in
+    /// `[0, MAX_DELAY]`.
+    pub samples: f64,
+    /// `constant` (every edge `d`, the default) or `uniform` (each edge draws its own delay
+    /// uniformly from `0..=d`, once per run).
+    #[serde(default)]
+    pub per_edge: DelayPerEdge,
+}
+
+/// How the delays of the edges are set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DelayPerEdge {
+    #[default]
+    Constant,
+    Uniform,
+}
+
+/// Noise added at every sample: to the agent's own position and velocity as it measures
+/// them (and sends them), and to each neighbour position it receives. Each level is a
+/// standard deviation (`gaussian`) or a half-width (`uniform` on `[-a, a]`), >= 0.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseSpec {
+    pub kind: NoiseKind,
+    #[serde(default)]
+    pub position: f64,
+    #[serde(default)]
+    pub velocity: f64,
+    #[serde(default)]
+    pub received: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NoiseKind {
+    Gaussian,
+    Uniform,
+}
+
+impl NoiseKind {
+    pub fn name(&self) -> &'static str {
+        match self {
+            NoiseKind::Gaussian => "gaussian",
+            NoiseKind::Uniform => "uniform",
+        }
+    }
+}
+
+/// A quantiser of transmitted positions.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum QuantSpec {
+    /// `q round(x / q)`, step `q` > 0.
+    Uniform { step: f64 },
+    /// The nearest level `±ratio^j` (integer `j`) in logarithmic scale,
+    /// `sgn(x) ratio^round(ln|x| / ln ratio)`, 0 at 0; `ratio` in `(0, 1)`. Relative error at
+    /// most `ratio^(-1/2) - 1`.
+    Logarithmic { ratio: f64 },
+}
+
+impl QuantSpec {
+    pub fn name(&self) -> &'static str {
+        match self {
+            QuantSpec::Uniform { .. } => "uniform",
+            QuantSpec::Logarithmic { .. } => "logarithmic",
+        }
+    }
+    /// The quantiser's parameter: the step or the ratio.
+    pub fn level(&self) -> f64 {
+        match *self {
+            QuantSpec::Uniform { step } => step,
+            QuantSpec::Logarithmic { ratio } => ratio,
+        }
+    }
 }

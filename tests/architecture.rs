@@ -170,10 +170,10 @@ fn find_cycle(g: &BTreeMap<Module, BTreeSet<Module>>) -> Option<Vec<Module>> {
     }
     let mut state = BTreeMap::new();
     for v in g.keys() {
-        if state.get(v).copied().unwrap_or(0) == 0 {
-            if let Some(c) = visit(v, g, &mut state, &mut Vec::new()) {
-                return Some(c);
-            }
+        if state.get(v).copied().unwrap_or(0) == 0
+            && let Some(c) = visit(v, g, &mut state, &mut Vec::new())
+        {
+            return Some(c);
         }
     }
     None
@@ -230,4 +230,99 @@ fn a_cycle_is_found_when_there_is_one() {
         paths_after(&code(text), "super::"),
         vec![vec!["x".to_string(), "Y".into()]]
     );
+}
+
+/// Issue 18: a reference velocity is one file and one entry in `for_each_reference!`
+/// (`spec.rs`). Each entry has its file, which implements `Reference` for the entry's type
+/// and is the reference's name in scenarios and sweeps; and no source file outside
+/// `controller/reference/` names a reference other than the default `tanh` (the only
+/// dispatch is `reference::with`, generated from the list).
+#[test]
+fn a_reference_is_one_file_and_one_entry_in_the_list() {
+    use consensus_mc::controller::reference::facts;
+    use consensus_mc::scenario::ReferenceKind;
+    let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/src"));
+    assert!(ReferenceKind::ALL.len() >= 4);
+    for &kind in ReferenceKind::ALL {
+        let ty = format!("{kind:?}");
+        let file = root.join(format!("controller/reference/{}.rs", kind.name()));
+        let text =
+            std::fs::read_to_string(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        assert!(
+            text.contains(&format!("impl Reference for {ty} {{")),
+            "{} implements Reference for {ty}",
+            file.display()
+        );
+        assert_eq!(
+            serde_json::to_string(&kind).unwrap(),
+            format!("\"{}\"", kind.name()),
+            "the scenario name of {ty} is its file's name"
+        );
+        assert_eq!(facts(kind).kind, kind);
+    }
+    let mods = modules(root);
+    for (m, text) in &mods {
+        if m.starts_with(&["controller".to_string(), "reference".to_string()]) || m == &["spec"] {
+            continue;
+        }
+        for &kind in ReferenceKind::ALL {
+            let named = format!("ReferenceKind::{kind:?}");
+            if kind != ReferenceKind::Tanh {
+                assert!(
+                    !code(text).contains(&named),
+                    "{} names {named}: a reference's facts belong in its file (controller/reference/{}.rs)",
+                    name(m),
+                    kind.name()
+                );
+            }
+        }
+    }
+}
+
+/// The example of ARCHITECTURE.md ("A new reference velocity"): a softsign reference written
+/// against the public trait compiles, has the defaults it should, and its law is what it says.
+#[test]
+fn a_new_reference_is_written_as_architecture_md_shows() {
+    use consensus_mc::controller::GainsOf;
+    use consensus_mc::controller::reference::{Cover, GraphNeed, Reference};
+    use consensus_mc::fastmath::{Exact, Math};
+    use consensus_mc::real::Real;
+
+    #[derive(Debug, Clone, Copy)]
+    pub struct Softsign;
+
+    impl Reference for Softsign {
+        fn cover(_manipulator: bool, _symmetric: bool) -> Cover {
+            Cover {
+                result: "softsign reference (no theorem)",
+                equations: "none",
+                proven: false,
+                theorem: false,
+                note: Some("beyond the paper: no theorem covers the softsign reference"),
+            }
+        }
+        fn r<M: Math, T: Real>(&self, g: &impl GainsOf<T>, i: usize, eta: T, _: T, _: T) -> T {
+            let y = eta * g.kap(i);
+            g.v_r() - y / (y.abs() + 1.0) * g.m()
+        }
+    }
+
+    let doc =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/ARCHITECTURE.md")).unwrap();
+    assert!(doc.contains("pub struct Softsign;") && doc.contains("`Softsign softsign,`"));
+    assert_eq!(Softsign::GRAPH, GraphNeed::StronglyConnected);
+    const { assert!(!Softsign::GRAPH_FREE && !Softsign::FILTER_STATE && !Softsign::LYAPUNOV) };
+    assert!(!Softsign::cover(true, false).theorem);
+    let (_, p) = consensus_mc::scenario::load(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/sweeps/scenarios/thm1_symmetric.json"
+    )))
+    .unwrap();
+    let g = &p.gains;
+    for eta in [-1e3, -1.0, 0.0, 0.3, 1e3] {
+        let r = Softsign.r::<Exact, f64>(g, 0, eta, 0.0, 0.0);
+        let y = eta * GainsOf::<f64>::kap(g, 0);
+        assert_eq!(r, g.v_r - y / (y.abs() + 1.0) * g.m);
+        assert!((r - g.v_r).abs() < g.m);
+    }
 }

@@ -9,7 +9,7 @@
 //! refactor (one step loop, lanes for more runs, a faster tanh) must leave them alone.
 
 mod common;
-use common::{bin, scenario_path, tmpdir};
+use common::{SCENARIOS, bin, scenario_path, tmpdir};
 
 use std::path::{Path, PathBuf};
 
@@ -17,7 +17,8 @@ use arrow_array::{Array, RecordBatch};
 use consensus_mc::mc::store::open_file;
 
 /// `(file name, sweep, extra arguments)`: every paper variant and baseline, the scalar loop
-/// (n = 1000 alone) and lanes (n = 7, 100, the main job's mixed sizes), both math modes.
+/// (n = 1000 alone) and lanes (n = 7, 100, the main job's mixed sizes), both math modes, and
+/// every implementation effect (`docs/effects.md`).
 const SWEEPS: &[(&str, &str, &[&str])] = &[
     ("ci", "sweeps/ci.toml", &[]),
     (
@@ -31,6 +32,7 @@ const SWEEPS: &[(&str, &str, &[&str])] = &[
         &["--shard", "0/4"],
     ),
     ("n7_variants", "sweeps/peers/n7_variants.toml", &[]),
+    ("effects", "tests/data/effects_golden.toml", &[]),
     (
         "n100_shard0of8",
         "sweeps/peers/n100.toml",
@@ -41,23 +43,6 @@ const SWEEPS: &[(&str, &str, &[&str])] = &[
         "sweeps/peers/n1000.toml",
         &["--shard", "0/4"],
     ),
-];
-
-const SCENARIOS: &[&str] = &[
-    "ablation_linear",
-    "adversarial",
-    "boundary_layer",
-    "cor1_filtered",
-    "filtered_asymmetric",
-    "implicit",
-    "no_spanning_tree",
-    "peer_asym",
-    "peer_sym",
-    "switching_uncertainty",
-    "thm1_symmetric",
-    "thm2_asymmetric",
-    "thm3_manipulator",
-    "thm4_spanning_tree",
 ];
 
 fn golden(name: &str) -> PathBuf {

@@ -229,7 +229,7 @@ fn random_signal(kind: usize, level: f64, centre: f64, rng: &mut impl rand::Rng)
 
 /// `base` with its own graph, gains `k_i` (and `kap_i`, `alpha_i`, `c1_i`, `c2_i`), initial
 /// state and an uncertainty of a random kind per agent: what differs from run to run of the
-/// main job.
+/// main job; on the manipulator, its own arms (`phi_i`, `g_i`).
 fn stranger(base: &Problem, seed: u64, source: bool) -> Problem {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1000 + seed);
     let mut p = sibling(base, seed);
@@ -255,6 +255,13 @@ fn stranger(base: &Problem, seed: u64, source: bool) -> Problem {
         };
         p.tau[i] = random_signal(rng.random_range(0..4), p.limits.tau_max, 0.0, &mut rng);
     }
+    // An arm of its own (damping and gravity per agent, inside [0, phi_max], [0, g_max]).
+    if let consensus_mc::problem::PlantParams::Manipulator { phi, g } = &mut p.plant {
+        for (f, c) in phi.iter_mut().zip(g.iter_mut()) {
+            *f *= rng.random_range(0.5..1.0);
+            *c *= rng.random_range(0.5..1.0);
+        }
+    }
     p
 }
 
@@ -262,8 +269,8 @@ fn stranger(base: &Problem, seed: u64, source: bool) -> Problem {
 /// gains, initial state and per-agent kinds of uncertainty (constant, sines with different
 /// numbers of terms, switching, adversarial), bit-for-bit the scalar loop on each, for every
 /// law, both math modes, with and without the Lyapunov function (whose weights differ per
-/// lane), on the double integrator and the manipulator. With `source`, agent 0 of every lane
-/// hears nobody (in-degree 0: Ren's relative law applies 0 there).
+/// lane), on the double integrator and the manipulator (each lane its own arms). With
+/// `source`, agent 0 of every lane hears nobody (in-degree 0: Ren's relative law applies 0 there).
 #[test]
 fn heterogeneous_lanes_are_the_scalar_loop_bit_for_bit() {
     use consensus_mc::scenario::{LawSpec, ReferenceKind, SwitchingSpec};
@@ -287,12 +294,7 @@ fn heterogeneous_lanes_are_the_scalar_loop_bit_for_bit() {
         },
     ];
     let mut laws: Vec<(LawSpec, ReferenceKind, SwitchingSpec)> = Vec::new();
-    for r in [
-        ReferenceKind::Tanh,
-        ReferenceKind::Filtered,
-        ReferenceKind::Rho,
-        ReferenceKind::Linear,
-    ] {
+    for &r in ReferenceKind::ALL {
         for sw in [
             SwitchingSpec::Sign,
             SwitchingSpec::BoundaryLayer { phi: 0.01 },
@@ -343,6 +345,9 @@ fn heterogeneous_lanes_are_the_scalar_loop_bit_for_bit() {
                     }
                     assert_ne!(ps[0].graph, ps[1].graph);
                     assert_ne!(ps[0].gains, ps[1].gains);
+                    if name == "thm3_manipulator" {
+                        assert_ne!(ps[0].plant, ps[1].plant, "arms differ from lane to lane");
+                    }
                     assert_eq!(
                         lanes_match_scalar(&ps),
                         size,
@@ -359,6 +364,127 @@ fn heterogeneous_lanes_are_the_scalar_loop_bit_for_bit() {
         kinds.iter().all(|&c| c > 100),
         "every kind of uncertainty: {kinds:?}"
     );
+}
+
+/// Runs with implementation effects in lanes (`sim::lane_effects`): every lane its own graph,
+/// gains, uncertainty and effects (drawn delays per edge, packet loss, Gaussian or uniform
+/// noise on all three levels, a uniform or logarithmic quantiser, rate limit and lag), its own
+/// seed, bit-for-bit the scalar loop on each, for every law, on the double integrator and the
+/// manipulator. A run in the continuous world does not take lanes.
+#[test]
+fn effects_in_lanes_are_the_scalar_loop_bit_for_bit() {
+    use consensus_mc::scenario::{
+        DelayPerEdge, DelaySpec, EffectsSpec, LawSpec, NoiseKind, NoiseSpec, QuantSpec,
+        ReferenceKind, SwitchingSpec, World, compile_effects,
+    };
+    let effects = |l: u64| EffectsSpec {
+        seed: 100 + l,
+        stream: 8,
+        delay: (l % 4 != 3).then(|| DelaySpec {
+            samples: [0.0, 3.0, 12.0][l as usize % 3],
+            per_edge: if l.is_multiple_of(2) {
+                DelayPerEdge::Uniform
+            } else {
+                DelayPerEdge::Constant
+            },
+        }),
+        p_loss: (!l.is_multiple_of(3)).then_some(0.1 * l as f64),
+        noise: (l % 2 == 1).then_some(NoiseSpec {
+            kind: if l % 4 == 1 {
+                NoiseKind::Gaussian
+            } else {
+                NoiseKind::Uniform
+            },
+            position: 1e-3,
+            velocity: 2e-3,
+            received: 1e-3,
+        }),
+        quantisation: match l % 3 {
+            0 => Some(QuantSpec::Uniform { step: 1e-3 }),
+            1 => Some(QuantSpec::Logarithmic { ratio: 0.95 }),
+            _ => None,
+        },
+        rate_limit: l.is_multiple_of(2).then_some(30.0),
+        actuator_lag: (l % 3 == 2).then_some(0.02),
+        world: World::Held,
+    };
+    let laws = [
+        (LawSpec::Paper, ReferenceKind::Tanh, SwitchingSpec::Sign),
+        (LawSpec::Paper, ReferenceKind::Tanh, SwitchingSpec::Implicit),
+        (LawSpec::Paper, ReferenceKind::Filtered, SwitchingSpec::Sign),
+        (
+            LawSpec::Paper,
+            ReferenceKind::Rho,
+            SwitchingSpec::BoundaryLayer { phi: 0.01 },
+        ),
+        (LawSpec::Paper, ReferenceKind::Linear, SwitchingSpec::Sign),
+        (
+            LawSpec::Ren2008Relative { k_r: 1.0, k_v: 2.0 },
+            ReferenceKind::Tanh,
+            SwitchingSpec::Sign,
+        ),
+        (
+            LawSpec::VelocityFreeBounded {
+                k_r: 1.0,
+                a: 2.0,
+                b: 2.0,
+            },
+            ReferenceKind::Tanh,
+            SwitchingSpec::Sign,
+        ),
+        (
+            LawSpec::Liu2016FixedTime {
+                c1: 2.0,
+                c2: 2.0,
+                c3: 0.25,
+                c4: 1.0,
+                gamma1: 2.0,
+                gamma2: 2.0,
+                f: None,
+            },
+            ReferenceKind::Tanh,
+            SwitchingSpec::Sign,
+        ),
+    ];
+    let mut groups = 0;
+    for name in ["thm1_symmetric", "thm3_manipulator"] {
+        let (_, mut base) = load(name);
+        base.steps = base.steps.min(2000);
+        for &(law, reference, switching) in &laws {
+            let mut b = base.clone();
+            (b.law, b.reference, b.switching) = (law, reference, switching);
+            let size = if groups % 3 == 2 { 6 } else { 8 };
+            let ps: Vec<Problem> = (0..size)
+                .map(|l| {
+                    let mut p = stranger(&b, l as u64, false);
+                    p.effects = Some(compile_effects(&effects(l as u64), &p.graph, p.h).unwrap());
+                    p
+                })
+                .collect();
+            assert_eq!(
+                lanes_match_scalar(&ps),
+                size,
+                "{name}, {law:?} {reference:?} {switching:?}: every lane finite"
+            );
+            groups += 1;
+        }
+    }
+    assert_eq!(groups, 2 * laws.len());
+    // The effects change the runs (the stage is not idle), and effects never share a group
+    // with the ideal loop or the continuous world.
+    let (_, base) = load("thm1_symmetric");
+    let mut a = base.clone();
+    a.effects = Some(compile_effects(&effects(1), &a.graph, a.h).unwrap());
+    assert_ne!(text(&run(&a)), text(&run(&base)));
+    assert!(!consensus_mc::sim::lanes::compatible(&a, &base));
+    let mut c = a.clone();
+    let spec = EffectsSpec {
+        world: World::Continuous,
+        ..effects(1)
+    };
+    c.effects = Some(compile_effects(&spec, &c.graph, c.h).unwrap());
+    assert!(!consensus_mc::sim::lanes::compatible(&a, &c));
+    assert!(!consensus_mc::sim::lanes::compatible(&c, &c));
 }
 
 /// Through the engine: the rows of groups of runs are those of the runs one by one, on the

@@ -72,6 +72,7 @@ fn source_example(step: f64, tau: Vec<Realisation>, law: LawSpec) -> Scenario {
         horizon: 10.0,
         tolerances: Tolerances::default(),
         math: Default::default(),
+        effects: None,
     }
 }
 

@@ -68,6 +68,7 @@ fn decaying(x1: f64, horizon: f64) -> Scenario {
         horizon,
         tolerances: Tolerances::default(),
         math: Default::default(),
+        effects: None,
     }
 }
 

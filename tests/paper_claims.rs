@@ -254,11 +254,11 @@ fn z_above_its_bound_does_not_break_the_velocity_bound() {
 #[test]
 fn every_reference_and_switching_keeps_the_input_bound_exactly() {
     let (base, _) = load("adversarial");
-    for reference in [
-        ReferenceKind::Tanh,
-        ReferenceKind::Filtered,
-        ReferenceKind::Rho,
-    ] {
+    // Every reference a theorem covers (the linear ablation promises no bound).
+    for &reference in ReferenceKind::ALL
+        .iter()
+        .filter(|r| consensus_mc::controller::reference::facts(**r).theorem())
+    {
         for switching in [
             SwitchingSpec::Sign,
             SwitchingSpec::BoundaryLayer { phi: 0.05 },

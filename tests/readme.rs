@@ -34,6 +34,10 @@ pub const SKIP: &[(&str, &str)] = &[
     ("sbatch", "needs a Slurm cluster"),
     ("cargo bench", "a benchmark, not a test"),
     (
+        "bash sweeps/robustness/run.sh",
+        "the whole robustness study (about 15 minutes); tests/effects.rs runs `robustness` on a small sweep",
+    ),
+    (
         "bash benches/",
         "benchmarks; the peers' needs numpy, numba and jax",
     ),

@@ -297,16 +297,23 @@ fn r13_3_a_long_run_can_be_stopped() {
             ),
         ],
     );
-    for twice in [false, true] {
-        let out = d.join(format!("long{twice}.arrow"));
+    // The second Ctrl-C races the first one's orderly stop: a run that has just finished
+    // setting up sees the flag at once and may exit before the second signal arrives. That
+    // attempt says nothing about the second interrupt, so it is made again (at most 5 times).
+    for (attempt, twice) in std::iter::once((0, false)).chain((0..5).map(|a| (a, true))) {
+        let out = d.join(format!("long{twice}{attempt}.arrow"));
         let mut child = spawn_run(&sweep, &out, &[]);
         wait_for(&side(&out, "lock"), 1, &mut child);
         std::thread::sleep(Duration::from_millis(1500));
         kill(&child, "-INT");
         let t0 = Instant::now();
+        let mut raced = false;
         if twice {
-            std::thread::sleep(Duration::from_millis(200));
-            kill(&child, "-INT");
+            std::thread::sleep(Duration::from_millis(20));
+            raced = child.try_wait().unwrap().is_some();
+            if !raced {
+                kill(&child, "-INT");
+            }
         }
         let limit = if twice { 3 } else { 60 };
         while child.try_wait().unwrap().is_none() {
@@ -319,8 +326,19 @@ fn r13_3_a_long_run_can_be_stopped() {
         let o = wait_output(child);
         assert_eq!(o.status.code(), Some(130), "{}", err(&o));
         assert!(!out.exists());
+        if twice && (raced || !err(&o).contains("second interrupt")) {
+            // The first stop won the race; only its own message may be there.
+            assert!(err(&o).contains("nothing was kept"), "{}", err(&o));
+            assert!(
+                attempt < 4,
+                "the first Ctrl-C won the race 5 times: {}",
+                err(&o)
+            );
+            continue;
+        }
         if twice {
             assert!(err(&o).contains("second interrupt"), "{}", err(&o));
+            break;
         } else {
             assert!(
                 err(&o).contains("nothing was kept") && !partial(&out).exists(),

@@ -478,7 +478,7 @@ fn covariates_and_the_run_seed() {
     let rows: Vec<Row> = (0..s.total_runs())
         .flat_map(|r| rows_of_run(&s, r, &mut ws))
         .collect();
-    let schema = std::sync::Arc::new(consensus_mc::mc::row::schema());
+    let schema = std::sync::Arc::new(consensus_mc::mc::row::schema(false));
     let b = consensus_mc::mc::row::batch(&rows, schema).unwrap();
     let f64s = |c: &str| {
         b.column_by_name(c)

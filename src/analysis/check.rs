@@ -53,6 +53,23 @@ pub struct Reference {
     pub variants: Vec<VariantRef>,
 }
 
+impl Reference {
+    /// Reads a reference file written by `check --write-reference`.
+    pub fn load(path: &std::path::Path) -> Result<Self, crate::error::InputError> {
+        use crate::error::InputError;
+        let text = std::fs::read_to_string(path).map_err(|source| InputError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        serde_json::from_str(&text).map_err(|e| InputError::Parse {
+            path: path.to_path_buf(),
+            line: e.line(),
+            column: e.column(),
+            message: format!("not a reference file: {e}"),
+        })
+    }
+}
+
 /// Relative tolerance of continuous statistics: absorbs last-bit differences between math
 /// libraries (tanh, pow, sin) in quantiles and medians of per-run values.
 pub const CONTINUOUS_REL: f64 = 1e-9;

@@ -1103,3 +1103,95 @@ pub fn consensus_tolerance(t: &Table) -> f64 {
         })
         .unwrap_or(crate::scenario::Tolerances::default().consensus)
 }
+
+/// One law's rates at each level of an effect: the consensus rate and the velocity-violation
+/// rate, each with its Wilson interval.
+pub type RateCurve = (
+    String,
+    Vec<(Option<super::stats::Rate>, Option<super::stats::Rate>)>,
+);
+
+/// The robustness figure of one effect: the consensus rate (top) and the share of runs beyond
+/// the velocity bound's sampling allowance (bottom) at each level, one colour and marker per
+/// law, bars the Wilson 95 % intervals; levels evenly spaced in order of severity.
+pub fn robustness_curves(
+    name: &str,
+    levels: &[String],
+    curves: &[RateCurve],
+    dir: &Path,
+) -> Result<Figure, ReportError> {
+    let file = format!("robustness_{name}.svg");
+    let title = format!("{name}: consensus and velocity bound");
+    // Categories drawn first at the top of a y axis: given reversed, level k sits at x = k.
+    let rev: Vec<String> = levels.iter().rev().cloned().collect();
+    let x = Axis::categories(&rev);
+    let y = Axis::linear_exact(-4.0, 104.0);
+    let entries: Vec<(Mark, String)> = curves
+        .iter()
+        .enumerate()
+        .map(|(i, (n, _))| (Mark::LineMarker(Shape::nth(i), color(i)), n.clone()))
+        .chain(std::iter::once((
+            Mark::Text,
+            "bars: Wilson 95 % intervals".to_string(),
+        )))
+        .collect();
+    let path = dir.join(&file);
+    let k = curves.len().max(1) as f64;
+    write_svg(&path, (WIDTH, height(620, &entries)), |root| {
+        let (top, bottom) = layout(root, &title, &entries)?;
+        let (upper, lower) = top.split_vertically(310);
+        for (panel, area, desc) in [
+            (0, &upper, "consensus (%)"),
+            (1, &lower, "beyond allowance (%)"),
+        ] {
+            let x_desc = if panel == 1 {
+                format!("{name} (levels in order of severity)")
+            } else {
+                String::new()
+            };
+            let mut c = chart::chart(area, &x, &y, &x_desc, desc)?;
+            for (i, (_, pts)) in curves.iter().enumerate() {
+                let col = color(i);
+                // Side by side within a level, so that equal rates stay visible.
+                let dx = (i as f64 - (k - 1.0) / 2.0) * 0.08;
+                let mut line = Vec::new();
+                for (lv, (cons, viol)) in pts.iter().enumerate() {
+                    let Some(r) = (if panel == 0 { cons } else { viol }) else {
+                        continue;
+                    };
+                    let px = lv as f64 + dx;
+                    c.plotting_area().draw(&PathElement::new(
+                        vec![(px, 100.0 * r.lo), (px, 100.0 * r.hi)],
+                        col.stroke_width(2),
+                    ))?;
+                    line.push((px, 100.0 * r.rate));
+                }
+                c.draw_series(std::iter::once(PathElement::new(
+                    line.clone(),
+                    col.stroke_width(2),
+                )))?;
+                draw_markers(&c, &line, Shape::nth(i), 4, WHITE.filled())?;
+                draw_markers(&c, &line, Shape::nth(i), 4, col.stroke_width(2))?;
+            }
+            if panel == 1 {
+                chart::dashed(
+                    &mut c,
+                    vec![(x.lo, 1.0), (x.hi, 1.0)],
+                    RGBColor(150, 150, 150).stroke_width(1),
+                    5,
+                )?;
+            }
+        }
+        legend(&bottom, &entries)
+    })?;
+    Ok(Figure {
+        file,
+        caption: format!(
+            "Top: the share of runs that reached consensus at each level of {name}; bottom: the \
+             share whose velocity left the bounds by more than the sampling allowance h a_max \
+             (dashed: 1 %). One colour and marker per law, bars the Wilson 95 % intervals, \
+             levels evenly spaced in order of severity (not to scale)."
+        ),
+        title,
+    })
+}

@@ -6,6 +6,7 @@ pub mod compare;
 pub mod error;
 pub mod figures;
 pub mod report;
+pub mod robustness;
 pub mod stats;
 pub mod summary;
 pub mod table;

@@ -191,6 +191,101 @@ pub struct Summary {
     pub stop: Option<StopRecord>,
 }
 
+impl Summary {
+    /// What `consensus-mc run` prints when the sweep `s` has run with `opts`: the totals, and
+    /// what the user should know (resumed from another build, an interrupt that came too
+    /// late, where `[stopping]` stopped) and, with progress on, the next command to run.
+    pub fn messages(&self, s: &Sweep, opts: &Options) -> Vec<String> {
+        let variants = s.variants.len();
+        if opts.dry_run {
+            return vec![format!(
+                "{}: would write {} runs x {variants} variants ({})",
+                self.out.display(),
+                self.runs,
+                self.estimate
+            )];
+        }
+        let mut m = Vec::new();
+        if let Some(b) = &self.other_build {
+            m.push(format!(
+                "note: the first {} runs come from build {b}, the rest from build {} (recorded in the file)",
+                self.resumed_runs,
+                this_build()
+            ));
+        }
+        if self.interrupt_ignored {
+            m.push(
+                "the interrupt came after the last run had finished: the sweep is complete".into(),
+            );
+        }
+        if let Some(st) = &self.stop {
+            m.push(stopping::describe(st));
+        }
+        m.push(format!(
+            "{}: {} runs x {variants} variants = {} rows in {:.1} s{}",
+            self.out.display(),
+            self.runs,
+            self.rows,
+            self.seconds,
+            if self.resumed_runs > 0 {
+                format!(" ({} runs taken from the partial file)", self.resumed_runs)
+            } else {
+                String::new()
+            }
+        ));
+        if opts.progress {
+            let o = self.out.display();
+            m.push(if opts.shard.is_some() {
+                format!(
+                    "next: when every shard is done, `consensus-mc merge {}/*.{} --out FILE`",
+                    self.out
+                        .parent()
+                        .map_or(".".into(), |p| p.display().to_string()),
+                    opts.format.name()
+                )
+            } else {
+                let stem = self
+                    .out
+                    .file_stem()
+                    .map_or("results".into(), |x| x.to_string_lossy().to_string());
+                format!(
+                    "next: `consensus-mc summarize {o}`, `consensus-mc compare {o} --baseline {}`, `consensus-mc report {o} --out results/studies/{stem}`",
+                    s.variants[0].label
+                )
+            });
+        }
+        m
+    }
+}
+
+/// The worker threads when none are asked for: every core the process may use.
+pub fn default_threads() -> usize {
+    std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+}
+
+/// A stop flag set by Ctrl-C (SIGINT, and SIGTERM with the `termination` feature of
+/// `ctrlc`): the first interrupt asks the runs in flight to stop (their batch is not
+/// written, the complete batches stay in the partial file); a second one exits at once with
+/// code 130.
+pub fn stop_on_ctrl_c() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    let _ = ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            eprintln!(
+                "\nsecond interrupt: exiting now (the partial file keeps the complete batches; --resume continues it)"
+            );
+            std::process::exit(130);
+        }
+        eprintln!(
+            "\ninterrupt: stopping the runs in flight (they are not written); press Ctrl-C again to exit at once"
+        );
+    });
+    stop
+}
+
 /// Runs per record batch: `batch_rows` (default 1,024) rows, in whole runs
 /// ([`Sweep::runs_per_batch`]).
 pub fn runs_per_batch(s: &Sweep) -> usize {
@@ -287,7 +382,8 @@ pub fn schema_for(s: &Sweep, shard: Option<Shard>, command: &str) -> Schema {
     for (k, v) in &s.metadata {
         md.insert(k.clone(), v.clone());
     }
-    row::schema().with_metadata(md.into_iter().collect::<std::collections::HashMap<_, _>>())
+    row::schema(s.effects.is_some())
+        .with_metadata(md.into_iter().collect::<std::collections::HashMap<_, _>>())
 }
 
 /// The partial file next to an output path.
@@ -599,11 +695,7 @@ pub fn run(s: &Sweep, opts: &Options) -> Result<Summary, EngineError> {
         }));
     }
     let runs = shard_runs(s, opts.shard)?;
-    let threads = opts.threads.unwrap_or_else(|| {
-        std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)
-    });
+    let threads = opts.threads.unwrap_or_else(default_threads);
     let est = estimate(s);
     est.check(runs.len() as u64, threads, &opts.limits)?;
     let described = est.describe(runs.len() as u64, threads);
@@ -928,8 +1020,6 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<(), EngineEr
     }
     let mut md = first_md.clone();
     md.remove(keys::SHARD);
-    let schema =
-        row::schema().with_metadata(md.into_iter().collect::<std::collections::HashMap<_, _>>());
     let sweep = Sweep::parse(
         first_md
             .get(keys::SWEEP_TEXT)
@@ -937,6 +1027,8 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<(), EngineEr
             .unwrap_or(""),
         first_path,
     )?;
+    let schema = row::schema(sweep.effects.is_some())
+        .with_metadata(md.into_iter().collect::<std::collections::HashMap<_, _>>());
     let v = sweep.variants.len();
     let all = pieces(&sweep, 0..sweep.total_runs());
     let _lock = OutputLock::acquire(out)?;

@@ -12,6 +12,7 @@ use super::row;
 use super::run::rows_of_run;
 use super::store::{self, keys};
 use crate::sim::Workspace;
+use crate::sim::trace::TraceInfo;
 use crate::sweep::Sweep;
 
 /// One column of one row that differs between the file and the re-simulation.
@@ -92,7 +93,7 @@ pub fn replay(
         )));
     }
     let rows = rows_of_run(&sweep, run, &mut Workspace::new());
-    let schema = std::sync::Arc::new(row::schema());
+    let schema = std::sync::Arc::new(row::schema(sweep.effects.is_some()));
     let now = row::batch(&rows, schema).map_err(|source| {
         EngineError::Output(crate::error::OutputError::Arrow {
             path: file.into(),
@@ -155,4 +156,77 @@ pub fn replay(
         }
     }
     Ok(mismatches)
+}
+
+/// The line `replay` prints first: which build wrote the file, and which replays it.
+pub fn build_line(file: &Path) -> Result<String, EngineError> {
+    let (theirs, ours) = (file_build(file)?, super::engine::this_build());
+    Ok(if theirs == ours {
+        format!("file and replay: build {ours}")
+    } else {
+        format!("file written by build {theirs}; replayed by build {ours} (a different build)")
+    })
+}
+
+/// The verdict of [`replay`] on run `run`, one line per differing cell.
+pub fn render(run: usize, mismatches: &[Mismatch]) -> String {
+    if mismatches.is_empty() {
+        return format!("run {run}: every column matches the file\n");
+    }
+    mismatches
+        .iter()
+        .map(|m| {
+            format!(
+                "run {run} variant {}: {} differs: file {} vs now {}\n",
+                m.variant, m.column, m.file, m.now
+            )
+        })
+        .collect()
+}
+
+/// Writes the trace (2,000 samples) of run `run` of a results file to `path`: one variant
+/// with `variant`, else every variant of the run, told apart by the trace's `variant`
+/// column. Returns the line that says what was written.
+pub fn write_trace(
+    file: &Path,
+    run: usize,
+    variant: Option<&str>,
+    path: &Path,
+) -> Result<String, EngineError> {
+    let s = embedded_sweep(file)?;
+    let which: Vec<usize> = match variant {
+        Some(l) => vec![s.variant_index(l).map_err(EngineError::Replay)?],
+        None => (0..s.variants.len()).collect(),
+    };
+    let drawn = crate::sweep::sample::draw(&s, run)
+        .map_err(|m| EngineError::Replay(format!("run {run} cannot be drawn: {m}")))?;
+    let mut traces = Vec::new();
+    for v in which {
+        let (sc, _) = crate::sweep::sample::variant_scenario(&s, &drawn, v);
+        let p = crate::scenario::validate(&sc)
+            .map_err(|e| EngineError::Replay(format!("run {run}: {e}")))?;
+        let mut tr = crate::sim::Trace::new(2000);
+        crate::sim::simulate(&p, &mut Workspace::new(), Some(&mut tr));
+        let info = TraceInfo {
+            scenario_json: crate::json::to_string_pretty(&sc)
+                .map_err(|e| EngineError::Replay(format!("run {run}: to JSON: {e}")))?,
+            source: format!("{} run {run}", file.display()),
+        };
+        traces.push((s.variants[v].label.clone(), tr, info));
+    }
+    let refs: Vec<(&str, &crate::sim::Trace, TraceInfo)> = traces
+        .iter()
+        .map(|(l, t, i)| (l.as_str(), t, i.clone()))
+        .collect();
+    crate::sim::trace::write_traces(path, &refs)?;
+    let labels: Vec<&str> = refs.iter().map(|r| r.0).collect();
+    Ok(format!(
+        "{}: trace of run {run}, {} (column `variant`)",
+        path.display(),
+        if labels.len() == 1 {
+            format!("variant {}", labels[0])
+        } else {
+            format!("{} variants: {}", labels.len(), labels.join(", "))
+        }
+    ))
 }

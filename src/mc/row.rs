@@ -48,6 +48,17 @@ pub struct Row {
     pub outcome: String,
     pub metrics: Option<RunMetrics>,
     pub message: Option<String>,
+    /// The run's implementation effects (sweeps with `[effects]`; `None` otherwise or when
+    /// the run could not be drawn).
+    pub effects: Option<EffectFacts>,
+}
+
+/// The effects of a run as drawn, and the delays realised on its edges.
+#[derive(Debug, Clone, Default)]
+pub struct EffectFacts {
+    pub spec: crate::spec::EffectsSpec,
+    pub mean_delay: f64,
+    pub max_delay: u32,
 }
 
 /// Parameter values placed from the fractions.
@@ -89,17 +100,26 @@ pub struct CondSummary {
 
 macro_rules! columns {
     ($( $name:ident : $kind:ident = |$r:ident| $e:expr , $doc:literal ;)*) => {
-        /// The Arrow schema of a results file (without metadata).
-        pub fn schema() -> Schema {
-            Schema::new(vec![$( columns!(@field $kind, stringify!($name)) ),*])
+        /// The columns' fields.
+        fn base_fields() -> Vec<Field> {
+            vec![$( columns!(@field $kind, stringify!($name)) ),*]
         }
-        /// Rows → one record batch.
-        pub fn batch(rows: &[Row], schema: Arc<Schema>) -> Result<RecordBatch, ArrowError> {
-            let cols: Vec<ArrayRef> = vec![$( columns!(@build $kind, rows, |$r: &Row| $e) ),*];
-            RecordBatch::try_new(schema, cols)
+        /// The columns of `rows`.
+        fn base_arrays(rows: &[Row]) -> Vec<ArrayRef> {
+            vec![$( columns!(@build $kind, rows, |$r: &Row| $e) ),*]
         }
         /// `(name, Arrow type, nullable, description)` of every column.
         pub const COLUMNS: &[(&str, &str, bool, &str)] = &[$( (stringify!($name), columns!(@tname $kind), columns!(@null $kind), $doc) ),*];
+    };
+    (effects: $( $name:ident : $kind:ident = |$r:ident| $e:expr , $doc:literal ;)*) => {
+        fn effect_fields() -> Vec<Field> {
+            vec![$( columns!(@field $kind, stringify!($name)) ),*]
+        }
+        fn effect_arrays(rows: &[Row]) -> Vec<ArrayRef> {
+            vec![$( columns!(@build $kind, rows, |$r: &Row| $e) ),*]
+        }
+        /// The columns a sweep with `[effects]` adds after [`COLUMNS`].
+        pub const EFFECT_COLUMNS: &[(&str, &str, bool, &str)] = &[$( (stringify!($name), columns!(@tname $kind), columns!(@null $kind), $doc) ),*];
     };
     (@field U64, $n:expr) => { Field::new($n, DataType::UInt64, false) };
     (@field U32, $n:expr) => { Field::new($n, DataType::UInt32, false) };
@@ -137,7 +157,7 @@ columns! {
     grid_point: U32 = |r| r.grid_point, "grid point (product of the sweep's list-valued keys, first key slowest)";
     replicate: U32 = |r| r.replicate, "replicate within the grid point; keys the random streams";
     seed: U64 = |r| r.seed, "the sweep's master seed: the key of every random stream of the run, ChaCha8Rng::seed_from_u64(seed)";
-    stream_base: U64 = |r| r.stream_base, "64 * replicate: component c of the run draws from stream stream_base + c (0 limits, 1 plant, 2 graph, 3 uncertainty, 4 design, 5 initial state, 6 gains; docs/sweep.md, Seeding)";
+    stream_base: U64 = |r| r.stream_base, "64 * replicate: component c of the run draws from stream stream_base + c (0 limits, 1 plant, 2 graph, 3 uncertainty, 4 design, 5 initial state, 6 gains, 7 effect levels, 8 effects in the loop; docs/sweep.md, Seeding)";
     horizon: OF64 = |r| Some(r.horizon), "simulated time T, s: the censoring time of consensus_time";
     variant: Str = |r| r.variant.as_str(), "variant label from the sweep file";
     variant_base: Str = |r| r.variant_base.as_str(), "the variant's label as written in the sweep file (the entry a grid inside a variant expanded; equal to variant otherwise)";
@@ -234,6 +254,47 @@ columns! {
     message: OStr = |r| r.message.clone(), "why a run is invalid_scenario or panicked";
 }
 
+fn fx<T>(r: &Row, f: impl Fn(&EffectFacts) -> Option<T>) -> Option<T> {
+    r.effects.as_ref().and_then(f)
+}
+
+columns! { effects:
+    delay: OF64 = |r| fx(r, |e| e.spec.delay.as_ref().map(|d| d.samples)), "communication delay drawn for the run, samples (the largest with delay_per_edge = uniform; null: none)";
+    delay_per_edge: OStr = |r| fx(r, |e| e.spec.delay.as_ref().map(|d| if d.per_edge == crate::spec::DelayPerEdge::Uniform { "uniform".to_string() } else { "constant".to_string() })), "constant (every edge the delay) or uniform (each edge drawn in 0..=delay)";
+    mean_delay: OF64 = |r| fx(r, |e| Some(e.mean_delay)), "mean delay over the run's edges, samples (0 without a delay)";
+    max_delay: OU64 = |r| fx(r, |e| Some(e.max_delay as u64)), "largest delay over the run's edges, samples";
+    p_loss: OF64 = |r| fx(r, |e| e.spec.p_loss), "probability that a message is lost, per edge and sample (null: none)";
+    noise_kind: OStr = |r| fx(r, |e| e.spec.noise.as_ref().map(|n| n.kind.name().to_string())), "gaussian (levels are standard deviations) or uniform (half-widths); null: no noise";
+    noise_position: OF64 = |r| fx(r, |e| e.spec.noise.as_ref().map(|n| n.position)), "noise level on the agent's own position";
+    noise_velocity: OF64 = |r| fx(r, |e| e.spec.noise.as_ref().map(|n| n.velocity)), "noise level on the agent's own velocity";
+    noise_received: OF64 = |r| fx(r, |e| e.spec.noise.as_ref().map(|n| n.received)), "noise level on each received position";
+    quantiser: OStr = |r| fx(r, |e| e.spec.quantisation.map(|q| q.name().to_string())), "quantiser of transmitted positions: uniform or logarithmic (null: none)";
+    quantisation_level: OF64 = |r| fx(r, |e| e.spec.quantisation.map(|q| q.level())), "the uniform quantiser's step or the logarithmic quantiser's ratio";
+    rate_limit: OF64 = |r| fx(r, |e| e.spec.rate_limit), "actuator rate limit |du/dt| <= rate_limit, per second (null: none)";
+    actuator_lag: OF64 = |r| fx(r, |e| e.spec.actuator_lag), "first-order actuator lag T_a, s (null: none)";
+    world: OStr = |r| fx(r, |e| Some(e.spec.world.name().to_string())), "what the plant saw of b and tau between samples: held (their values at the sample) or continuous (the signals inside the step)";
+}
+
+/// The Arrow schema of a results file (without metadata): [`COLUMNS`], then with `effects`
+/// (a sweep with `[effects]`) [`EFFECT_COLUMNS`]. A sweep without effects writes exactly the
+/// columns it wrote before effects existed.
+pub fn schema(effects: bool) -> Schema {
+    let mut f = base_fields();
+    if effects {
+        f.extend(effect_fields());
+    }
+    Schema::new(f)
+}
+
+/// Rows → one record batch of `schema` (from [`schema`]: with the effect columns or not).
+pub fn batch(rows: &[Row], schema: Arc<Schema>) -> Result<RecordBatch, ArrowError> {
+    let mut cols = base_arrays(rows);
+    if schema.fields().len() > COLUMNS.len() {
+        cols.extend(effect_arrays(rows));
+    }
+    RecordBatch::try_new(schema, cols)
+}
+
 /// The schema documentation as a Markdown table.
 pub fn schema_markdown() -> String {
     let mut s = String::from(
@@ -246,6 +307,17 @@ would save little while changing the schema every reader and the bit-for-bit `re
 (a column's dictionary differs from batch to batch and from shard to shard).\n\n| column | type | nullable | meaning |\n|---|---|---|---|\n",
     );
     for (name, ty, null, doc) in COLUMNS {
+        s.push_str(&format!(
+            "| `{name}` | {ty} | {} | {doc} |\n",
+            if *null { "yes" } else { "no" }
+        ));
+    }
+    s.push_str(
+        "\n## Implementation effects\n\nA sweep with an `[effects]` table (`docs/effects.md`) adds these columns after the ones above; \
+a sweep without one writes none of them, so its file is what it was before effects existed.\n\n\
+| column | type | nullable | meaning |\n|---|---|---|---|\n",
+    );
+    for (name, ty, null, doc) in EFFECT_COLUMNS {
         s.push_str(&format!(
             "| `{name}` | {ty} | {} | {doc} |\n",
             if *null { "yes" } else { "no" }

@@ -23,15 +23,6 @@ fn switching_name(s: &SwitchingSpec) -> &'static str {
     }
 }
 
-fn reference_name(r: crate::scenario::ReferenceKind) -> &'static str {
-    match r {
-        crate::scenario::ReferenceKind::Tanh => "tanh",
-        crate::scenario::ReferenceKind::Filtered => "filtered",
-        crate::scenario::ReferenceKind::Rho => "rho",
-        crate::scenario::ReferenceKind::Linear => "linear",
-    }
-}
-
 fn skeleton(s: &Sweep, run: usize, v: &Variant) -> Row {
     Row {
         run: run as u64,
@@ -43,7 +34,11 @@ fn skeleton(s: &Sweep, run: usize, v: &Variant) -> Row {
         variant: v.label.clone(),
         variant_base: v.base.clone(),
         absolute: v.absolute,
-        reference: v.reference.map(reference_name).unwrap_or("-").into(),
+        reference: v
+            .reference
+            .map(crate::scenario::ReferenceKind::name)
+            .unwrap_or("-")
+            .into(),
         switching: switching_name(&v.switching).into(),
         switching_phi: match v.switching {
             SwitchingSpec::BoundaryLayer { phi } => Some(phi),
@@ -352,6 +347,15 @@ pub fn prepare(s: &Sweep, run: usize, memo: &mut GraphMemo) -> Prepared {
             k_max,
             gamma_min,
             gamma_max,
+        });
+        row.effects = p.effects.as_ref().map(|e| crate::mc::row::EffectFacts {
+            spec: e.spec.clone(),
+            mean_delay: if e.delays.is_empty() {
+                0.0
+            } else {
+                e.delays.iter().map(|&d| d as f64).sum::<f64>() / e.delays.len() as f64
+            },
+            max_delay: e.max_delay(),
         });
         let c = conditions::evaluate(&p);
         row.conditions = Some(CondSummary {

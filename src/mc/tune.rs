@@ -38,7 +38,7 @@ use crate::analysis::report::{self as rep, cell, num, pct, rate_ci, sci};
 use crate::analysis::summary::{GroupSummary, summarize};
 use crate::analysis::table::{Table, TableError};
 use crate::error::{InputError, OutputError};
-use crate::scenario::{LawSpec, ReferenceKind};
+use crate::scenario::LawSpec;
 use crate::sweep::spec::{ArmSpec, TuningSpec};
 use crate::sweep::{SpecError, Sweep};
 
@@ -538,10 +538,8 @@ pub struct TuneOptions {
 
 fn claims_bound(v: &crate::sweep::Variant) -> bool {
     matches!(v.law, LawSpec::Paper)
-        && matches!(
-            v.reference,
-            Some(ReferenceKind::Tanh | ReferenceKind::Filtered | ReferenceKind::Rho)
-        )
+        && v.reference
+            .is_some_and(|r| crate::controller::reference::facts(r).theorem())
 }
 
 /// `a` better than `b` under the objective (undefined values rank last).

@@ -1,12 +1,16 @@
-//! Plants, one file each, advanced over one sampling period under the held input.
+//! Plants, one file each, advanced over one sampling period under the held input: in the
+//! held world with `b` and `tau` held too (the paper's sampled loop), or in the continuous
+//! world ([`world`]) with `b(t)` and `tau(t)` as they are between the samples.
 
 pub mod double_integrator;
 pub mod manipulator;
+pub mod world;
 
 pub use double_integrator::DoubleIntegrator;
-pub use manipulator::Manipulator;
+pub use manipulator::{LaneArms, Manipulator};
 
 use crate::real::Real;
+use crate::uncertainty::Signal;
 
 /// A plant, chosen once per run (static dispatch in the step loop). Written once over
 /// [`Real`]: `f64` for one run, [`crate::real::F8`] for agent `i` of eight runs in lockstep
@@ -16,4 +20,20 @@ pub trait Plant: Copy + Send + Sync {
     /// `tau = tau_i(t_k)` held; `hh = h^2 / 2`.
     #[allow(clippy::too_many_arguments)]
     fn step<T: Real>(&self, i: usize, x: T, v: T, u: T, b: T, tau: T, h: f64, hh: f64) -> (T, T);
+
+    /// Advances agent `i` from `(x, v)` at time `t` over one step `h` with `u` held and the
+    /// plant seeing `b_i(s)` and `tau_i(s)` for every `s` in `[t, t + h]` (the continuous
+    /// world, [`world`]).
+    #[allow(clippy::too_many_arguments)]
+    fn step_world(
+        &self,
+        i: usize,
+        x: f64,
+        v: f64,
+        u: f64,
+        b: &Signal,
+        tau: &Signal,
+        t: f64,
+        h: f64,
+    ) -> (f64, f64);
 }

@@ -2,9 +2,14 @@
 //! file. [`validate`] turns it into a checked [`Problem`](crate::problem::Problem) the
 //! simulator runs; the format is documented in `docs/scenario.md`.
 
+mod effects;
 mod validate;
 
-pub use crate::spec::{LawSpec, Limits, ReferenceKind, SwitchingSpec};
+pub use crate::spec::{
+    DelayPerEdge, DelaySpec, EffectsSpec, LawSpec, Limits, NoiseKind, NoiseSpec, QuantSpec,
+    ReferenceKind, SwitchingSpec, World,
+};
+pub use effects::{compile as compile_effects, effect_stream};
 pub use validate::{check_limits, load, parse, validate};
 
 use serde::{Deserialize, Serialize};
@@ -32,6 +37,10 @@ pub struct Scenario {
     /// (libm everywhere); see `crate::fastmath`.
     #[serde(default, skip_serializing_if = "crate::fastmath::MathMode::is_fast")]
     pub math: crate::fastmath::MathMode,
+    /// Implementation effects beyond the paper (delay, packet loss, noise, quantisation,
+    /// actuator); none by default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub effects: Option<EffectsSpec>,
 }
 
 /// Graph as an explicit edge list: each edge `[j, i, a_ij]` means agent `i` hears agent `j`.

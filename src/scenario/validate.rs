@@ -5,8 +5,9 @@ use std::path::Path;
 
 use super::{
     ControllerSpec, InitialState, LawSpec, Limits, OneOrEach, ParamSpec, PerAgent, PlantSpec,
-    Realisation, ReferenceKind, Scenario, SwitchingSpec,
+    Realisation, ReferenceKind, Scenario, SwitchingSpec, UncertaintySpec,
 };
+use crate::controller::reference;
 use crate::design;
 use crate::error::{FieldError, InputError};
 use crate::graph::Digraph;
@@ -323,7 +324,7 @@ fn gains_from(
                 l.u_max,
                 l.b_min,
                 d.tau_eff,
-                reference != ReferenceKind::Filtered,
+                !reference::facts(reference).graph_free,
             );
             (p.m, p.alpha, p.z, p.k, p.gamma)
         }
@@ -431,7 +432,73 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
     let l = &sc.limits;
     let v_r = (l.v_max + l.v_min) / 2.0;
 
-    let plant = match &sc.plant {
+    let plant = plant_of(&sc.plant, l, n)?;
+    let (b, tau) = signals_of(&sc.uncertainty, l, v_r, n)?;
+
+    let c = &sc.controller;
+    if let SwitchingSpec::BoundaryLayer { phi } = c.switching {
+        positive("controller.switching.phi", phi)?;
+    }
+    let (reference, params) = check_law(c)?;
+    let (m, alpha, z, k, gamma) = gains_from(&params, reference, &graph, l, &derived)?;
+    let lambda: Vec<f64> = z.iter().zip(&gamma).map(|(z, g)| z.powf(*g)).collect();
+    let gains = Gains {
+        m,
+        v_r,
+        c1: alpha.iter().map(|a| l.u_max - a).collect(),
+        c2: lambda.iter().zip(&alpha).map(|(lam, a)| lam * a).collect(),
+        kap: k.iter().map(|k| k / m).collect(),
+        lambda,
+        alpha,
+        z,
+        k,
+        gamma,
+    };
+
+    let filter_state = reference::facts(reference).filter_state && c.law.is_paper();
+    let (x0, v0, xhat0) = initial_of(&sc.initial, l, filter_state, n)?;
+
+    let consensus_tol = positive("tolerances.consensus", sc.tolerances.consensus)?;
+    derived.sliding_band = match sc.tolerances.sliding {
+        Some(d) => positive("tolerances.sliding", d)?,
+        None => {
+            let layer = c.switching.layer_width(h, l.b_min, &gains.alpha);
+            (2.0 * derived.allowance).max(layer)
+        }
+    };
+
+    let effects = match &sc.effects {
+        Some(e) => Some(super::effects::compile(e, &graph, h)?),
+        None => None,
+    };
+    Ok(Problem {
+        name: sc.name.clone(),
+        graph,
+        plant,
+        limits: l.clone(),
+        b,
+        tau,
+        law: c.law,
+        reference,
+        switching: c.switching,
+        gains,
+        x0,
+        v0,
+        xhat0,
+        h,
+        steps,
+        consensus_tol,
+        derived,
+        lyapunov: None,
+        math: sc.math,
+        effects,
+    })
+}
+
+/// The plant's parameters: the manipulator's `phi_i` in `[0, phi_max]` and `g_i` in
+/// `[0, g_max]` (eq. (manipulator), Assumption 3).
+fn plant_of(spec: &PlantSpec, l: &Limits, n: usize) -> Result<PlantParams, FieldError> {
+    Ok(match spec {
         PlantSpec::DoubleIntegrator => PlantParams::DoubleIntegrator,
         PlantSpec::Manipulator { phi, g } => {
             let phi = per_agent("plant.phi", phi, n)?;
@@ -455,19 +522,28 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
             }
             PlantParams::Manipulator { phi, g: g_ }
         }
-    };
+    })
+}
 
+/// Each agent's `b_i(t)` in `[b_min, b_max]` and `tau_i(t)` in `[-tau_max, tau_max]`
+/// (Assumption 1), compiled; the adversarial disturbance pushes away from `v_r`.
+fn signals_of(
+    u: &UncertaintySpec,
+    l: &Limits,
+    v_r: f64,
+    n: usize,
+) -> Result<(Vec<Signal>, Vec<Signal>), FieldError> {
     let mut b = Vec::with_capacity(n);
     let mut tau = Vec::with_capacity(n);
-    let bs = one_or_each("uncertainty.b", &sc.uncertainty.b, n)?;
-    let ts = one_or_each("uncertainty.tau", &sc.uncertainty.tau, n)?;
+    let bs = one_or_each("uncertainty.b", &u.b, n)?;
+    let ts = one_or_each("uncertainty.tau", &u.tau, n)?;
     for i in 0..n {
-        let fb = if matches!(sc.uncertainty.b, OneOrEach::All(_)) {
+        let fb = if matches!(u.b, OneOrEach::All(_)) {
             "uncertainty.b".to_string()
         } else {
             format!("uncertainty.b[{i}]")
         };
-        let ft = if matches!(sc.uncertainty.tau, OneOrEach::All(_)) {
+        let ft = if matches!(u.tau, OneOrEach::All(_)) {
             "uncertainty.tau".to_string()
         } else {
             format!("uncertainty.tau[{i}]")
@@ -487,28 +563,19 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
         b.push(sb);
         tau.push(st);
     }
+    Ok((b, tau))
+}
 
-    let c = &sc.controller;
-    if let SwitchingSpec::BoundaryLayer { phi } = c.switching {
-        positive("controller.switching.phi", phi)?;
-    }
-    let (reference, params) = check_law(c)?;
-    let (m, alpha, z, k, gamma) = gains_from(&params, reference, &graph, l, &derived)?;
-    let lambda: Vec<f64> = z.iter().zip(&gamma).map(|(z, g)| z.powf(*g)).collect();
-    let gains = Gains {
-        m,
-        v_r,
-        c1: alpha.iter().map(|a| l.u_max - a).collect(),
-        c2: lambda.iter().zip(&alpha).map(|(lam, a)| lam * a).collect(),
-        kap: k.iter().map(|k| k / m).collect(),
-        lambda,
-        alpha,
-        z,
-        k,
-        gamma,
-    };
-
-    let InitialState { x, v, xhat } = &sc.initial;
+/// The initial positions and velocities (each velocity inside the bounds, as the theorems
+/// assume) and the filter state `xhat_i(0)` (only where the law has one; default `x_i(0)`).
+#[allow(clippy::type_complexity)]
+fn initial_of(
+    init: &InitialState,
+    l: &Limits,
+    filter_state: bool,
+    n: usize,
+) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>), FieldError> {
+    let InitialState { x, v, xhat } = init;
     for (name, xs) in [("initial.x", x), ("initial.v", v)] {
         if xs.len() != n {
             return Err(FieldError::new(
@@ -540,7 +607,7 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
     }
     let xhat0 = match xhat {
         None => x.clone(),
-        Some(_) if reference != ReferenceKind::Filtered || !c.law.is_paper() => {
+        Some(_) if !filter_state => {
             return Err(FieldError::new(
                 "initial.xhat",
                 "only the filtered reference has a filter state",
@@ -565,35 +632,5 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
             xh.clone()
         }
     };
-
-    let consensus_tol = positive("tolerances.consensus", sc.tolerances.consensus)?;
-    derived.sliding_band = match sc.tolerances.sliding {
-        Some(d) => positive("tolerances.sliding", d)?,
-        None => {
-            let layer = c.switching.layer_width(h, l.b_min, &gains.alpha);
-            (2.0 * derived.allowance).max(layer)
-        }
-    };
-
-    Ok(Problem {
-        name: sc.name.clone(),
-        graph,
-        plant,
-        limits: l.clone(),
-        b,
-        tau,
-        law: c.law,
-        reference,
-        switching: c.switching,
-        gains,
-        x0: x.clone(),
-        v0: v.clone(),
-        xhat0,
-        h,
-        steps,
-        consensus_tol,
-        derived,
-        lyapunov: None,
-        math: sc.math,
-    })
+    Ok((x.clone(), v.clone(), xhat0))
 }

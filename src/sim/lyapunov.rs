@@ -3,11 +3,11 @@
 //! vector of `L` (Lemma 1). The proof shows `dV/dt <= 0` once every agent slides
 //! (`t >= T`); the simulator measures what sampling actually gives.
 
+use crate::controller::reference;
 use crate::graph::Digraph;
 use crate::graph::spectra::left_null_vector;
 use crate::graph::structure::connectivity;
 use crate::problem::Problem;
-use crate::spec::ReferenceKind;
 
 /// Turns on tracking of `V` when it is defined: the `tanh` reference on a strongly connected
 /// graph with at most `limit` agents (`omega` comes from a dense solve). Returns whether it did.
@@ -23,7 +23,7 @@ pub fn attach_with(
     omega: impl FnOnce(&Digraph) -> Option<Vec<f64>>,
 ) -> bool {
     if !p.law.is_paper()
-        || p.reference != ReferenceKind::Tanh
+        || !reference::facts(p.reference).lyapunov
         || p.n() > limit
         || !connectivity(&p.graph).strongly_connected
     {

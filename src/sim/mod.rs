@@ -7,6 +7,9 @@
 //! run alone and for eight runs in lanes ([`simulate_lanes`]), allocates nothing and reads
 //! agent state as columns and in-neighbours as CSR.
 
+pub mod effects;
+mod lane_effects;
+mod lane_graph;
 pub mod lanes;
 pub mod lyapunov;
 pub mod metrics;
@@ -22,12 +25,13 @@ use crate::controller::baseline::{
     Liu2016FixedTime, Ren2008Bounded, Ren2008Relative, SaturatedPd, VelocityFreeBounded,
 };
 use crate::controller::law::{Law, PaperLaw};
-use crate::controller::reference::{Filtered, Linear, Reference, Rho, Tanh};
+use crate::controller::reference::{self, Reference, WithReference};
 use crate::controller::switching::{BoundaryLayer, Implicit, Sign};
 use crate::fastmath::{Exact, Fast, FastGamma15, Math, MathMode};
-use crate::plant::{DoubleIntegrator, Manipulator, Plant};
+use crate::plant::{DoubleIntegrator, LaneArms, Manipulator, Plant};
 use crate::problem::{PlantParams, Problem};
-use crate::spec::{LawSpec, ReferenceKind, SwitchingSpec};
+use crate::real::LANES;
+use crate::spec::{LawSpec, SwitchingSpec, World};
 
 /// How often (in steps) the step loops look at the [`StopFlag`]: often enough that a run of
 /// any size stops within a fraction of a second, rarely enough to cost nothing.
@@ -58,6 +62,8 @@ pub struct Workspace {
     /// Stops the step loop early (the run's metrics are then incomplete).
     pub stop: StopFlag,
     bufs: step::Buffers<f64>,
+    /// The effect stage's buffers (runs with effects).
+    net: effects::Network,
 }
 
 impl Workspace {
@@ -96,6 +102,30 @@ pub fn simulate_lanes(
     ws: &mut lanes::LaneWorkspace,
 ) -> Option<Vec<Option<RunMetrics>>> {
     let first = ps.first()?;
+    if let PlantParams::Manipulator { .. } = &first.plant
+        && ps.iter().any(|q| q.plant != first.plant)
+    {
+        // Arms that differ from lane to lane: each agent's `phi_i`, `g_i` per lane (a lane
+        // past the group's runs repeats the last one, as the step loop's lanes do).
+        let mut phi = Vec::with_capacity(first.n() * LANES);
+        let mut g = Vec::with_capacity(first.n() * LANES);
+        for i in 0..first.n() {
+            for l in 0..LANES {
+                let PlantParams::Manipulator { phi: pl, g: gl } = &step::lane_problem(ps, l).plant
+                else {
+                    return None;
+                };
+                phi.push(*pl.get(i)?);
+                g.push(*gl.get(i)?);
+            }
+        }
+        let arms = LaneArms {
+            phi: &phi,
+            g: &g,
+            width: LANES,
+        };
+        return with_law(first, arms, Lanes { ps, ws });
+    }
     dispatch(first, Lanes { ps, ws })
 }
 
@@ -139,12 +169,7 @@ fn dispatch<K: Kernel>(p: &Problem, k: K) -> K::Out {
 
 fn with_law<P: Plant, K: Kernel>(p: &Problem, plant: P, k: K) -> K::Out {
     match p.law {
-        LawSpec::Paper => match p.reference {
-            ReferenceKind::Tanh => with_switching(p, plant, Tanh, k),
-            ReferenceKind::Filtered => with_switching(p, plant, Filtered, k),
-            ReferenceKind::Rho => with_switching(p, plant, Rho, k),
-            ReferenceKind::Linear => with_switching(p, plant, Linear, k),
-        },
+        LawSpec::Paper => reference::with(p.reference, WithSwitching { p, plant, k }),
         LawSpec::SaturatedPd { k_p, k_d } => with_math(p, plant, SaturatedPd { k_p, k_d }, k),
         LawSpec::Ren2008Bounded { k_r, k_v } => with_math(p, plant, Ren2008Bounded { k_r, k_v }, k),
         LawSpec::Ren2008Relative { k_r, k_v } => {
@@ -166,6 +191,20 @@ fn with_law<P: Plant, K: Kernel>(p: &Problem, plant: P, k: K) -> K::Out {
             let law = Liu2016FixedTime::new([c1, c2, c3, c4], gamma1, gamma2, f);
             with_math(p, plant, law, k)
         }
+    }
+}
+
+/// The paper's law with the reference chosen, on to the switching term.
+struct WithSwitching<'a, P, K> {
+    p: &'a Problem,
+    plant: P,
+    k: K,
+}
+
+impl<P: Plant, K: Kernel> WithReference for WithSwitching<'_, P, K> {
+    type Out = K::Out;
+    fn call<R: Reference>(self, r: R) -> K::Out {
+        with_switching(self.p, self.plant, r, self.k)
     }
 }
 
@@ -232,16 +271,47 @@ pub fn run<P: Plant, L: Law, M: Math>(
         stride: trace.stride_for(p.steps),
         trace,
     });
-    let [acc] = step::run_loop::<P, L, M, f64, 1, _, _>(
-        p.n() >= 64,
-        &[p],
-        p,
-        plant,
-        law,
-        &mut ws.bufs,
-        &ws.stop,
-        &mut obs,
-    );
+    let wide = p.n() >= 64;
+    let [acc] = match &p.effects {
+        None => step::run_loop::<P, L, M, f64, 1, _, _, _>(
+            wide,
+            &[p],
+            p,
+            plant,
+            law,
+            &mut ws.bufs,
+            &ws.stop,
+            &mut obs,
+            &mut effects::Ideal,
+        ),
+        Some(e) => {
+            ws.net.load(p);
+            let received = std::mem::take(&mut ws.net.received);
+            let c = effects::Networked::new(p, &received);
+            let mut stage = effects::Running {
+                net: &mut ws.net,
+                e,
+                g: &p.graph,
+                received: &received,
+                b: &p.b,
+                tau: &p.tau,
+                continuous: e.spec.world == World::Continuous,
+            };
+            let acc = step::run_loop::<P, L, M, f64, 1, _, _, _>(
+                wide,
+                &[p],
+                &c,
+                plant,
+                law,
+                &mut ws.bufs,
+                &ws.stop,
+                &mut obs,
+                &mut stage,
+            );
+            ws.net.received = received;
+            acc
+        }
+    };
     finish(p, &acc, &ws.bufs.v)
 }
 

@@ -13,6 +13,7 @@
 //! across agents; at width eight in the control loop, sharing the `exp` of the reference's
 //! tanh).
 
+use super::effects::Stage;
 use super::signals::Bank;
 use super::trace::Trace;
 use super::{Acc, StopFlag, disagreement_marks, lyapunov};
@@ -181,7 +182,9 @@ impl Observer<f64> for Option<Traced<'_>> {
 /// others go on and that lane is simulated again alone).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn step_loop<P, L, M, T, const W: usize, S, O>(
+// `x - x` is the finiteness test of the lanes (see the module).
+#[allow(clippy::eq_op)]
+pub(crate) fn step_loop<P, L, M, T, const W: usize, S, O, E>(
     ps: &[&Problem],
     c: &S,
     plant: P,
@@ -189,6 +192,7 @@ pub(crate) fn step_loop<P, L, M, T, const W: usize, S, O>(
     bufs: &mut Buffers<T>,
     stop: &StopFlag,
     obs: &mut O,
+    fx: &mut E,
 ) -> [Acc; W]
 where
     P: Plant,
@@ -197,6 +201,7 @@ where
     T: Real,
     S: Setting<T>,
     O: Observer<T>,
+    E: Stage<T>,
 {
     debug_assert_eq!(T::WIDTH, W);
     let p = ps[0];
@@ -298,12 +303,15 @@ where
 
         // Control sample k. First every agent's control, then the uncertainty, then metrics
         // and the plant in agent order.
-        law.neighbour_sums::<M, T>(c, &x[..n], &v[..n], &mut eta[..n]);
-        law.gather_aux::<M, T>(c, &x[..n], &v[..n], &mut aux[..n]);
+        // What the law reads: the state, or with effects the measured state and the
+        // neighbours' held messages (`super::effects`).
+        let (xm, vm) = fx.sense(k, &x[..n], &v[..n]);
+        law.neighbour_sums::<M, T>(c, xm, vm, &mut eta[..n]);
+        law.gather_aux::<M, T>(c, xm, vm, &mut aux[..n]);
         let t = k as f64 * h;
         let mut pending = T::splat(0.0);
         {
-            let (x, v, s, a) = (&x[..n], &v[..n], &eta[..n], &aux[..n]);
+            let (x, v, s, a) = (&xm[..n], &vm[..n], &eta[..n], &aux[..n]);
             let (u, e, r) = (&mut u[..n], &mut e[..n], &mut r[..n]);
             if lyap && W > 1 {
                 let w = &ly_w[..n];
@@ -354,7 +362,9 @@ where
             ups[i] = ui;
             // The controller read x_k: the new positions go to `next_x`, swapped in after the
             // controller state has advanced.
-            (nxs[i], vs[i]) = plant.step(i, xs[i], vs[i], ui, bs[i], taus[i], h, hh);
+            let applied = fx.actuate(i, ui);
+            (nxs[i], vs[i]) =
+                fx.plant_step(&plant, i, t, xs[i], vs[i], applied, bs[i], taus[i], h, hh);
         }
         for (l, last) in last_out.iter_mut().enumerate() {
             if out.get(l) {
@@ -366,7 +376,7 @@ where
                 ly[l].sample(pending.lane(l), out.get(l));
             }
         }
-        law.advance::<M, T>(c, &x[..n], &mut aux[..n]);
+        law.advance::<M, T>(c, fx.sensed(&x[..n]), &mut aux[..n]);
         std::mem::swap(x, next_x);
         k += 1;
     }
@@ -400,7 +410,7 @@ where
 /// fused multiply-add is formed: the same bits on every path.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn run_loop<P, L, M, T, const W: usize, S, O>(
+pub(crate) fn run_loop<P, L, M, T, const W: usize, S, O, E>(
     wide: bool,
     ps: &[&Problem],
     c: &S,
@@ -409,6 +419,7 @@ pub(crate) fn run_loop<P, L, M, T, const W: usize, S, O>(
     bufs: &mut Buffers<T>,
     stop: &StopFlag,
     obs: &mut O,
+    fx: &mut E,
 ) -> [Acc; W]
 where
     P: Plant,
@@ -417,27 +428,30 @@ where
     T: Real,
     S: Setting<T>,
     O: Observer<T>,
+    E: Stage<T>,
 {
     #[cfg(target_arch = "x86_64")]
     {
         if wide && std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the processor has the features the function is compiled for.
             return unsafe {
-                loop_avx512::<P, L, M, T, W, S, O>(ps, c, plant, law, bufs, stop, obs)
+                loop_avx512::<P, L, M, T, W, S, O, E>(ps, c, plant, law, bufs, stop, obs, fx)
             };
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: as above.
-            return unsafe { loop_avx2::<P, L, M, T, W, S, O>(ps, c, plant, law, bufs, stop, obs) };
+            return unsafe {
+                loop_avx2::<P, L, M, T, W, S, O, E>(ps, c, plant, law, bufs, stop, obs, fx)
+            };
         }
     }
-    step_loop::<P, L, M, T, W, S, O>(ps, c, plant, law, bufs, stop, obs)
+    step_loop::<P, L, M, T, W, S, O, E>(ps, c, plant, law, bufs, stop, obs, fx)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
 #[allow(clippy::too_many_arguments)]
-unsafe fn loop_avx512<P, L, M, T, const W: usize, S, O>(
+unsafe fn loop_avx512<P, L, M, T, const W: usize, S, O, E>(
     ps: &[&Problem],
     c: &S,
     plant: P,
@@ -445,6 +459,7 @@ unsafe fn loop_avx512<P, L, M, T, const W: usize, S, O>(
     bufs: &mut Buffers<T>,
     stop: &StopFlag,
     obs: &mut O,
+    fx: &mut E,
 ) -> [Acc; W]
 where
     P: Plant,
@@ -453,14 +468,15 @@ where
     T: Real,
     S: Setting<T>,
     O: Observer<T>,
+    E: Stage<T>,
 {
-    step_loop::<P, L, M, T, W, S, O>(ps, c, plant, law, bufs, stop, obs)
+    step_loop::<P, L, M, T, W, S, O, E>(ps, c, plant, law, bufs, stop, obs, fx)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[allow(clippy::too_many_arguments)]
-unsafe fn loop_avx2<P, L, M, T, const W: usize, S, O>(
+unsafe fn loop_avx2<P, L, M, T, const W: usize, S, O, E>(
     ps: &[&Problem],
     c: &S,
     plant: P,
@@ -468,6 +484,7 @@ unsafe fn loop_avx2<P, L, M, T, const W: usize, S, O>(
     bufs: &mut Buffers<T>,
     stop: &StopFlag,
     obs: &mut O,
+    fx: &mut E,
 ) -> [Acc; W]
 where
     P: Plant,
@@ -476,6 +493,7 @@ where
     T: Real,
     S: Setting<T>,
     O: Observer<T>,
+    E: Stage<T>,
 {
-    step_loop::<P, L, M, T, W, S, O>(ps, c, plant, law, bufs, stop, obs)
+    step_loop::<P, L, M, T, W, S, O, E>(ps, c, plant, law, bufs, stop, obs, fx)
 }

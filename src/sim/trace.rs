@@ -277,3 +277,33 @@ pub fn write_traces(path: &Path, traces: &[(&str, &Trace, TraceInfo)]) -> Result
         Ok(())
     })
 }
+
+/// Writes the trace `tr` of the scenario `sc` (read from `scenario_file`, an `n`-agent
+/// run) to `path`, labelled with the scenario's name (else the file's stem). Returns the line
+/// that says what was written.
+pub fn write_scenario_trace(
+    path: &Path,
+    scenario_file: &Path,
+    sc: &crate::scenario::Scenario,
+    tr: &Trace,
+    n: usize,
+) -> Result<String, OutputError> {
+    let label = sc.name.clone().unwrap_or_else(|| {
+        scenario_file
+            .file_stem()
+            .map_or_else(String::new, |x| x.to_string_lossy().to_string())
+    });
+    let info = TraceInfo {
+        scenario_json: crate::json::to_string_pretty(sc).map_err(|e| OutputError::Incomplete {
+            path: path.to_path_buf(),
+            reason: format!("the scenario as JSON: {e}"),
+        })?,
+        source: scenario_file.display().to_string(),
+    };
+    write_traces(path, &[(label.as_str(), tr, info)])?;
+    Ok(format!(
+        "{}: trace of {} rows ({n} agents; t, x, v, u, e, r and their envelopes)",
+        path.display(),
+        tr.len()
+    ))
+}

@@ -7,6 +7,7 @@
 //! initial state, so every variant sees the same scenario, every grid point sees the same
 //! draws, and adding a variant or a metric changes nothing else.
 
+mod effects;
 pub mod expand;
 mod feasible;
 pub mod param;
@@ -18,7 +19,7 @@ use std::path::{Path, PathBuf};
 
 pub use expand::{Gain, GainForms, GainsDraw};
 use param::{Axis, Num, Parser, Text};
-use spec::{DesignSweep, RealisationSweep, SweepSpec, V};
+use spec::{DesignSweep, GraphSweep, RealisationSweep, SweepSpec, V};
 
 use crate::error::InputError;
 use crate::scenario::{LawSpec, ReferenceKind, SwitchingSpec};
@@ -106,6 +107,23 @@ pub struct RealisationDraw {
     pub switches: Num,
 }
 
+/// `[effects]` compiled: each level a value drawn once per run (`None` = off).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EffectsDraw {
+    pub delay: Option<Num>,
+    pub delay_per_edge: Text,
+    pub p_loss: Option<Num>,
+    pub noise: Text,
+    /// Own position, own velocity, received position.
+    pub noise_levels: [Option<Num>; 3],
+    /// `(kind, level)`: `uniform` with its step or `logarithmic` with its ratio.
+    pub quantisation: Option<(Text, Num)>,
+    pub rate_limit: Option<Num>,
+    pub actuator_lag: Option<Num>,
+    /// `held` or `continuous`.
+    pub world: Text,
+}
+
 /// Design fractions (see [`crate::design::Fractions`]); `None` in a variant = the shared value.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DesignDraw {
@@ -167,6 +185,8 @@ pub struct Sweep {
     pub gains: GainsDraw,
     pub x_spread: Num,
     pub velocity: Text,
+    /// `[effects]`; `None` = the paper's ideal loop (and no effect columns in the rows).
+    pub effects: Option<EffectsDraw>,
     pub variants: Vec<Variant>,
     pub axes: Vec<Axis>,
     /// `[stopping]`: run until every variant meets its targets (`runs` is then `max_runs`).
@@ -222,6 +242,41 @@ impl Sweep {
         self.axes.iter().map(|a| a.len()).product()
     }
 
+    /// The index of the variant labelled `label`, or a message that lists the labels.
+    pub fn variant_index(&self, label: &str) -> Result<usize, String> {
+        self.variants
+            .iter()
+            .position(|v| v.label == label)
+            .ok_or_else(|| {
+                let all: Vec<_> = self.variants.iter().map(|v| v.label.as_str()).collect();
+                format!(
+                    "no variant `{label}` in {}; the variants are {}",
+                    self.path.display(),
+                    all.join(", ")
+                )
+            })
+    }
+
+    /// The concrete scenario of run `run`, variant `variant` (the first when `None`): what
+    /// `consensus-mc scenario` prints, for `simulate`.
+    pub fn scenario_of(
+        &self,
+        run: usize,
+        variant: Option<&str>,
+    ) -> Result<crate::scenario::Scenario, String> {
+        if run >= self.total_runs() {
+            return Err(format!(
+                "--run {run} is outside 0..{} of {}",
+                self.total_runs(),
+                self.path.display()
+            ));
+        }
+        let v = variant.map_or(Ok(0), |l| self.variant_index(l))?;
+        let drawn =
+            sample::draw(self, run).map_err(|m| format!("run {run} cannot be drawn: {m}"))?;
+        Ok(sample::variant_scenario(self, &drawn, v).0)
+    }
+
     /// Total number of runs, `runs * grid_points`.
     pub fn total_runs(&self) -> usize {
         self.runs * self.grid_points()
@@ -241,313 +296,16 @@ impl Sweep {
     /// Validates the raw spec.
     pub fn from_spec(s: &SweepSpec, text: &str) -> Result<Sweep, SpecError> {
         let mut p = Parser::new(text);
-        if s.name.is_empty()
-            || !s
-                .name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
-        {
-            return Err(SpecError::new(
-                "name",
-                format!(
-                    "`{}` must be non-empty letters, digits, `_` or `-` (it names the output file)",
-                    s.name
-                ),
-            ));
-        }
-        if s.batch_rows == Some(0) {
-            return Err(SpecError::new("batch_rows", "must be >= 1"));
-        }
-        let runs = match (s.runs, &s.stopping) {
-            (Some(0), _) => return Err(SpecError::new("runs", "must be >= 1")),
-            (Some(_), Some(_)) => {
-                return Err(SpecError::new(
-                    "runs",
-                    "a sweep with [stopping] is capped by stopping.max_runs: leave runs out",
-                ));
-            }
-            (Some(r), None) => r,
-            // Replaced by `max_runs` once the grid is known.
-            (None, Some(_)) => 1,
-            (None, None) => return Err(SpecError::new("runs", "missing: the runs per grid point")),
-        };
-        if !(s.step.is_finite() && s.step > 0.0) {
-            return Err(SpecError::new(
-                "step",
-                format!("must be finite and > 0, got {}", s.step),
-            ));
-        }
-        if crate::spec::whole_steps(s.step, s.horizon).is_none() {
-            return Err(SpecError::new(
-                "horizon",
-                format!(
-                    "must be a positive multiple of step = {}, got {}",
-                    s.step, s.horizon
-                ),
-            ));
-        }
-        for (key, t) in [
-            ("tolerances.consensus", s.tolerances.consensus),
-            ("tolerances.sliding", s.tolerances.sliding),
-        ] {
-            if let Some(t) = t
-                && !(t.is_finite() && t > 0.0)
-            {
-                return Err(SpecError::new(
-                    key,
-                    format!("must be finite and > 0, got {t}"),
-                ));
-            }
-        }
-
-        let manipulator = match s.plant.kind.as_str() {
-            "double_integrator" => false,
-            "manipulator" => true,
-            other => {
-                return Err(SpecError::new(
-                    "plant.kind",
-                    format!("unknown plant `{other}`, expected double_integrator or manipulator"),
-                ));
-            }
-        };
-        let opt = |p: &mut Parser, key: &str, v: &Option<V>| {
-            v.as_ref().map(|v| p.num(key, v)).transpose()
-        };
-
-        // Limits.
-        let l = &s.limits;
-        let limits = LimitsDraw {
-            v_min: p.num("limits.v_min", &l.v_min)?,
-            v_max: p.num("limits.v_max", &l.v_max)?,
-            u_max: p.num("limits.u_max", &l.u_max)?,
-            b_min: p.num("limits.b_min", &l.b_min)?,
-            b_max: p.num("limits.b_max", &l.b_max)?,
-            tau_max: p.num("limits.tau_max", &l.tau_max)?,
-            phi_max: opt(&mut p, "limits.phi_max", &l.phi_max)?,
-            g_max: opt(&mut p, "limits.g_max", &l.g_max)?,
-        };
-        let (phi, g) = (
-            opt(&mut p, "plant.phi", &s.plant.phi)?,
-            opt(&mut p, "plant.g", &s.plant.g)?,
-        );
-        let range = |n: &Num, axes: &[Axis]| bounds(n, axes);
-        {
-            let axes = &p.axes;
-            let (vmin_hi, vmax_lo) = (range(&limits.v_min, axes).1, range(&limits.v_max, axes).0);
-            if vmin_hi >= vmax_lo {
-                return Err(p.err(
-                    "limits.v_min",
-                    &l.v_min,
-                    format!("v_min can reach {vmin_hi}, not below v_max (as low as {vmax_lo})"),
-                ));
-            }
-            for (key, n, v) in [
-                ("limits.u_max", &limits.u_max, &l.u_max),
-                ("limits.b_min", &limits.b_min, &l.b_min),
-            ] {
-                if range(n, axes).0 <= 0.0 {
-                    return Err(p.err(key, v, "must be > 0 for every run"));
-                }
-            }
-            if range(&limits.tau_max, axes).0 < 0.0 {
-                return Err(p.err("limits.tau_max", &l.tau_max, "must be >= 0 for every run"));
-            }
-            if range(&limits.b_max, axes).0 < range(&limits.b_min, axes).1 {
-                return Err(p.err("limits.b_max", &l.b_max, "must be >= b_min for every run"));
-            }
-            // Assumption 1 (or 3) for every combination the sweep can draw.
-            let (b_lo, u_lo) = (range(&limits.b_min, axes).0, range(&limits.u_max, axes).0);
-            let mut tau_hi = range(&limits.tau_max, axes).1;
-            if manipulator {
-                let (Some(pm), Some(gm)) = (&limits.phi_max, &limits.g_max) else {
-                    return Err(SpecError::new(
-                        "limits",
-                        "a manipulator plant needs phi_max and g_max",
-                    ));
-                };
-                let vbar = range(&limits.v_min, axes)
-                    .0
-                    .abs()
-                    .max(range(&limits.v_max, axes).1.abs());
-                tau_hi += range(gm, axes).1 + range(pm, axes).1 * vbar;
-                if phi.is_none() || g.is_none() {
-                    return Err(SpecError::new(
-                        "plant",
-                        "a manipulator plant needs phi and g",
-                    ));
-                }
-            } else if limits.phi_max.is_some()
-                || limits.g_max.is_some()
-                || phi.is_some()
-                || g.is_some()
-            {
-                return Err(SpecError::new(
-                    "plant",
-                    "phi, g, phi_max and g_max belong to the manipulator plant only",
-                ));
-            }
-            if !(tau_hi < b_lo * u_lo) {
-                return Err(p.err(
-                    "limits.tau_max",
-                    &l.tau_max,
-                    format!(
-                        "Assumption {} can fail: the disturbance bound reaches {tau_hi}, not below b_min u_max = {}",
-                        if manipulator { 3 } else { 1 },
-                        b_lo * u_lo
-                    ),
-                ));
-            }
-        }
-
-        // Graph.
-        let gs = &s.graph;
-        let family = p.text("graph.family", &gs.family, &FAMILIES)?;
-        let n = p.num("graph.n", &gs.n)?;
-        let graph = GraphDraw {
-            family,
-            n,
-            p: opt(&mut p, "graph.p", &gs.p)?,
-            extra: opt(&mut p, "graph.extra", &gs.extra)?,
-            root_size: opt(&mut p, "graph.root_size", &gs.root_size)?.unwrap_or(Num::Fixed(1.0)),
-            sources: opt(&mut p, "graph.sources", &gs.sources)?.unwrap_or(Num::Fixed(2.0)),
-            weights: match &gs.weights {
-                Some(v) => p.text("graph.weights", v, &["constant", "uniform"])?,
-                None => Text::Fixed("constant".into()),
-            },
-            w: opt(&mut p, "graph.w", &gs.w)?.unwrap_or(Num::Fixed(1.0)),
-            w_lo: opt(&mut p, "graph.w_lo", &gs.w_lo)?.unwrap_or(Num::Fixed(1.0)),
-            w_hi: opt(&mut p, "graph.w_hi", &gs.w_hi)?.unwrap_or(Num::Fixed(1.0)),
-            max_in_degree: opt(&mut p, "graph.max_in_degree", &gs.max_in_degree)?,
-            offsets: gs.offsets.clone().unwrap_or_default(),
-        };
-        if gs.p.is_some() && gs.extra.is_some() {
-            return Err(SpecError::new("graph", "give either p or extra, not both"));
-        }
-        check_integer(&p, "graph.n", &graph.n, &gs.n, 1.0)?;
-        if let (Some(e), Some(v)) = (&graph.extra, &gs.extra) {
-            check_integer(&p, "graph.extra", e, v, 0.0)?;
-        }
-        if let (Some(v), Some(pp)) = (&gs.p, &graph.p)
-            && !pp.within(&p.axes, 0.0, 1.0)
-        {
-            return Err(p.err("graph.p", v, "a probability must stay in [0, 1]"));
-        }
-        for (key, num, v) in [
-            ("graph.w", &graph.w, &gs.w),
-            ("graph.w_lo", &graph.w_lo, &gs.w_lo),
-            ("graph.w_hi", &graph.w_hi, &gs.w_hi),
-            (
-                "graph.max_in_degree",
-                graph.max_in_degree.as_ref().unwrap_or(&Num::Fixed(1.0)),
-                &gs.max_in_degree,
-            ),
-        ] {
-            if bounds(num, &p.axes).0 <= 0.0 {
-                let e = match v {
-                    Some(v) => p.err(key, v, "weights must be > 0"),
-                    None => SpecError::new(key, "weights must be > 0"),
-                };
-                return Err(e);
-            }
-        }
-        if graph.family.values(&p.axes).contains(&"circulant") && graph.offsets.is_empty() {
-            return Err(SpecError::new(
-                "graph.offsets",
-                "circulant needs a non-empty list of offsets",
-            ));
-        }
-        if graph.family.values(&p.axes).contains(&"erdos_renyi") && graph.p.is_none() {
-            return Err(SpecError::new(
-                "graph.p",
-                "erdos_renyi needs the edge probability p",
-            ));
-        }
-
+        let runs = check_top(s)?;
+        let manipulator = plant_kind(s)?;
+        // The keys are read in the file's order of sections: it fixes the order of the grid
+        // axes (`p.axes`), and so the run indices.
+        let (limits, phi, g) = limits_of(&mut p, s, manipulator)?;
+        let graph = graph_of(&mut p, &s.graph)?;
         // Uncertainty.
         let b = realisation(&mut p, "uncertainty.b", &s.uncertainty.b, (0.0, 1.0))?;
         let tau = realisation(&mut p, "uncertainty.tau", &s.uncertainty.tau, (-1.0, 1.0))?;
-
-        // Design and variants.
-        let shared = design_of(&mut p, "design", &s.design)?;
-        let design = DesignDraw {
-            alpha: Some(shared.alpha.unwrap_or(Num::Fixed(0.5))),
-            m: Some(shared.m.unwrap_or(Num::Fixed(0.9))),
-            z: Some(shared.z.unwrap_or(Num::Fixed(1.0))),
-            k: Some(shared.k.unwrap_or(Num::Fixed(0.8))),
-            gamma: Some(shared.gamma.unwrap_or(Num::Fixed(1.5))),
-        };
-        expand::check_one_form(&p, "", &s.design, &s.gains)?;
-        let gains = expand::gains_of(&mut p, "gains", &s.gains)?;
-        if s.variants.is_empty() {
-            return Err(SpecError::new(
-                "variants",
-                "a sweep needs at least one [[variants]] entry",
-            ));
-        }
-        let variants = expand::variants(&mut p, &s.variants, &expand::Shared { gains: &gains })?;
-        // Every m fraction a run can see must leave room for z = z_frac (Delta - m) > 0.
-        for (key, m) in std::iter::once(("design.m", design.m.as_ref())).chain(
-            variants
-                .iter()
-                .map(|v| ("variants[].design.m", v.design.m.as_ref())),
-        ) {
-            if let Some(m) = m
-                && !m.within(&p.axes, f64::MIN_POSITIVE, 1.0 - 1e-12)
-            {
-                return Err(SpecError::new(
-                    key,
-                    "the m fraction must stay in (0, 1): z_i = z (Delta - m) needs m < Delta",
-                ));
-            }
-        }
-        for (key, gm) in std::iter::once(("design.gamma", design.gamma.as_ref())).chain(
-            variants
-                .iter()
-                .map(|v| ("variants[].design.gamma", v.design.gamma.as_ref())),
-        ) {
-            if let Some(gm) = gm
-                && bounds(gm, &p.axes).0 <= 0.0
-            {
-                return Err(SpecError::new(
-                    key,
-                    "gamma must be > 0 (the theorems need > 1)",
-                ));
-            }
-        }
-
-        // Absolute gains the law cannot use, with the key (and line) they came from.
-        let spans = |v: &Variant, name: &str| -> (String, Option<usize>) {
-            let entry = s.variants.iter().position(|e| e.label == v.base);
-            let own = entry.and_then(|i| {
-                let g = &s.variants[i].gains;
-                let f = match name {
-                    "alpha" => &g.alpha,
-                    "m" => &g.m,
-                    "z" => &g.z,
-                    "k" => &g.k,
-                    _ => &g.gamma,
-                };
-                f.as_ref()
-                    .map(|x| (format!("variants[{i}].gains.{name}"), x))
-            });
-            let shared = || {
-                let g = &s.gains;
-                let f = match name {
-                    "alpha" => &g.alpha,
-                    "m" => &g.m,
-                    "z" => &g.z,
-                    "k" => &g.k,
-                    _ => &g.gamma,
-                };
-                f.as_ref().map(|x| (format!("gains.{name}"), x))
-            };
-            match own.or_else(shared) {
-                Some((k, x)) => (k, Some(p.line_of(x.span().start))),
-                None => (format!("gains.{name}"), None),
-            }
-        };
-        expand::check_gains(&p, &variants, &gains, &spans, &limits, manipulator)?;
-
+        let (design, gains, variants) = design_and_variants(&mut p, s, &limits, manipulator)?;
         // Initial state.
         let x_spread = p.num("initial.x_spread", &s.initial.x_spread)?;
         if bounds(&x_spread, &p.axes).0 < 0.0 {
@@ -558,6 +316,11 @@ impl Sweep {
             &s.initial.velocity,
             &["uniform", "at_bounds"],
         )?;
+
+        let effects = match &s.effects {
+            Some(e) => Some(effects::compile(&mut p, e)?),
+            None => None,
+        };
 
         let mut sweep = Sweep {
             path: PathBuf::new(),
@@ -586,6 +349,7 @@ impl Sweep {
             gains,
             x_spread,
             velocity,
+            effects,
             variants,
             axes: p.axes,
             stopping: None,
@@ -598,33 +362,373 @@ impl Sweep {
             sweep.runs = st.max_runs;
             sweep.stopping = Some(st);
         }
-        // Checked: `runs x grid points` must not wrap around (2^62 x 4 would be 0).
-        let grid = sweep
-            .axes
-            .iter()
-            .try_fold(1usize, |acc, a| acc.checked_mul(a.len()));
-        if sweep.replicate_offset.saturating_add(sweep.runs as u64) > u32::MAX as u64 {
-            return Err(SpecError::new(
-                "replicate_offset",
-                "replicate_offset + runs must stay below 2^32",
-            ));
-        }
-        match grid.and_then(|g| sweep.runs.checked_mul(g)) {
-            Some(total) if total <= u32::MAX as usize => {}
-            _ => {
-                return Err(SpecError::new(
-                    "runs",
-                    format!(
-                        "runs = {} x {} grid points is more than 2^32 - 1 runs",
-                        sweep.runs,
-                        grid.map_or("too many".to_string(), |g| g.to_string())
-                    ),
-                ));
-            }
-        }
+        check_run_count(&sweep)?;
         feasible::check(s, &sweep, text)?;
         Ok(sweep)
     }
+}
+
+/// The top-level keys: name, batch rows, runs, step, horizon, tolerances. Returns the runs
+/// per grid point (1 for a sweep with `[stopping]`, replaced by its cap later).
+fn check_top(s: &SweepSpec) -> Result<usize, SpecError> {
+    if s.name.is_empty()
+        || !s
+            .name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+    {
+        return Err(SpecError::new(
+            "name",
+            format!(
+                "`{}` must be non-empty letters, digits, `_` or `-` (it names the output file)",
+                s.name
+            ),
+        ));
+    }
+    if s.batch_rows == Some(0) {
+        return Err(SpecError::new("batch_rows", "must be >= 1"));
+    }
+    let runs = match (s.runs, &s.stopping) {
+        (Some(0), _) => return Err(SpecError::new("runs", "must be >= 1")),
+        (Some(_), Some(_)) => {
+            return Err(SpecError::new(
+                "runs",
+                "a sweep with [stopping] is capped by stopping.max_runs: leave runs out",
+            ));
+        }
+        (Some(r), None) => r,
+        // Replaced by `max_runs` once the grid is known.
+        (None, Some(_)) => 1,
+        (None, None) => return Err(SpecError::new("runs", "missing: the runs per grid point")),
+    };
+    if !(s.step.is_finite() && s.step > 0.0) {
+        return Err(SpecError::new(
+            "step",
+            format!("must be finite and > 0, got {}", s.step),
+        ));
+    }
+    if crate::spec::whole_steps(s.step, s.horizon).is_none() {
+        return Err(SpecError::new(
+            "horizon",
+            format!(
+                "must be a positive multiple of step = {}, got {}",
+                s.step, s.horizon
+            ),
+        ));
+    }
+    for (key, t) in [
+        ("tolerances.consensus", s.tolerances.consensus),
+        ("tolerances.sliding", s.tolerances.sliding),
+    ] {
+        if let Some(t) = t
+            && !(t.is_finite() && t > 0.0)
+        {
+            return Err(SpecError::new(
+                key,
+                format!("must be finite and > 0, got {t}"),
+            ));
+        }
+    }
+
+    Ok(runs)
+}
+
+fn plant_kind(s: &SweepSpec) -> Result<bool, SpecError> {
+    let manipulator = match s.plant.kind.as_str() {
+        "double_integrator" => false,
+        "manipulator" => true,
+        other => {
+            return Err(SpecError::new(
+                "plant.kind",
+                format!("unknown plant `{other}`, expected double_integrator or manipulator"),
+            ));
+        }
+    };
+    Ok(manipulator)
+}
+
+/// An optional numeric key.
+fn opt(p: &mut Parser, key: &str, v: &Option<V>) -> Result<Option<Num>, SpecError> {
+    v.as_ref().map(|v| p.num(key, v)).transpose()
+}
+
+/// `[limits]` and the manipulator's `phi`, `g`, checked over every value they can take
+/// (Assumption 1, or 3 for the manipulator, for every combination a run can draw).
+#[allow(clippy::type_complexity)]
+fn limits_of(
+    p: &mut Parser,
+    s: &SweepSpec,
+    manipulator: bool,
+) -> Result<(LimitsDraw, Option<Num>, Option<Num>), SpecError> {
+    let l = &s.limits;
+    let limits = LimitsDraw {
+        v_min: p.num("limits.v_min", &l.v_min)?,
+        v_max: p.num("limits.v_max", &l.v_max)?,
+        u_max: p.num("limits.u_max", &l.u_max)?,
+        b_min: p.num("limits.b_min", &l.b_min)?,
+        b_max: p.num("limits.b_max", &l.b_max)?,
+        tau_max: p.num("limits.tau_max", &l.tau_max)?,
+        phi_max: opt(p, "limits.phi_max", &l.phi_max)?,
+        g_max: opt(p, "limits.g_max", &l.g_max)?,
+    };
+    let (phi, g) = (
+        opt(p, "plant.phi", &s.plant.phi)?,
+        opt(p, "plant.g", &s.plant.g)?,
+    );
+    let range = |n: &Num, axes: &[Axis]| bounds(n, axes);
+    {
+        let axes = &p.axes;
+        let (vmin_hi, vmax_lo) = (range(&limits.v_min, axes).1, range(&limits.v_max, axes).0);
+        if vmin_hi >= vmax_lo {
+            return Err(p.err(
+                "limits.v_min",
+                &l.v_min,
+                format!("v_min can reach {vmin_hi}, not below v_max (as low as {vmax_lo})"),
+            ));
+        }
+        for (key, n, v) in [
+            ("limits.u_max", &limits.u_max, &l.u_max),
+            ("limits.b_min", &limits.b_min, &l.b_min),
+        ] {
+            if range(n, axes).0 <= 0.0 {
+                return Err(p.err(key, v, "must be > 0 for every run"));
+            }
+        }
+        if range(&limits.tau_max, axes).0 < 0.0 {
+            return Err(p.err("limits.tau_max", &l.tau_max, "must be >= 0 for every run"));
+        }
+        if range(&limits.b_max, axes).0 < range(&limits.b_min, axes).1 {
+            return Err(p.err("limits.b_max", &l.b_max, "must be >= b_min for every run"));
+        }
+        // Assumption 1 (or 3) for every combination the sweep can draw.
+        let (b_lo, u_lo) = (range(&limits.b_min, axes).0, range(&limits.u_max, axes).0);
+        let mut tau_hi = range(&limits.tau_max, axes).1;
+        if manipulator {
+            let (Some(pm), Some(gm)) = (&limits.phi_max, &limits.g_max) else {
+                return Err(SpecError::new(
+                    "limits",
+                    "a manipulator plant needs phi_max and g_max",
+                ));
+            };
+            let vbar = range(&limits.v_min, axes)
+                .0
+                .abs()
+                .max(range(&limits.v_max, axes).1.abs());
+            tau_hi += range(gm, axes).1 + range(pm, axes).1 * vbar;
+            if phi.is_none() || g.is_none() {
+                return Err(SpecError::new(
+                    "plant",
+                    "a manipulator plant needs phi and g",
+                ));
+            }
+        } else if limits.phi_max.is_some() || limits.g_max.is_some() || phi.is_some() || g.is_some()
+        {
+            return Err(SpecError::new(
+                "plant",
+                "phi, g, phi_max and g_max belong to the manipulator plant only",
+            ));
+        }
+        if !(tau_hi < b_lo * u_lo) {
+            return Err(p.err(
+            "limits.tau_max",
+            &l.tau_max,
+            format!(
+                "Assumption {} can fail: the disturbance bound reaches {tau_hi}, not below b_min u_max = {}",
+                if manipulator { 3 } else { 1 },
+                b_lo * u_lo
+            ),
+        ));
+        }
+    }
+
+    Ok((limits, phi, g))
+}
+
+/// `[graph]`, checked.
+fn graph_of(p: &mut Parser, gs: &GraphSweep) -> Result<GraphDraw, SpecError> {
+    let family = p.text("graph.family", &gs.family, &FAMILIES)?;
+    let n = p.num("graph.n", &gs.n)?;
+    let graph = GraphDraw {
+        family,
+        n,
+        p: opt(p, "graph.p", &gs.p)?,
+        extra: opt(p, "graph.extra", &gs.extra)?,
+        root_size: opt(p, "graph.root_size", &gs.root_size)?.unwrap_or(Num::Fixed(1.0)),
+        sources: opt(p, "graph.sources", &gs.sources)?.unwrap_or(Num::Fixed(2.0)),
+        weights: match &gs.weights {
+            Some(v) => p.text("graph.weights", v, &["constant", "uniform"])?,
+            None => Text::Fixed("constant".into()),
+        },
+        w: opt(p, "graph.w", &gs.w)?.unwrap_or(Num::Fixed(1.0)),
+        w_lo: opt(p, "graph.w_lo", &gs.w_lo)?.unwrap_or(Num::Fixed(1.0)),
+        w_hi: opt(p, "graph.w_hi", &gs.w_hi)?.unwrap_or(Num::Fixed(1.0)),
+        max_in_degree: opt(p, "graph.max_in_degree", &gs.max_in_degree)?,
+        offsets: gs.offsets.clone().unwrap_or_default(),
+    };
+    if gs.p.is_some() && gs.extra.is_some() {
+        return Err(SpecError::new("graph", "give either p or extra, not both"));
+    }
+    check_integer(p, "graph.n", &graph.n, &gs.n, 1.0)?;
+    if let (Some(e), Some(v)) = (&graph.extra, &gs.extra) {
+        check_integer(p, "graph.extra", e, v, 0.0)?;
+    }
+    if let (Some(v), Some(pp)) = (&gs.p, &graph.p)
+        && !pp.within(&p.axes, 0.0, 1.0)
+    {
+        return Err(p.err("graph.p", v, "a probability must stay in [0, 1]"));
+    }
+    for (key, num, v) in [
+        ("graph.w", &graph.w, &gs.w),
+        ("graph.w_lo", &graph.w_lo, &gs.w_lo),
+        ("graph.w_hi", &graph.w_hi, &gs.w_hi),
+        (
+            "graph.max_in_degree",
+            graph.max_in_degree.as_ref().unwrap_or(&Num::Fixed(1.0)),
+            &gs.max_in_degree,
+        ),
+    ] {
+        if bounds(num, &p.axes).0 <= 0.0 {
+            let e = match v {
+                Some(v) => p.err(key, v, "weights must be > 0"),
+                None => SpecError::new(key, "weights must be > 0"),
+            };
+            return Err(e);
+        }
+    }
+    if graph.family.values(&p.axes).contains(&"circulant") && graph.offsets.is_empty() {
+        return Err(SpecError::new(
+            "graph.offsets",
+            "circulant needs a non-empty list of offsets",
+        ));
+    }
+    if graph.family.values(&p.axes).contains(&"erdos_renyi") && graph.p.is_none() {
+        return Err(SpecError::new(
+            "graph.p",
+            "erdos_renyi needs the edge probability p",
+        ));
+    }
+
+    Ok(graph)
+}
+
+/// `[design]`, `[gains]` and the variants, with the fractions and absolute gains checked
+/// against the limits.
+fn design_and_variants(
+    p: &mut Parser,
+    s: &SweepSpec,
+    limits: &LimitsDraw,
+    manipulator: bool,
+) -> Result<(DesignDraw, GainsDraw, Vec<Variant>), SpecError> {
+    let shared = design_of(p, "design", &s.design)?;
+    let design = DesignDraw {
+        alpha: Some(shared.alpha.unwrap_or(Num::Fixed(0.5))),
+        m: Some(shared.m.unwrap_or(Num::Fixed(0.9))),
+        z: Some(shared.z.unwrap_or(Num::Fixed(1.0))),
+        k: Some(shared.k.unwrap_or(Num::Fixed(0.8))),
+        gamma: Some(shared.gamma.unwrap_or(Num::Fixed(1.5))),
+    };
+    expand::check_one_form(p, "", &s.design, &s.gains)?;
+    let gains = expand::gains_of(p, "gains", &s.gains)?;
+    if s.variants.is_empty() {
+        return Err(SpecError::new(
+            "variants",
+            "a sweep needs at least one [[variants]] entry",
+        ));
+    }
+    let variants = expand::variants(p, &s.variants, &expand::Shared { gains: &gains })?;
+    // Every m fraction a run can see must leave room for z = z_frac (Delta - m) > 0.
+    for (key, m) in std::iter::once(("design.m", design.m.as_ref())).chain(
+        variants
+            .iter()
+            .map(|v| ("variants[].design.m", v.design.m.as_ref())),
+    ) {
+        if let Some(m) = m
+            && !m.within(&p.axes, f64::MIN_POSITIVE, 1.0 - 1e-12)
+        {
+            return Err(SpecError::new(
+                key,
+                "the m fraction must stay in (0, 1): z_i = z (Delta - m) needs m < Delta",
+            ));
+        }
+    }
+    for (key, gm) in std::iter::once(("design.gamma", design.gamma.as_ref())).chain(
+        variants
+            .iter()
+            .map(|v| ("variants[].design.gamma", v.design.gamma.as_ref())),
+    ) {
+        if let Some(gm) = gm
+            && bounds(gm, &p.axes).0 <= 0.0
+        {
+            return Err(SpecError::new(
+                key,
+                "gamma must be > 0 (the theorems need > 1)",
+            ));
+        }
+    }
+
+    // Absolute gains the law cannot use, with the key (and line) they came from.
+    let spans = |v: &Variant, name: &str| -> (String, Option<usize>) {
+        let entry = s.variants.iter().position(|e| e.label == v.base);
+        let own = entry.and_then(|i| {
+            let g = &s.variants[i].gains;
+            let f = match name {
+                "alpha" => &g.alpha,
+                "m" => &g.m,
+                "z" => &g.z,
+                "k" => &g.k,
+                _ => &g.gamma,
+            };
+            f.as_ref()
+                .map(|x| (format!("variants[{i}].gains.{name}"), x))
+        });
+        let shared = || {
+            let g = &s.gains;
+            let f = match name {
+                "alpha" => &g.alpha,
+                "m" => &g.m,
+                "z" => &g.z,
+                "k" => &g.k,
+                _ => &g.gamma,
+            };
+            f.as_ref().map(|x| (format!("gains.{name}"), x))
+        };
+        match own.or_else(shared) {
+            Some((k, x)) => (k, Some(p.line_of(x.span().start))),
+            None => (format!("gains.{name}"), None),
+        }
+    };
+    expand::check_gains(p, &variants, &gains, &spans, limits, manipulator)?;
+
+    Ok((design, gains, variants))
+}
+
+/// `runs x grid points` and `replicate_offset + runs` must not wrap around (2^62 x 4 would
+/// be 0).
+fn check_run_count(sweep: &Sweep) -> Result<(), SpecError> {
+    let grid = sweep
+        .axes
+        .iter()
+        .try_fold(1usize, |acc, a| acc.checked_mul(a.len()));
+    if sweep.replicate_offset.saturating_add(sweep.runs as u64) > u32::MAX as u64 {
+        return Err(SpecError::new(
+            "replicate_offset",
+            "replicate_offset + runs must stay below 2^32",
+        ));
+    }
+    match grid.and_then(|g| sweep.runs.checked_mul(g)) {
+        Some(total) if total <= u32::MAX as usize => {}
+        _ => {
+            return Err(SpecError::new(
+                "runs",
+                format!(
+                    "runs = {} x {} grid points is more than 2^32 - 1 runs",
+                    sweep.runs,
+                    grid.map_or("too many".to_string(), |g| g.to_string())
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The smallest and largest value a parameter can take.

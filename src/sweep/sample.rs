@@ -6,6 +6,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::param::{Num, Point};
 use super::{DesignDraw, Gain, GainsDraw, RealisationDraw, Sweep};
+use crate::controller::reference;
 use crate::design::{self, Fractions};
 use crate::graph::Digraph;
 use crate::graph::families::{self, Extra, Weights};
@@ -27,6 +28,11 @@ pub enum Stream {
     Initial = 5,
     /// Shared absolute gains (`[gains]`).
     Gains = 6,
+    /// The levels of `[effects]` drawn per run.
+    Effects = 7,
+    /// The run's in-loop effect streams (losses, noise; drawn delays at word 0), the
+    /// scenario's `effects.stream` ([`crate::spec::EffectsSpec`]).
+    EffectLoop = 8,
 }
 
 /// The first stream number of a replicate's components, `64 * replicate` (the `stream_base`
@@ -418,6 +424,11 @@ pub fn draw(s: &Sweep, run: usize) -> Result<Drawn, String> {
             sliding: s.sliding_tol,
         },
         math: s.math,
+        effects: s.effects.as_ref().map(|e| {
+            let mut rng = stream(s.seed, replicate, Stream::Effects as u64);
+            let loop_stream = stream_base(replicate) + Stream::EffectLoop as u64;
+            super::effects::draw(e, &point, &mut rng, s.seed, loop_stream)
+        }),
     };
     Ok(Drawn {
         run,
@@ -517,7 +528,7 @@ fn explicit(
         l.u_max,
         l.b_min,
         d.tau_eff,
-        var.reference != Some(ReferenceKind::Filtered),
+        !reference::facts(var.reference.unwrap_or(ReferenceKind::Tanh)).graph_free,
     );
     Some(ParamSpec::Explicit {
         m: p.m,

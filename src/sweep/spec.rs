@@ -58,6 +58,9 @@ pub struct SweepSpec {
     #[serde(default)]
     pub gains: GainsSweep,
     pub initial: InitialSweep,
+    /// Implementation effects beyond the paper, shared by every variant (off by default).
+    #[serde(default)]
+    pub effects: Option<EffectsSweep>,
     pub variants: Vec<VariantSpec>,
     /// Run until a precision is reached: `every`, `max_runs` and targets such as
     /// `violation_rate = { upper = 3e-5 }` (checked by [`super::stopping::parse`]).
@@ -232,6 +235,40 @@ pub struct InitialSweep {
     pub x_spread: V,
     /// `uniform` (in the bounds) or `at_bounds` (each agent at `v_min` or `v_max`).
     pub velocity: V,
+}
+
+/// `[effects]`: implementation effects of every run (`docs/effects.md`), each level a *value*
+/// (fixed, grid axis or distribution, drawn once per run). A key left out is off.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EffectsSweep {
+    /// Communication delay, whole samples in `[0, MAX_DELAY]` (a continuous distribution is
+    /// rounded to the nearest whole sample when drawn).
+    pub delay: Option<V>,
+    /// `constant` (default: every edge the drawn delay) or `uniform` (each edge its own,
+    /// uniform in `0..=delay`).
+    pub delay_per_edge: Option<V>,
+    /// Probability that a message is lost, per edge and sample, in `[0, 1]`.
+    pub p_loss: Option<V>,
+    /// `gaussian` (levels are standard deviations) or `uniform` (half-widths); default
+    /// `gaussian`.
+    pub noise: Option<V>,
+    /// Noise on the agent's own position, velocity and on received positions, >= 0.
+    pub noise_position: Option<V>,
+    pub noise_velocity: Option<V>,
+    pub noise_received: Option<V>,
+    /// `uniform` (with `quantisation_step`, >= 0, 0 = off) or `logarithmic` (with
+    /// `quantisation_ratio`).
+    pub quantisation: Option<V>,
+    pub quantisation_step: Option<V>,
+    pub quantisation_ratio: Option<V>,
+    /// Actuator rate limit, units of `u` per second, > 0.
+    pub rate_limit: Option<V>,
+    /// First-order actuator lag `T_a`, s, >= 0 (0 = off).
+    pub actuator_lag: Option<V>,
+    /// `held` (default) or `continuous`: what the plant sees of `b` and `tau` between two
+    /// samples (a list is a grid axis: the same runs in both worlds).
+    pub world: Option<V>,
 }
 
 /// One `[[variants]]` entry as written. Any numeric key of `law`, `switching`, `design` and

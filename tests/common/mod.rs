@@ -7,6 +7,24 @@ use consensus_mc::problem::Problem;
 use consensus_mc::scenario::{self, Scenario};
 use consensus_mc::sim::{self, RunMetrics, Trace, Workspace};
 
+/// Every scenario file of `sweeps/scenarios/` (without `.json`).
+pub const SCENARIOS: &[&str] = &[
+    "ablation_linear",
+    "adversarial",
+    "boundary_layer",
+    "cor1_filtered",
+    "filtered_asymmetric",
+    "implicit",
+    "no_spanning_tree",
+    "peer_asym",
+    "peer_sym",
+    "switching_uncertainty",
+    "thm1_symmetric",
+    "thm2_asymmetric",
+    "thm3_manipulator",
+    "thm4_spanning_tree",
+];
+
 pub fn scenario_path(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("sweeps/scenarios")

@@ -46,7 +46,12 @@ def main():
 
     # Expected columns from the schema the binary documents.
     doc = cli("schema")
-    expected = [line.split("`")[1] for line in doc.splitlines() if line.startswith("| `")]
+    # The columns of every results file: the first table (a sweep without [effects], as this
+    # one, has none of the effect columns of the second).
+    base = doc.split("## Implementation effects")[0]
+    expected = [line.split("`")[1] for line in base.splitlines() if line.startswith("| `")]
+    effect_cols = [line.split("`")[1] for line in doc.split("## Implementation effects")[1].splitlines() if line.startswith("| `")]
+    check("effect columns documented", len(effect_cols) == 14 and "world" in effect_cols and not set(effect_cols) & set(expected), effect_cols)
     types = {line.split("`")[1]: line.split("|")[2].strip() for line in doc.splitlines() if line.startswith("| `")}
 
     table = ipc.open_file(arrow_path).read_all()

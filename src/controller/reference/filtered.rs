@@ -6,7 +6,7 @@
 //! this project's extension for asymmetric bounds (`docs/theory.md`): without it the filter, moving at most at
 //! speed `m`, cannot follow agents drifting at `v_r >= m`. That extension is unproven.
 
-use super::Reference;
+use super::{Cover, Reference};
 use crate::controller::{GainsOf, Setting, Topology};
 use crate::fastmath::Math;
 use crate::real::Real;
@@ -15,6 +15,23 @@ use crate::real::Real;
 pub struct Filtered;
 
 impl Reference for Filtered {
+    const GRAPH_FREE: bool = true;
+    const FILTER_STATE: bool = true;
+    fn cover(manipulator: bool, symmetric: bool) -> Cover {
+        match (manipulator, symmetric) {
+            (false, true) => Cover::proven("Corollary 1 (filtered, graph-free gains)", "(E2)"),
+            (false, false) => Cover::unproven(
+                "Corollary 1, extended to asymmetric bounds (unproven)",
+                "(E2)",
+                "the filtered reference with asymmetric bounds (drifting filter, docs/theory.md) is not proven; (E2) with v_max - v_min in place of 2 v_max is shown for orientation",
+            ),
+            (true, _) => Cover::unproven(
+                "Corollary 1 on manipulators (unproven)",
+                "(E2) with (parameter_new2)'s disturbance",
+                "the paper proves the filtered reference only for eq. (agent); shown with (E2) and the manipulator's disturbance bound",
+            ),
+        }
+    }
     #[inline(always)]
     fn r<M: Math, T: Real>(&self, g: &impl GainsOf<T>, i: usize, _: T, x: T, xhat: T) -> T {
         g.v_r() - M::tanh((x - xhat) * g.kap(i)) * g.m()

@@ -8,7 +8,7 @@
 //! least `z_i`, so `u_i = -u_max`) holds only while `k_i |eta_i| <= m`, and on a large
 //! disagreement the velocity follows the reference past its bound (`tests/ablation.rs`).
 
-use super::Reference;
+use super::{Cover, Reference};
 use crate::controller::GainsOf;
 use crate::fastmath::Math;
 use crate::real::Real;
@@ -17,6 +17,17 @@ use crate::real::Real;
 pub struct Linear;
 
 impl Reference for Linear {
+    fn cover(_manipulator: bool, _symmetric: bool) -> Cover {
+        Cover {
+            result: "ablation: linear reference v_r - k_i eta_i (no theorem)",
+            equations: "none; (parameter_new) / (parameter_new2) shown for orientation",
+            proven: false,
+            theorem: false,
+            note: Some(
+                "the ablation: eq. (u) with the unsaturated reference v_r - k_i eta_i. No theorem covers it and the velocity bound is not promised: |r_i - v_r| = k_i |eta_i| is unbounded, so Proposition 1's argument holds only while k_i |eta_i| <= m. The conditions of the tanh reference, whose gains it keeps, are shown for orientation, with k_i |eta_i(0)| <= m at the first sample (necessary for that argument at t = 0, not sufficient later)",
+            ),
+        }
+    }
     #[inline(always)]
     fn r<M: Math, T: Real>(&self, g: &impl GainsOf<T>, i: usize, eta: T, _: T, _: T) -> T {
         g.v_r() - eta * g.k(i)

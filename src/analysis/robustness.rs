@@ -1,0 +1,494 @@
+//! `robustness`: the report of the robustness study beyond the paper (`docs/effects.md`).
+//!
+//! Each input file is one sweep whose only grid axis is the level of one implementation effect
+//! (`[effects]`, e.g. `delay = [0, 2, 5, ...]`), so every level runs the same scenarios. For
+//! every variant and level the report gives:
+//! - the consensus rate with its Wilson 95 % interval;
+//! - the consensus time as a right-censored time: the Kaplan–Meier median with its 95 %
+//!   interval, and the restricted mean ± SE;
+//! - the share of runs whose velocity left the bounds by more than the sampling allowance
+//!   `h a_max`, with its Wilson interval, and the largest excess;
+//! - the median chattering.
+//!
+//! For each effect and variant it states two levels, in order of severity:
+//! - where the velocity bound first fails in more than 1 % of runs (point estimate, with the
+//!   interval at that level);
+//! - where consensus is lost: the consensus rate first falls below 50 % (and, earlier, below
+//!   95 %).
+//!
+//! Each effect also gets a figure, `robustness_<effect>.svg` (and its PNG), of both rates
+//! against the level.
+//!
+//! "None up to L" means that no level of the grid, up to the most severe one `L`, got there.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use super::error::ReportError;
+use super::report::{cell, km_time, rate_ci, sci};
+use super::summary::{GroupSummary, rmst_text, summarize};
+use super::table::{Table, TableError};
+use crate::error::OutputError;
+use crate::mc::store::keys;
+use crate::sweep::Sweep;
+use crate::sweep::param::Axis;
+
+/// The velocity-violation rate above which the bound counts as failing.
+pub const VELOCITY_FAILS_ABOVE: f64 = 0.01;
+/// The consensus rate below which consensus counts as lost.
+pub const CONSENSUS_LOST_BELOW: f64 = 0.5;
+/// The consensus rate below which consensus counts as degraded.
+pub const CONSENSUS_DEGRADED_BELOW: f64 = 0.95;
+
+/// One level of one variant.
+#[derive(Debug, Clone)]
+pub struct Level {
+    pub value: f64,
+    /// The level as the report writes it (the value, or the word of a text axis).
+    pub label: String,
+    pub summary: GroupSummary,
+}
+
+/// One variant's statistics over the levels, in order of severity.
+#[derive(Debug, Clone)]
+pub struct Curve {
+    pub variant: String,
+    pub levels: Vec<Level>,
+}
+
+/// The first level, in order of severity, at which `hit` holds (`None`: at no level).
+pub fn first_level(c: &Curve, hit: impl Fn(&GroupSummary) -> bool) -> Option<&Level> {
+    c.levels.iter().find(|l| hit(&l.summary))
+}
+
+impl Curve {
+    /// Where the velocity bound first fails in more than 1 % of runs.
+    pub fn velocity_fails(&self) -> Option<&Level> {
+        first_level(self, |s| s.v_beyond_allowance_rate > VELOCITY_FAILS_ABOVE)
+    }
+    /// Where the consensus rate first falls below 50 %.
+    pub fn consensus_lost(&self) -> Option<&Level> {
+        first_level(self, |s| s.consensus_rate < CONSENSUS_LOST_BELOW)
+    }
+    /// Where the consensus rate first falls below 95 %.
+    pub fn consensus_degraded(&self) -> Option<&Level> {
+        first_level(self, |s| s.consensus_rate < CONSENSUS_DEGRADED_BELOW)
+    }
+}
+
+/// One effect's sweep and its curves.
+#[derive(Debug, Clone)]
+pub struct EffectStudy {
+    pub path: PathBuf,
+    pub sweep: String,
+    /// The grid key, e.g. `effects.delay`.
+    pub key: String,
+    /// The sweep file's first comment line: what the effect is.
+    pub title: String,
+    /// Levels run from the largest value to the smallest (the rate limit: smaller is harsher).
+    pub descending: bool,
+    pub runs: usize,
+    pub horizon: Option<f64>,
+    pub commit: String,
+    pub curves: Vec<Curve>,
+    /// `effects.world`: every metric, continuous minus held, run by run.
+    pub paired: Option<String>,
+}
+
+fn bad(t: &Table, what: &'static str) -> ReportError {
+    ReportError::Table(TableError::Column {
+        path: t.path.clone(),
+        column: "(sweep metadata)".into(),
+        ty: what,
+    })
+}
+
+/// Reads one effect's results file.
+pub fn study(path: &Path) -> Result<EffectStudy, ReportError> {
+    let t = Table::read(path)?;
+    let text = t
+        .metadata
+        .get(keys::SWEEP_TEXT)
+        .ok_or_else(|| bad(&t, "a results file with its sweep embedded"))?;
+    let sweep = Sweep::parse(text, path).map_err(|_| bad(&t, "a sweep that parses"))?;
+    // A numeric level, or the world (`held`, `continuous`: levels 0 and 1).
+    let (key, values, words): (&String, Vec<f64>, Option<&Vec<String>>) = match &sweep.axes[..] {
+        [Axis::Num { key, values }] => (key, values.clone(), None),
+        [Axis::Text { key, values }] if key == "effects.world" => (
+            key,
+            (0..values.len()).map(|i| i as f64).collect(),
+            Some(values),
+        ),
+        _ => {
+            return Err(bad(
+                &t,
+                "a sweep with exactly one grid axis, the level of one [effects] key",
+            ));
+        }
+    };
+    let descending = key == "effects.rate_limit";
+    let title = text
+        .lines()
+        .next()
+        .and_then(|l| l.strip_prefix('#'))
+        .unwrap_or("")
+        .trim()
+        .to_string();
+    let groups = summarize(&t, &["variant".into(), "grid_point".into()])?;
+    let by: BTreeMap<&str, &GroupSummary> = groups.iter().map(|g| (g.group.as_str(), g)).collect();
+    let mut order: Vec<usize> = (0..values.len()).collect();
+    order.sort_by(|&a, &b| {
+        let o = values[a].total_cmp(&values[b]);
+        if descending { o.reverse() } else { o }
+    });
+    let mut curves = Vec::new();
+    for v in &sweep.variants {
+        let mut levels = Vec::new();
+        for &g in &order {
+            if let Some(s) = by.get(format!("variant={}, grid_point={g}", v.label).as_str()) {
+                levels.push(Level {
+                    value: values[g],
+                    label: words.map_or_else(|| value(values[g]), |w| w[g].clone()),
+                    summary: (*s).clone(),
+                });
+            }
+        }
+        curves.push(Curve {
+            variant: v.label.clone(),
+            levels,
+        });
+    }
+    Ok(EffectStudy {
+        path: path.to_path_buf(),
+        sweep: sweep.name.clone(),
+        key: key.clone(),
+        title,
+        descending,
+        runs: sweep.runs,
+        horizon: super::summary::horizon(&t),
+        commit: t.metadata.get(keys::COMMIT).cloned().unwrap_or_default(),
+        paired: match words {
+            Some(w) => Some(paired_worlds(
+                &t,
+                w,
+                &sweep
+                    .variants
+                    .iter()
+                    .map(|v| v.label.clone())
+                    .collect::<Vec<_>>(),
+            )?),
+            None => None,
+        },
+        curves,
+    })
+}
+
+fn value(x: f64) -> String {
+    let s = format!("{x}");
+    if s.len() > 8 { format!("{x:e}") } else { s }
+}
+
+/// A short tick label: `1e-3` for 0.001, `1e6` for 1000000.
+fn tick(x: f64) -> String {
+    if x != 0.0 && (x.abs() < 0.01 || x.abs() >= 1e4) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
+impl EffectStudy {
+    /// The effect's key without `effects.`.
+    pub fn name(&self) -> &str {
+        self.key.trim_start_matches("effects.")
+    }
+
+    fn last(&self, c: &Curve) -> String {
+        c.levels
+            .last()
+            .map(|l| l.label.clone())
+            .unwrap_or_else(|| "–".into())
+    }
+
+    /// The threshold cell: the level and the statistic there, or "none up to L".
+    fn threshold(
+        &self,
+        c: &Curve,
+        l: Option<&Level>,
+        stat: impl Fn(&GroupSummary) -> String,
+    ) -> String {
+        match l {
+            Some(l) => format!("{} ({})", l.label, stat(&l.summary)),
+            None => format!("none up to {}", self.last(c)),
+        }
+    }
+
+    fn thresholds_row(&self, c: &Curve) -> String {
+        format!(
+            "| `{}` | `{}` | {} | {} | {} |\n",
+            self.name(),
+            cell(&c.variant),
+            self.threshold(c, c.velocity_fails(), |s| rate_ci(&s.v_beyond_allowance)),
+            self.threshold(c, c.consensus_degraded(), |s| rate_ci(&s.consensus)),
+            self.threshold(c, c.consensus_lost(), |s| rate_ci(&s.consensus)),
+        )
+    }
+
+    fn table(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "| variant | {} | consensus (95 % CI) | KM median ct (s) (95 % CI) | RMST ± SE (s) | v > allow. (95 % CI) | max v excess | chattering median (1/s) |",
+            self.name()
+        );
+        s.push_str("|---|---:|---:|---:|---:|---:|---:|---:|\n");
+        for c in &self.curves {
+            for l in &c.levels {
+                let g = &l.summary;
+                let km = &g.consensus_time_km;
+                let q = &km.median;
+                let ct = format!(
+                    "{} ({} – {})",
+                    km_time(q.estimate, km),
+                    km_time(q.lo, km),
+                    km_time(q.hi, km)
+                );
+                let _ = writeln!(
+                    s,
+                    "| `{}` | {} | {} | {} | {} | {} | {} | {} |",
+                    cell(&c.variant),
+                    l.label,
+                    rate_ci(&g.consensus),
+                    ct,
+                    rmst_text(km, 2),
+                    rate_ci(&g.v_beyond_allowance),
+                    sci(g.max_v_excess),
+                    g.chattering_median.map(sci).unwrap_or_else(|| "–".into()),
+                );
+            }
+        }
+        s
+    }
+}
+
+/// What `write` wrote.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobustnessReport {
+    pub readme: PathBuf,
+    pub figures: Vec<PathBuf>,
+    pub effects: usize,
+}
+
+/// Writes `out/README.md` for the effect studies in `paths`.
+pub fn write(paths: &[PathBuf], out: &Path) -> Result<RobustnessReport, ReportError> {
+    let studies: Vec<EffectStudy> = paths.iter().map(|p| study(p)).collect::<Result<_, _>>()?;
+    std::fs::create_dir_all(out).map_err(|source| OutputError::Io {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    let mut s = String::from("# Robustness beyond the paper: implementation effects\n\n");
+    s.push_str(
+        "Each effect of `docs/effects.md` on its own, with its level as the only grid axis of one sweep \
+(`sweeps/robustness/`), so every level runs the same scenarios. With any effect on, no theorem of the \
+paper covers a run: these are measurements, not checks of a claim. Consensus time is right-censored at \
+the horizon (Kaplan–Meier median with its 95 % interval, restricted mean ± SE); rates carry Wilson 95 % \
+intervals; a velocity violation is a run whose velocity left `[v_min, v_max]` by more than the sampling \
+allowance `h a_max` (`docs/theory.md`). Consensus means `D = max x - min x <= eps` (the sweep's \
+`tolerances.consensus`, 0.01 by default) from some sample to the horizon: noise of the order of `eps` keeps `D` \
+above it although the agents do not drift apart. Definitions: `docs/statistics.md`.\n\n",
+    );
+    s.push_str("| effect | sweep | runs per level | levels | commit |\n|---|---|---:|---|---|\n");
+    for st in &studies {
+        let levels: Vec<String> = st
+            .curves
+            .first()
+            .map(|c| c.levels.iter().map(|l| l.label.clone()).collect())
+            .unwrap_or_default();
+        let _ = writeln!(
+            s,
+            "| `{}` | `{}` | {} | {} | `{}` |",
+            st.name(),
+            st.sweep,
+            st.runs,
+            levels.join(", "),
+            st.commit
+        );
+    }
+    let _ = write!(
+        s,
+        "\n## Where the guarantees break\n\nFor each effect and law, in order of severity (the rate limit from large to small, every \
+other effect from small to large): the first level at which the velocity bound fails in more than \
+{:.0} % of runs (the violation rate there), and the first levels at which the consensus rate falls below \
+{:.0} % and below {:.0} % (the rate there). \"none up to L\": at no level of the grid, up to its most severe \
+one L.\n\n| effect | law | velocity bound fails in > 1 % | consensus < 95 % | consensus lost (< 50 %) |\n|---|---|---|---|---|\n",
+        100.0 * VELOCITY_FAILS_ABOVE,
+        100.0 * CONSENSUS_DEGRADED_BELOW,
+        100.0 * CONSENSUS_LOST_BELOW,
+    );
+    for st in &studies {
+        for c in &st.curves {
+            s.push_str(&st.thresholds_row(c));
+        }
+    }
+    for st in &studies {
+        let _ = write!(
+            s,
+            "\n## `{}`\n\n{}\n\n{} runs per level, horizon {} s (`{}`).\n\n",
+            st.name(),
+            st.title,
+            st.runs,
+            st.horizon
+                .map(|h| format!("{h}"))
+                .unwrap_or_else(|| "–".into()),
+            st.path.display()
+        );
+        let _ = write!(s, "<!-- figure {} -->\n\n", st.name());
+        s.push_str(&st.table());
+        if let Some(p) = &st.paired {
+            s.push('\n');
+            s.push_str(p);
+        }
+    }
+    let mut figures = Vec::new();
+    for st in &studies {
+        let levels: Vec<String> = st
+            .curves
+            .first()
+            .map(|c| {
+                c.levels
+                    .iter()
+                    .map(|l| {
+                        if st.key == "effects.world" {
+                            l.label.clone()
+                        } else {
+                            tick(l.value)
+                        }
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        let curves: Vec<super::figures::RateCurve> = st
+            .curves
+            .iter()
+            .map(|c| {
+                (
+                    c.variant.clone(),
+                    c.levels
+                        .iter()
+                        .map(|l| (l.summary.consensus, l.summary.v_beyond_allowance))
+                        .collect(),
+                )
+            })
+            .collect();
+        let f = super::figures::robustness_curves(st.name(), &levels, &curves, out)?;
+        s = s.replace(
+            &format!("<!-- figure {} -->", st.name()),
+            &format!("![{}]({})\n\n{}", f.title, f.file, f.caption),
+        );
+        figures.push(out.join(&f.file));
+    }
+    let readme = out.join("README.md");
+    crate::io::write_text(&readme, &s)?;
+    Ok(RobustnessReport {
+        figures,
+        readme,
+        effects: studies.len(),
+    })
+}
+
+/// The world study's table: for each variant, the runs of the two worlds paired by
+/// replicate (the same draws), and each metric's change `continuous - held`: its median and
+/// its largest magnitude, and the runs whose consensus or velocity-bound outcome changed.
+fn paired_worlds(t: &Table, words: &[String], order: &[String]) -> Result<String, ReportError> {
+    let (Some(held), Some(cont)) = (
+        words.iter().position(|w| w == "held"),
+        words.iter().position(|w| w == "continuous"),
+    ) else {
+        return Ok(String::new());
+    };
+    let variant = t.str("variant")?;
+    let grid = t.u64("grid_point")?;
+    let rep = t.u64("replicate")?;
+    let ct = t.f64("consensus_time")?;
+    let within = t.bool("v_within_allowance")?;
+    let metrics = [
+        ("consensus time (s), both converged", "consensus_time"),
+        ("peak abs v", "peak_abs_v"),
+        ("v excess", "v_excess"),
+        ("peak abs u", "peak_abs_u"),
+        ("chattering (1/s)", "chattering"),
+        ("final disagreement", "final_disagreement"),
+    ];
+    let cols: Vec<&[Option<f64>]> = metrics
+        .iter()
+        .map(|(_, c)| t.f64(c))
+        .collect::<Result<_, _>>()?;
+    // (variant, replicate) -> (held row, continuous row).
+    let mut pairs: BTreeMap<(String, u64), (Option<usize>, Option<usize>)> = BTreeMap::new();
+    for i in 0..t.rows {
+        let (Some(v), Some(g), Some(r)) = (&variant[i], grid[i], rep[i]) else {
+            continue;
+        };
+        let e = pairs.entry((v.clone(), r)).or_default();
+        if g as usize == held {
+            e.0 = Some(i);
+        } else if g as usize == cont {
+            e.1 = Some(i);
+        }
+    }
+    let mut by_variant: BTreeMap<&str, Vec<(usize, usize)>> = BTreeMap::new();
+    for ((v, _), (a, b)) in &pairs {
+        if let (Some(a), Some(b)) = (a, b) {
+            by_variant.entry(v.as_str()).or_default().push((*a, *b));
+        }
+    }
+    let mut s = String::from(
+        "Run by run, the same draws in both worlds (paired by replicate): how each metric changes \
+when the plant sees `b(t)` and `tau(t)` inside the step instead of their values at the sample. \
+Each cell is the median of `continuous - held` over the pairs, then the largest `abs(continuous - held)`.\n\n",
+    );
+    s.push_str("| variant | pairs | converged: held only / continuous only | velocity bound broken: held only / continuous only |");
+    for (name, _) in &metrics {
+        let _ = write!(s, " {name}: median Δ, max abs Δ |");
+    }
+    s.push_str("\n|---|---:|---:|---:|");
+    s.push_str(&"---:|".repeat(metrics.len()));
+    s.push('\n');
+    for v in order {
+        let Some(ps) = by_variant.get(v.as_str()) else {
+            continue;
+        };
+        let conv = |i: usize| ct[i].is_some();
+        let broke = |i: usize| within[i] == Some(false);
+        let count = |f: &dyn Fn(usize) -> bool, a: bool| {
+            ps.iter().filter(|&&(h, c)| f(h) == a && f(c) != a).count()
+        };
+        let _ = write!(
+            s,
+            "| `{}` | {} | {} / {} | {} / {} |",
+            cell(v),
+            ps.len(),
+            count(&conv, true),
+            count(&conv, false),
+            count(&broke, true),
+            count(&broke, false),
+        );
+        for col in &cols {
+            let d: Vec<f64> = ps
+                .iter()
+                .filter_map(|&(h, c)| Some(col[c]? - col[h]?))
+                .filter(|x| x.is_finite())
+                .collect();
+            let big = d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            match super::stats::median(&d) {
+                Some(m) => {
+                    let _ = write!(s, " {}, {} |", sci(m), sci(big));
+                }
+                None => s.push_str(" – |"),
+            }
+        }
+        s.push('\n');
+    }
+    Ok(s)
+}

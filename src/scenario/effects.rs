@@ -1,0 +1,128 @@
+//! `effects` of a scenario → the checked [`Effects`] the step loop reads: levels in range,
+//! the delays of the edges drawn (`per_edge = "uniform"`) from word 0 of the run's effect
+//! stream. Every error names the key path.
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::{DelayPerEdge, EffectsSpec, QuantSpec};
+use crate::error::FieldError;
+use crate::graph::Digraph;
+use crate::problem::Effects;
+use crate::spec::MAX_DELAY;
+
+fn level(field: &str, x: f64) -> Result<f64, FieldError> {
+    if x.is_finite() && x >= 0.0 {
+        Ok(x)
+    } else {
+        Err(FieldError::new(
+            field,
+            format!("must be finite and >= 0, got {x}"),
+        ))
+    }
+}
+
+fn positive(field: &str, x: f64) -> Result<f64, FieldError> {
+    if x.is_finite() && x > 0.0 {
+        Ok(x)
+    } else {
+        Err(FieldError::new(
+            field,
+            format!("must be finite and > 0, got {x}"),
+        ))
+    }
+}
+
+/// The effect stream of a run, positioned at `word`.
+pub fn effect_stream(seed: u64, stream: u64, word: u128) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(stream);
+    rng.set_word_pos(word);
+    rng
+}
+
+/// Checks `e` for a run on `g` with sampling period `h`.
+pub fn compile(e: &EffectsSpec, g: &Digraph, h: f64) -> Result<Effects, FieldError> {
+    let m = g.cols32().len();
+    let delays = match &e.delay {
+        None => vec![0; m],
+        Some(d) => {
+            let s = d.samples;
+            if !(s.is_finite() && s >= 0.0 && s.fract() == 0.0) {
+                return Err(FieldError::new(
+                    "effects.delay.samples",
+                    format!("must be a whole number of samples >= 0, got {s}"),
+                ));
+            }
+            if s > MAX_DELAY as f64 {
+                return Err(FieldError::new(
+                    "effects.delay.samples",
+                    format!(
+                        "{s} samples is more than the limit of {MAX_DELAY} (each agent keeps its last delay + 1 messages)"
+                    ),
+                ));
+            }
+            let s = s as u32;
+            match d.per_edge {
+                DelayPerEdge::Constant => vec![s; m],
+                DelayPerEdge::Uniform => {
+                    let mut rng = effect_stream(e.seed, e.stream, 0);
+                    (0..m).map(|_| rng.random_range(0..=s)).collect()
+                }
+            }
+        }
+    };
+    let p_loss = match e.p_loss {
+        None => 0.0,
+        Some(p) if (0.0..=1.0).contains(&p) => p,
+        Some(p) => {
+            return Err(FieldError::new(
+                "effects.p_loss",
+                format!("must be a probability in [0, 1], got {p}"),
+            ));
+        }
+    };
+    let noise = match &e.noise {
+        None => None,
+        Some(n) => Some((
+            n.kind,
+            [
+                level("effects.noise.position", n.position)?,
+                level("effects.noise.velocity", n.velocity)?,
+                level("effects.noise.received", n.received)?,
+            ],
+        )),
+    };
+    let quantiser = match e.quantisation {
+        None => None,
+        Some(QuantSpec::Uniform { step }) => Some(QuantSpec::Uniform {
+            step: positive("effects.quantisation.step", step)?,
+        }),
+        Some(QuantSpec::Logarithmic { ratio }) => {
+            if !(ratio > 0.0 && ratio < 1.0) {
+                return Err(FieldError::new(
+                    "effects.quantisation.ratio",
+                    format!("must be in (0, 1), got {ratio}"),
+                ));
+            }
+            Some(QuantSpec::Logarithmic { ratio })
+        }
+    };
+    let rate_step = match e.rate_limit {
+        None => None,
+        Some(r) => Some(positive("effects.rate_limit", r)? * h),
+    };
+    let lag_gain = match e.actuator_lag {
+        None => None,
+        Some(t) => Some(1.0 - (-h / positive("effects.actuator_lag", t)?).exp()),
+    };
+    Ok(Effects {
+        spec: e.clone(),
+        delays,
+        p_loss,
+        noise,
+        quantiser,
+        rate_step,
+        lag_gain,
+    })
+}

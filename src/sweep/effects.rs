@@ -1,0 +1,236 @@
+//! `[effects]` of a sweep: each level checked against its range over every value it can take
+//! (fixed, grid axis or distribution), then drawn once per run into the scenario's
+//! [`EffectsSpec`].
+
+use rand_chacha::ChaCha8Rng;
+
+use super::param::{Num, Parser, Point, Text};
+use super::spec::{EffectsSweep, V};
+use super::{EffectsDraw, SpecError, bounds};
+use crate::spec::{
+    DelayPerEdge, DelaySpec, EffectsSpec, MAX_DELAY, NoiseKind, NoiseSpec, QuantSpec, World,
+};
+
+/// Checks that every value `n` can take lies in `[lo, hi]` (`open` excludes the ends).
+fn within(
+    p: &Parser,
+    key: &str,
+    v: &V,
+    n: &Num,
+    (lo, hi): (f64, f64),
+    open: bool,
+) -> Result<(), SpecError> {
+    let (a, b) = bounds(n, &p.axes);
+    let ok = if open {
+        a > lo && b < hi
+    } else {
+        a >= lo && b <= hi
+    };
+    if ok {
+        return Ok(());
+    }
+    let range = if open {
+        format!("({lo}, {hi})")
+    } else {
+        format!("[{lo}, {hi}]")
+    };
+    let got = if a == b {
+        format!("{a}")
+    } else {
+        format!("values in [{a}, {b}]")
+    };
+    Err(p.err(key, v, format!("must lie in {range}, got {got}")))
+}
+
+/// Compiles `[effects]`.
+pub fn compile(p: &mut Parser, e: &EffectsSweep) -> Result<EffectsDraw, SpecError> {
+    let level = |p: &mut Parser, key: &str, v: &Option<V>, range: (f64, f64), open: bool| {
+        v.as_ref()
+            .map(|v| {
+                let n = p.num(key, v)?;
+                within(p, key, v, &n, range, open)?;
+                Ok(n)
+            })
+            .transpose()
+    };
+    let inf = f64::INFINITY;
+    let delay = level(p, "effects.delay", &e.delay, (0.0, MAX_DELAY as f64), false)?;
+    let text = |p: &mut Parser, key: &str, v: &Option<V>, allowed: &[&str]| match v {
+        Some(v) => p.text(key, v, allowed),
+        None => Ok(Text::Fixed(allowed[0].to_string())),
+    };
+    let delay_per_edge = text(
+        p,
+        "effects.delay_per_edge",
+        &e.delay_per_edge,
+        &["constant", "uniform"],
+    )?;
+    let p_loss = level(p, "effects.p_loss", &e.p_loss, (0.0, 1.0), false)?;
+    let noise = text(p, "effects.noise", &e.noise, &["gaussian", "uniform"])?;
+    let noise_levels = [
+        level(
+            p,
+            "effects.noise_position",
+            &e.noise_position,
+            (0.0, inf),
+            false,
+        )?,
+        level(
+            p,
+            "effects.noise_velocity",
+            &e.noise_velocity,
+            (0.0, inf),
+            false,
+        )?,
+        level(
+            p,
+            "effects.noise_received",
+            &e.noise_received,
+            (0.0, inf),
+            false,
+        )?,
+    ];
+    // A step of 0 is the quantiser off (the ideal point of a grid).
+    let step = level(
+        p,
+        "effects.quantisation_step",
+        &e.quantisation_step,
+        (0.0, inf),
+        false,
+    )?;
+    let ratio = level(
+        p,
+        "effects.quantisation_ratio",
+        &e.quantisation_ratio,
+        (0.0, 1.0),
+        true,
+    )?;
+    let quantisation = match &e.quantisation {
+        None => {
+            if step.is_some() || ratio.is_some() {
+                return Err(SpecError::new(
+                    "effects.quantisation",
+                    "missing: quantisation_step or quantisation_ratio is given without the quantiser (uniform or logarithmic)",
+                ));
+            }
+            None
+        }
+        Some(v) => {
+            let kind = p.text("effects.quantisation", v, &["uniform", "logarithmic"])?;
+            let Text::Fixed(k) = &kind else {
+                return Err(p.err(
+                    "effects.quantisation",
+                    v,
+                    "must be one quantiser (vary its step or ratio instead)",
+                ));
+            };
+            let lv = match (k.as_str(), step, ratio) {
+                ("uniform", Some(s), None) => s,
+                ("logarithmic", None, Some(r)) => r,
+                ("uniform", _, _) => {
+                    return Err(p.err(
+                        "effects.quantisation_step",
+                        v,
+                        "the uniform quantiser takes quantisation_step (and no quantisation_ratio)",
+                    ));
+                }
+                _ => {
+                    return Err(p.err(
+                        "effects.quantisation_ratio",
+                        v,
+                        "the logarithmic quantiser takes quantisation_ratio (and no quantisation_step)",
+                    ));
+                }
+            };
+            Some((kind, lv))
+        }
+    };
+    let rate_limit = level(p, "effects.rate_limit", &e.rate_limit, (0.0, inf), true)?;
+    let actuator_lag = level(
+        p,
+        "effects.actuator_lag",
+        &e.actuator_lag,
+        (0.0, inf),
+        false,
+    )?;
+    let world = text(p, "effects.world", &e.world, &["held", "continuous"])?;
+    Ok(EffectsDraw {
+        world,
+        delay,
+        delay_per_edge,
+        p_loss,
+        noise,
+        noise_levels,
+        quantisation,
+        rate_limit,
+        actuator_lag,
+    })
+}
+
+/// The effects of one run: levels drawn from `rng`, in key order; the run's in-loop streams
+/// keyed by `seed` and `stream`.
+pub fn draw(
+    e: &EffectsDraw,
+    point: &Point<'_>,
+    rng: &mut ChaCha8Rng,
+    seed: u64,
+    stream: u64,
+) -> EffectsSpec {
+    let mut d = |n: &Num| n.draw(point, rng);
+    let delay = e.delay.as_ref().map(&mut d).map(|x| x.round().max(0.0));
+    let per_edge = e.delay_per_edge.draw(point, rng);
+    let p_loss = e.p_loss.as_ref().map(|n| n.draw(point, rng));
+    let noise_kind = e.noise.draw(point, rng);
+    let lv: Vec<Option<f64>> = e
+        .noise_levels
+        .iter()
+        .map(|n| n.as_ref().map(|n| n.draw(point, rng)))
+        .collect();
+    // A drawn quantisation step or actuator lag of 0 is the effect off.
+    let quantisation = e.quantisation.as_ref().and_then(|(kind, lv)| {
+        let x = lv.draw(point, rng);
+        match kind.draw(point, rng).as_str() {
+            "uniform" => (x > 0.0).then_some(QuantSpec::Uniform { step: x }),
+            _ => Some(QuantSpec::Logarithmic { ratio: x }),
+        }
+    });
+    let rate_limit = e.rate_limit.as_ref().map(|n| n.draw(point, rng));
+    let actuator_lag = e
+        .actuator_lag
+        .as_ref()
+        .map(|n| n.draw(point, rng))
+        .filter(|&t| t > 0.0);
+    // Drawn last: the levels above are drawn as before the key existed.
+    let world = if e.world.draw(point, rng) == "continuous" {
+        World::Continuous
+    } else {
+        World::Held
+    };
+    EffectsSpec {
+        world,
+        seed,
+        stream,
+        delay: delay.map(|samples| DelaySpec {
+            samples,
+            per_edge: if per_edge == "uniform" {
+                DelayPerEdge::Uniform
+            } else {
+                DelayPerEdge::Constant
+            },
+        }),
+        p_loss,
+        noise: lv.iter().any(Option::is_some).then(|| NoiseSpec {
+            kind: if noise_kind == "uniform" {
+                NoiseKind::Uniform
+            } else {
+                NoiseKind::Gaussian
+            },
+            position: lv[0].unwrap_or(0.0),
+            velocity: lv[1].unwrap_or(0.0),
+            received: lv[2].unwrap_or(0.0),
+        }),
+        quantisation,
+        rate_limit,
+        actuator_lag,
+    }
+}

@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# The robustness study (docs/effects.md): every sweep of this folder, then its report,
+# results/studies/robustness/. 10 to 15 minutes on 2 cores.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+bin=./target/release/consensus-mc
+files=()
+for s in delay loss noise_velocity noise_position noise_received quantisation rate_limit actuator_lag world; do
+  "$bin" run "sweeps/robustness/$s.toml" --out "results/robustness/$s.arrow" --force --quiet
+  files+=("results/robustness/$s.arrow")
+done
+"$bin" robustness "${files[@]}" --out results/studies/robustness --force
