@@ -684,16 +684,7 @@ fn open_partial(
 pub fn run(s: &Sweep, opts: &Options) -> Result<Summary, EngineError> {
     let start = std::time::Instant::now();
     let out = &opts.out;
-    if let (Some(Shard { k, n }), Some(_)) = (opts.shard, &s.stopping) {
-        return Err(EngineError::Input(InputError::Spec {
-            path: s.path.clone(),
-            key: "stopping".into(),
-            line: None,
-            reason: format!(
-                "--shard {k}/{n}: a sweep with [stopping] cannot be sharded: where it stops depends on every row before the checkpoint, which no shard sees (docs/sweep.md, Stopping, says how to split such a study)"
-            ),
-        }));
-    }
+    check_shardable(s, opts)?;
     let runs = shard_runs(s, opts.shard)?;
     let threads = opts.threads.unwrap_or_else(default_threads);
     let est = estimate(s);
@@ -736,179 +727,328 @@ pub fn run(s: &Sweep, opts: &Options) -> Result<Summary, EngineError> {
         other_build,
         batches: resumed,
     } = open_partial(s, opts, &schema, &pieces)?;
-    let schema = Arc::new(schema);
     let partial = writer.path().to_path_buf();
     let resumed_runs: usize = pieces[..done_pieces].iter().map(|p| p.len()).sum();
-
-    let spaces = WorkerSpaces::with_stop(threads, StopFlag::new(opts.stop.clone()));
-    let bar = (opts.progress && std::io::stderr().is_terminal())
-        .then(|| progress_bar(runs.len() as u64, resumed_runs as u64, v as u64, &est));
-    // The bar polls the workers' run counter (per group of runs, not per batch) and redraws
-    // at least every second; it reads only a counter, so it cannot change a byte.
-    let poll_end = Arc::new(AtomicBool::new(false));
-    let poller = bar.as_ref().map(|pb| {
-        let (pb, counter, end) = (pb.clone(), spaces.runs_done(), poll_end.clone());
-        let base = resumed_runs as u64;
-        std::thread::spawn(move || {
-            while !end.load(Ordering::Relaxed) {
-                pb.set_position(base + counter.load(Ordering::Relaxed));
-                std::thread::sleep(std::time::Duration::from_millis(200));
-            }
-        })
-    });
-    let stop = opts.stop.clone();
-    let stopped = || stop.as_ref().is_some_and(|f| f.load(Ordering::SeqCst));
-    let mut done = resumed_runs;
-    let mut written = done_pieces;
-    // `[stopping]`: the tallies of the rows so far, and the checkpoint where the targets were
-    // met or the cap reached (the batches up to it, and its check).
-    let mut tallies = s.stopping.as_ref().map(|_| Tallies::new(s));
-    let mut stop_at: Option<(usize, stopping::Check)> = None;
-    let feed = |tallies: &mut Option<Tallies>,
-                b: &RecordBatch,
-                piece: &Range<usize>,
-                batches: usize|
-     -> Result<Option<(usize, stopping::Check)>, String> {
-        let (Some(st), Some(t)) = (&s.stopping, tallies.as_mut()) else {
-            return Ok(None);
-        };
-        t.add(b, piece.len())?;
-        if !stopping::is_checkpoint(st, piece.end) {
-            return Ok(None);
-        }
-        let c = t.check(st, s.horizon);
-        Ok((c.met || piece.end == runs.end).then_some((batches, c)))
-    };
-    for (i, (b, piece)) in resumed.iter().zip(&pieces).enumerate() {
-        let hit =
-            feed(&mut tallies, b, piece, i + 1).map_err(|reason| EngineError::ResumeMismatch {
-                path: partial.clone(),
-                reason,
-            })?;
-        if let Some((k, c)) = hit {
-            if k < resumed.len() {
-                return Err(EngineError::ResumeMismatch {
-                    path: partial.clone(),
-                    reason: format!(
-                        "it holds runs past its stopping point (every target was met at run {}); start again with --force",
-                        c.runs
-                    ),
-                });
-            }
-            stop_at = Some((k, c));
-            break;
-        }
-    }
+    let mut watch = StopWatch::new(s, &runs);
+    watch.resume(&resumed, &pieces, &partial)?;
     drop(resumed);
-    let body = |writer: &mut Partial,
-                done: &mut usize,
-                written: &mut usize,
-                tallies: &mut Option<Tallies>,
-                stop_at: &mut Option<(usize, stopping::Check)>| {
-        if stop_at.is_some() {
-            return Ok(true);
-        }
-        for piece in &pieces[done_pieces..] {
-            if stopped() {
-                return Ok(false);
-            }
-            let rows = pool.install(|| rows_of_runs(s, piece.clone(), &spaces));
-            // A run stopped midway has incomplete metrics: its batch is not written.
-            if stopped() {
-                return Ok(false);
-            }
-            let batch = row::batch(&rows, schema.clone()).map_err(|source| OutputError::Arrow {
-                path: partial.clone(),
-                source,
-            })?;
-            writer.write(&batch)?;
-            *done += piece.len();
-            *written += 1;
-            if let Some(b) = &bar {
-                b.set_position(*done as u64);
-            }
-            let hit = feed(tallies, &batch, piece, *written).map_err(|reason| {
-                OutputError::Incomplete {
-                    path: partial.clone(),
-                    reason,
-                }
-            })?;
-            if hit.is_some() {
-                *stop_at = hit;
-                break;
-            }
-        }
-        Ok::<bool, EngineError>(true)
+
+    let job = Job {
+        s,
+        pool,
+        spaces: WorkerSpaces::with_stop(threads, StopFlag::new(opts.stop.clone())),
+        schema: Arc::new(schema),
+        stop: opts.stop.clone(),
     };
-    let complete = body(
+    let progress = Progress::start(opts.progress, &job.spaces, &runs, resumed_runs, v, &est);
+    let mut count = Count {
+        done: resumed_runs,
+        written: done_pieces,
+    };
+    let complete = job.write(
+        &pieces[done_pieces..],
         &mut writer,
-        &mut done,
-        &mut written,
-        &mut tallies,
-        &mut stop_at,
+        &mut count,
+        &progress,
+        &mut watch,
     );
-    poll_end.store(true, Ordering::Relaxed);
-    if let Some(p) = poller {
-        let _ = p.join();
-    }
     let complete = match complete {
         Ok(c) => c,
         Err(e) => {
+            progress.finish(None);
             drop(writer);
-            if written == 0 {
+            if count.written == 0 {
                 // Nothing worth keeping: a header-only partial would only block the next run.
                 let _ = std::fs::remove_file(&partial);
             }
             return Err(e);
         }
     };
-    if let Some(b) = &bar {
-        if complete {
-            b.finish_and_clear();
-        } else {
-            b.abandon();
-        }
-    }
+    progress.finish(Some(complete));
     let partial = writer.finish()?;
     if !complete {
-        let kept = written > 0;
+        let kept = count.written > 0;
         if !kept {
             let _ = std::fs::remove_file(&partial);
         }
         return Err(EngineError::Interrupted {
             partial: kept.then_some(partial),
-            done,
+            done: count.done,
             total: runs.len(),
         });
     }
-    let interrupt_ignored = stopped();
+    let interrupt_ignored = job.stopped();
 
     // A stopped sweep keeps the batches up to its checkpoint; its record goes into the file.
-    let kept = stop_at.as_ref().map_or(pieces.len(), |(k, _)| *k);
+    let (kept, stop, extra) = watch.finish(pieces.len());
     let pieces = &pieces[..kept];
     let runs = runs.start..pieces.last().map_or(runs.start, |p| p.end);
-    let mut extra = BTreeMap::new();
-    let stop = match (&s.stopping, stop_at) {
-        (Some(st), Some((_, c))) => {
-            let record = StopRecord {
-                reason: if c.met { "targets_met" } else { "max_runs" },
-                runs: c.runs,
-                every: st.every,
-                max_runs: st.max_runs,
-                variants: c.variants,
-            };
-            extra.insert(
-                stopping::keys::STOP_REASON.to_string(),
-                record.reason.to_string(),
-            );
-            extra.insert(stopping::keys::STOPPING.to_string(), record.json());
-            extra.insert(keys::RUNS_TOTAL.to_string(), record.runs.to_string());
-            Some(record)
-        }
-        _ => None,
-    };
+    let rows = finalize_checked(s, opts, &partial, &extra, pieces, &runs)?;
+    Ok(Summary {
+        out: out.clone(),
+        runs: runs.len(),
+        rows,
+        resumed_runs,
+        seconds: start.elapsed().as_secs_f64(),
+        estimate: described,
+        interrupt_ignored,
+        other_build,
+        stop,
+    })
+}
 
-    // The row check: exactly the rows of `runs`, each run's variants, in order.
+/// A sweep with `[stopping]` runs whole: where it stops depends on every row before the
+/// checkpoint, which no shard sees.
+fn check_shardable(s: &Sweep, opts: &Options) -> Result<(), EngineError> {
+    match (opts.shard, &s.stopping) {
+        (Some(Shard { k, n }), Some(_)) => Err(EngineError::Input(InputError::Spec {
+            path: s.path.clone(),
+            key: "stopping".into(),
+            line: None,
+            reason: format!(
+                "--shard {k}/{n}: a sweep with [stopping] cannot be sharded: where it stops depends on every row before the checkpoint, which no shard sees (docs/sweep.md, Stopping, says how to split such a study)"
+            ),
+        })),
+        _ => Ok(()),
+    }
+}
+
+/// What writing one `run`'s batches needs besides the partial file: the sweep, the pool and
+/// its workers' spaces, the schema, and the stop flag (Ctrl-C).
+struct Job<'a> {
+    s: &'a Sweep,
+    pool: rayon::ThreadPool,
+    spaces: WorkerSpaces,
+    schema: Arc<Schema>,
+    stop: Option<Arc<AtomicBool>>,
+}
+
+/// The runs done and the batches written so far, those of a resumed file included.
+struct Count {
+    done: usize,
+    written: usize,
+}
+
+impl Job<'_> {
+    fn stopped(&self) -> bool {
+        self.stop.as_ref().is_some_and(|f| f.load(Ordering::SeqCst))
+    }
+
+    /// Simulates the runs of `todo` piece by piece and appends each piece's batch to
+    /// `writer` as soon as it is complete, until the last piece or `watch`'s stopping point.
+    /// `Ok(false)`: the stop flag came first; a run stopped midway has incomplete metrics,
+    /// so its batch is not written.
+    fn write(
+        &self,
+        todo: &[Range<usize>],
+        writer: &mut Partial,
+        count: &mut Count,
+        progress: &Progress,
+        watch: &mut StopWatch,
+    ) -> Result<bool, EngineError> {
+        if watch.at.is_some() {
+            return Ok(true);
+        }
+        for piece in todo {
+            if self.stopped() {
+                return Ok(false);
+            }
+            let rows = self
+                .pool
+                .install(|| rows_of_runs(self.s, piece.clone(), &self.spaces));
+            if self.stopped() {
+                return Ok(false);
+            }
+            let batch =
+                row::batch(&rows, self.schema.clone()).map_err(|source| OutputError::Arrow {
+                    path: writer.path().to_path_buf(),
+                    source,
+                })?;
+            writer.write(&batch)?;
+            count.done += piece.len();
+            count.written += 1;
+            progress.set(count.done);
+            let stops = watch.feed(&batch, piece, count.written).map_err(|reason| {
+                OutputError::Incomplete {
+                    path: writer.path().to_path_buf(),
+                    reason,
+                }
+            })?;
+            if stops {
+                break;
+            }
+        }
+        Ok(true)
+    }
+}
+
+/// The progress of one `run` on a terminal: the bar, and a thread that polls the workers'
+/// run counter (per group of runs, not per batch) and redraws at least every second. It
+/// reads only a counter, so it cannot change a byte. Off the terminal, nothing.
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    end: Arc<AtomicBool>,
+    poller: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Progress {
+    fn start(
+        show: bool,
+        spaces: &WorkerSpaces,
+        runs: &Range<usize>,
+        resumed: usize,
+        variants: usize,
+        est: &Estimate,
+    ) -> Self {
+        let bar = (show && std::io::stderr().is_terminal())
+            .then(|| progress_bar(runs.len() as u64, resumed as u64, variants as u64, est));
+        let end = Arc::new(AtomicBool::new(false));
+        let poller = bar.as_ref().map(|pb| {
+            let (pb, counter, end) = (pb.clone(), spaces.runs_done(), end.clone());
+            let base = resumed as u64;
+            std::thread::spawn(move || {
+                while !end.load(Ordering::Relaxed) {
+                    pb.set_position(base + counter.load(Ordering::Relaxed));
+                    std::thread::sleep(std::time::Duration::from_millis(200));
+                }
+            })
+        });
+        Self { bar, end, poller }
+    }
+
+    fn set(&self, done: usize) {
+        if let Some(b) = &self.bar {
+            b.set_position(done as u64);
+        }
+    }
+
+    /// Stops the poller; `Some(true)` (every run written) clears the bar, `Some(false)` (an
+    /// interrupt) leaves it standing, `None` (an error) leaves it as it is.
+    fn finish(mut self, complete: Option<bool>) {
+        self.end.store(true, Ordering::Relaxed);
+        if let Some(p) = self.poller.take() {
+            let _ = p.join();
+        }
+        match (&self.bar, complete) {
+            (Some(b), Some(true)) => b.finish_and_clear(),
+            (Some(b), Some(false)) => b.abandon(),
+            _ => {}
+        }
+    }
+}
+
+/// `[stopping]` in one `run`: the tallies of the rows so far (batch by batch, in run order)
+/// and the checkpoint where every target was met or the cap reached (the number of batches
+/// up to it, and its check). It does nothing for a sweep without `[stopping]`.
+struct StopWatch<'a> {
+    s: &'a Sweep,
+    /// The last run of this run's range.
+    end: usize,
+    tallies: Option<Tallies>,
+    at: Option<(usize, stopping::Check)>,
+}
+
+impl<'a> StopWatch<'a> {
+    fn new(s: &'a Sweep, runs: &Range<usize>) -> Self {
+        Self {
+            s,
+            end: runs.end,
+            tallies: s.stopping.as_ref().map(|_| Tallies::new(s)),
+            at: None,
+        }
+    }
+
+    /// Adds batch number `batches` (1-based), the rows of `piece`. True when the sweep stops
+    /// there: a checkpoint where every target is met, or the last run.
+    fn feed(
+        &mut self,
+        b: &RecordBatch,
+        piece: &Range<usize>,
+        batches: usize,
+    ) -> Result<bool, String> {
+        let (Some(st), Some(t)) = (&self.s.stopping, self.tallies.as_mut()) else {
+            return Ok(false);
+        };
+        t.add(b, piece.len())?;
+        if !stopping::is_checkpoint(st, piece.end) {
+            return Ok(false);
+        }
+        let c = t.check(st, self.s.horizon);
+        let stops = c.met || piece.end == self.end;
+        if stops {
+            self.at = Some((batches, c));
+        }
+        Ok(stops)
+    }
+
+    /// Feeds the batches of a resumed partial file; one that holds runs past its stopping
+    /// point is an error.
+    fn resume(
+        &mut self,
+        resumed: &[RecordBatch],
+        pieces: &[Range<usize>],
+        partial: &Path,
+    ) -> Result<(), EngineError> {
+        let mismatch = |reason: String| EngineError::ResumeMismatch {
+            path: partial.to_path_buf(),
+            reason,
+        };
+        for (i, (b, piece)) in resumed.iter().zip(pieces).enumerate() {
+            if self.feed(b, piece, i + 1).map_err(mismatch)? {
+                if let Some((k, c)) = &self.at
+                    && *k < resumed.len()
+                {
+                    return Err(mismatch(format!(
+                        "it holds runs past its stopping point (every target was met at run {}); start again with --force",
+                        c.runs
+                    )));
+                }
+                break;
+            }
+        }
+        Ok(())
+    }
+
+    /// The number of the `all` batches to keep, the stop record, and the metadata it adds to
+    /// the final file.
+    fn finish(self, all: usize) -> (usize, Option<StopRecord>, BTreeMap<String, String>) {
+        let mut extra = BTreeMap::new();
+        let kept = self.at.as_ref().map_or(all, |(k, _)| *k);
+        let stop = match (&self.s.stopping, self.at) {
+            (Some(st), Some((_, c))) => {
+                let record = StopRecord {
+                    reason: if c.met { "targets_met" } else { "max_runs" },
+                    runs: c.runs,
+                    every: st.every,
+                    max_runs: st.max_runs,
+                    variants: c.variants,
+                };
+                extra.insert(
+                    stopping::keys::STOP_REASON.to_string(),
+                    record.reason.to_string(),
+                );
+                extra.insert(stopping::keys::STOPPING.to_string(), record.json());
+                extra.insert(keys::RUNS_TOTAL.to_string(), record.runs.to_string());
+                Some(record)
+            }
+            _ => None,
+        };
+        (kept, stop, extra)
+    }
+}
+
+/// Turns the partial file into the final one (`store::finalize`) after the row check:
+/// exactly the rows of `runs`, each run's variants, in order, batch by batch as `pieces`
+/// cut them. The rows written.
+fn finalize_checked(
+    s: &Sweep,
+    opts: &Options,
+    partial: &Path,
+    extra: &BTreeMap<String, String>,
+    pieces: &[Range<usize>],
+    runs: &Range<usize>,
+) -> Result<usize, EngineError> {
+    let v = s.variants.len();
     let expect = runs.len().checked_mul(v).ok_or_else(|| {
         EngineError::Input(InputError::Spec {
             path: s.path.clone(),
@@ -920,10 +1060,10 @@ pub fn run(s: &Sweep, opts: &Options) -> Result<Summary, EngineError> {
     let position = std::cell::Cell::new(0usize);
     let mut next_piece = pieces.iter();
     store::finalize(
-        &partial,
-        out,
+        partial,
+        &opts.out,
         opts.format,
-        &extra,
+        extra,
         |b| {
             let piece = next_piece
                 .next()
@@ -944,17 +1084,7 @@ pub fn run(s: &Sweep, opts: &Options) -> Result<Summary, EngineError> {
             }
         },
     )?;
-    Ok(Summary {
-        out: out.clone(),
-        runs: runs.len(),
-        rows: position.get(),
-        resumed_runs,
-        seconds: start.elapsed().as_secs_f64(),
-        estimate: described,
-        interrupt_ignored,
-        other_build,
-        stop,
-    })
+    Ok(position.get())
 }
 
 /// Merges shard files into one file identical to an unsharded run: same sweep, seed,
