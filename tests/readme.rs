@@ -35,7 +35,7 @@ pub const SKIP: &[(&str, &str)] = &[
     ("cargo bench", "a benchmark, not a test"),
     (
         "bash sweeps/robustness/run.sh",
-        "the whole robustness study (about 15 minutes); tests/effects.rs runs `robustness` on a small sweep",
+        "the whole robustness study (about 7 minutes); tests/effects.rs runs `robustness` on a small sweep",
     ),
     (
         "bash benches/",

@@ -1092,6 +1092,58 @@ fn finalize_checked(
 /// repeated; the shards' batches joined again into the unsharded run's batches.
 pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<(), EngineError> {
     check_out(out, force)?;
+    let parts = shard_parts(shards)?;
+    let (_, first_path, first_md) = &parts[0];
+    let mut md = first_md.clone();
+    md.remove(keys::SHARD);
+    let sweep = Sweep::parse(
+        first_md
+            .get(keys::SWEEP_TEXT)
+            .map(|s| s.as_str())
+            .unwrap_or(""),
+        first_path,
+    )?;
+    let schema = row::schema(sweep.effects.is_some())
+        .with_metadata(md.into_iter().collect::<std::collections::HashMap<_, _>>());
+    let v = sweep.variants.len();
+    let all = pieces(&sweep, 0..sweep.total_runs());
+    let _lock = OutputLock::acquire(out)?;
+    check_out(out, force)?;
+
+    // Stream every batch in shard order, re-cut into the unsharded batches (a batch cut at
+    // a shard boundary is joined again; Parquet shards are read in batches of their own);
+    // each batch must hold exactly the rows of its runs.
+    let mut readers = Vec::new();
+    for (_, path, _) in &parts {
+        readers.push(store::open_file(path)?);
+    }
+    // The merged file is written in the shards' container (the first shard's).
+    let format = readers[0].format;
+    let schema_ref = Arc::new(schema.clone());
+    let sizes = all.iter().map(|r| r.len() * v).collect();
+    let batches = readers.into_iter().flat_map(|r| r.batches());
+    let mut next = all.iter();
+    let iter = store::rechunk(schema_ref, batches, sizes, out).map(move |b| {
+        let b = b?;
+        let runs = next.next().expect("one piece per batch");
+        check_piece(&b, runs, v).map_err(|r| OutputError::Incomplete {
+            path: out.to_path_buf(),
+            reason: format!("{r}: a run is missing or repeated"),
+        })?;
+        Ok(b)
+    });
+    store::write_final(out, &schema, iter, format).map_err(|e| match e {
+        OutputError::Incomplete { reason, .. } => EngineError::Merge(reason),
+        e => EngineError::Output(e),
+    })
+}
+
+/// One shard file of a merge: which shard it is, its path and its metadata.
+type Part = (Shard, PathBuf, BTreeMap<String, String>);
+
+/// The shard files' metadata in shard order, checked: shards `0..N` of one `N`, each exactly
+/// once, of the same sweep text, seed, version, commit, command and resume origin.
+fn shard_parts(shards: &[PathBuf]) -> Result<Vec<Part>, EngineError> {
     if shards.is_empty() {
         return Err(EngineError::Merge("no shard files given".into()));
     }
@@ -1148,46 +1200,5 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<(), EngineEr
             "need shards 0..{n} exactly once, got {ks:?}"
         )));
     }
-    let mut md = first_md.clone();
-    md.remove(keys::SHARD);
-    let sweep = Sweep::parse(
-        first_md
-            .get(keys::SWEEP_TEXT)
-            .map(|s| s.as_str())
-            .unwrap_or(""),
-        first_path,
-    )?;
-    let schema = row::schema(sweep.effects.is_some())
-        .with_metadata(md.into_iter().collect::<std::collections::HashMap<_, _>>());
-    let v = sweep.variants.len();
-    let all = pieces(&sweep, 0..sweep.total_runs());
-    let _lock = OutputLock::acquire(out)?;
-    check_out(out, force)?;
-
-    // Stream every batch in shard order, re-cut into the unsharded batches (a batch cut at
-    // a shard boundary is joined again; Parquet shards are read in batches of their own);
-    // each batch must hold exactly the rows of its runs.
-    let mut readers = Vec::new();
-    for (_, path, _) in &parts {
-        readers.push(store::open_file(path)?);
-    }
-    // The merged file is written in the shards' container (the first shard's).
-    let format = readers[0].format;
-    let schema_ref = Arc::new(schema.clone());
-    let sizes = all.iter().map(|r| r.len() * v).collect();
-    let batches = readers.into_iter().flat_map(|r| r.batches());
-    let mut next = all.iter();
-    let iter = store::rechunk(schema_ref, batches, sizes, out).map(move |b| {
-        let b = b?;
-        let runs = next.next().expect("one piece per batch");
-        check_piece(&b, runs, v).map_err(|r| OutputError::Incomplete {
-            path: out.to_path_buf(),
-            reason: format!("{r}: a run is missing or repeated"),
-        })?;
-        Ok(b)
-    });
-    store::write_final(out, &schema, iter, format).map_err(|e| match e {
-        OutputError::Incomplete { reason, .. } => EngineError::Merge(reason),
-        e => EngineError::Output(e),
-    })
+    Ok(parts)
 }

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The robustness study (docs/effects.md): every sweep of this folder, then its report,
-# results/studies/robustness/. 10 to 15 minutes on 2 cores.
+# results/studies/robustness/. About 7 minutes on 2 cores (results/perf/effects.md).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 bin=./target/release/consensus-mc
