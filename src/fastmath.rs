@@ -93,7 +93,13 @@ const TQ: [f64; 3] = [
 /// operations on the same inputs give the same bits, only the discarded branch is not computed.
 #[inline(always)]
 pub fn tanh<T: Real>(x: T) -> T {
-    tanh_lazy(x, || exp_2abs(x))
+    // Inlined by force: left out of line, the closure is compiled without the step loop's
+    // target features (eight lanes as SSE2 pairs, 41 % of a velocity-free run's time).
+    tanh_lazy(
+        x,
+        #[inline(always)]
+        || exp_2abs(x),
+    )
 }
 
 /// `exp(2|x|)`, the argument clamped at 40 where tanh = 1 in f64 (a select rather than `min`,
@@ -114,7 +120,11 @@ pub fn tanh_ln_cosh<T: Real>(x: T) -> (T, T) {
 
 #[inline(always)]
 fn tanh_with<T: Real>(x: T, e: T) -> T {
-    tanh_lazy(x, || e)
+    tanh_lazy(
+        x,
+        #[inline(always)]
+        || e,
+    )
 }
 
 /// [`tanh_with`] with `exp(2|x|)` computed by `e` only when some lane needs it.
