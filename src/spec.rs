@@ -31,75 +31,130 @@ pub struct Limits {
     pub g_max: Option<f64>,
 }
 
-/// Which control law runs (`docs/laws.md`). Baselines never promise the velocity bound; each keeps
-/// `|u_i| <= u_max` by construction. `v_r = (v_max + v_min)/2` is the velocity they steer to.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum LawSpec {
-    /// The paper's law, eqs. (u) and (sigma).
-    #[default]
-    Paper,
-    /// `u_i = sat_{u_max}(-k_p eta_i - k_d (v_i - v_r))`: what a practitioner tries first.
-    SaturatedPd {
-        #[serde(default = "one")]
-        k_p: f64,
-        #[serde(default = "two")]
-        k_d: f64,
-    },
-    /// Ren 2008 bounded, own velocity only (Ren & Beard 2008, eq. 4.21):
-    /// `u_i = -c_i [sum_j a_ij tanh(k_r (x_i - x_j)) + tanh(k_v (v_i - v_r))]`,
-    /// `c_i = u_max / (d_i + 1)`.
-    Ren2008Bounded {
-        #[serde(default = "one")]
-        k_r: f64,
-        #[serde(default = "two")]
-        k_v: f64,
-    },
-    /// Ren 2008 bounded with relative velocities (eq. 4.13), needs neighbours' velocities:
-    /// `u_i = -c_i sum_j a_ij [tanh(k_r (x_i - x_j)) + tanh(k_v (v_i - v_j))]`,
-    /// `c_i = u_max / (2 d_i)`.
-    Ren2008Relative {
-        #[serde(default = "one")]
-        k_r: f64,
-        #[serde(default = "two")]
-        k_v: f64,
-    },
-    /// Velocity-free bounded law of the Abdessameud–Tayebi type, as reconstructed in `docs/laws.md`
-    /// (not checked against their paper): `dpsi_i/dt = -a (psi_i + b x_i) - b v_r`,
-    /// `theta_i = psi_i + b x_i`, `u_i = -c_i [sum_j a_ij tanh(k_r (x_i - x_j)) + tanh(theta_i)]`,
-    /// `c_i = u_max / (d_i + 1)`. The `- b v_r` term (ours) centres `theta` on `v - v_r`.
-    VelocityFreeBounded {
-        #[serde(default = "one")]
-        k_r: f64,
-        #[serde(default = "two")]
-        a: f64,
-        #[serde(default = "two")]
-        b: f64,
-    },
-    /// Fixed-time consensus with disturbance rejection of Liu, Wang & Yu (YAC 2016), eqs.
-    /// (2), (3), (5), saturated at `u_max` (the source has no input bound); needs neighbours'
-    /// velocities: `v*_i = v_r - c1 sig(s_i)^alpha - c2 sig(s_i)^beta`, `e_i = v_i - v*_i`,
-    /// `u_i = sat(-c3 sig(e_i)^p - c4 sig(e_i)^q - (c1 alpha |s_i|^(alpha-1)
-    /// + c2 beta |s_i|^(beta-1)) zeta_i - F sgn(e_i))` with `s_i = sum_j a_ij (x_i - x_j)`,
-    /// `zeta_i = sum_j a_ij (v_i - v_j)`, `alpha, beta = 1 -+ 1/gamma2`, `p, q = 1 -+ 1/gamma1`
-    /// (`gamma1, gamma2 > 1`). Defaults: the source's example (Sec. IV). `f` is `F`, the
-    /// known bound of the disturbance; default the scenario's `tau_max`. See `docs/laws.md`.
-    Liu2016FixedTime {
-        #[serde(default = "two")]
-        c1: f64,
-        #[serde(default = "two")]
-        c2: f64,
-        #[serde(default = "quarter")]
-        c3: f64,
-        #[serde(default = "one")]
-        c4: f64,
-        #[serde(default = "two")]
-        gamma1: f64,
-        #[serde(default = "two")]
-        gamma2: f64,
-        #[serde(default, skip_serializing_if = "Option::is_none")]
-        f: Option<f64>,
-    },
+/// The one list of baseline laws. Each entry `Type file { gains }` is a variant
+/// `LawSpec::Type` (`kind = "file"` in scenarios and sweeps, and the `law` column) whose fields
+/// are the gains as a scenario writes them (with their defaults), and the type
+/// `controller::baseline::Type` with the same fields, implemented in
+/// `src/controller/baseline/file.rs`: the file that holds the law, the measurements it uses
+/// and its checks beyond finite positive gains. Adding a baseline is that file and one entry
+/// here (ARCHITECTURE.md).
+#[macro_export]
+macro_rules! for_each_baseline {
+    ($then:ident) => {
+        $then! {
+            /// `u_i = sat_{u_max}(-k_p eta_i - k_d (v_i - v_r))`: what a practitioner tries first.
+            SaturatedPd saturated_pd {
+                #[serde(default = "one")] k_p: f64,
+                #[serde(default = "two")] k_d: f64,
+            },
+            /// Ren 2008 bounded, own velocity only (Ren & Beard 2008, eq. 4.21):
+            /// `u_i = -c_i [sum_j a_ij tanh(k_r (x_i - x_j)) + tanh(k_v (v_i - v_r))]`,
+            /// `c_i = u_max / (d_i + 1)`.
+            Ren2008Bounded ren2008_bounded {
+                #[serde(default = "one")] k_r: f64,
+                #[serde(default = "two")] k_v: f64,
+            },
+            /// Ren 2008 bounded with relative velocities (eq. 4.13), needs neighbours'
+            /// velocities: `u_i = -c_i sum_j a_ij [tanh(k_r (x_i - x_j)) + tanh(k_v (v_i - v_j))]`,
+            /// `c_i = u_max / (2 d_i)`.
+            Ren2008Relative ren2008_relative {
+                #[serde(default = "one")] k_r: f64,
+                #[serde(default = "two")] k_v: f64,
+            },
+            /// Velocity-free bounded law of the Abdessameud–Tayebi type, as reconstructed in
+            /// `docs/laws.md` (not checked against their paper): `dpsi_i/dt = -a (psi_i + b x_i)
+            /// - b v_r`, `theta_i = psi_i + b x_i`, `u_i = -c_i [sum_j a_ij tanh(k_r (x_i - x_j))
+            /// + tanh(theta_i)]`, `c_i = u_max / (d_i + 1)`. The `- b v_r` term (ours) centres
+            /// `theta` on `v - v_r`.
+            VelocityFreeBounded velocity_free_bounded {
+                #[serde(default = "one")] k_r: f64,
+                #[serde(default = "two")] a: f64,
+                #[serde(default = "two")] b: f64,
+            },
+            /// Fixed-time consensus with disturbance rejection of Liu, Wang & Yu (YAC 2016),
+            /// eqs. (2), (3), (5), saturated at `u_max` (the source has no input bound); needs
+            /// neighbours' velocities. Defaults: the source's example (Sec. IV). `f` is `F`, the
+            /// known bound of the disturbance; default the scenario's `tau_max`. See
+            /// `docs/laws.md`.
+            Liu2016FixedTime liu2016_fixed_time {
+                #[serde(default = "two")] c1: f64,
+                #[serde(default = "two")] c2: f64,
+                #[serde(default = "quarter")] c3: f64,
+                #[serde(default = "one")] c4: f64,
+                #[serde(default = "two")] gamma1: f64,
+                #[serde(default = "two")] gamma2: f64,
+                #[serde(default, skip_serializing_if = "Option::is_none")] f: Option<f64>,
+            },
+        }
+    };
+}
+
+macro_rules! law_spec {
+    ($(
+        $(#[$doc:meta])*
+        $kind:ident $file:ident { $($(#[$attr:meta])* $field:ident: $ty:ty,)* },
+    )*) => {
+        /// Which control law runs (`docs/laws.md`): the paper's, or one of the baselines of
+        /// [`for_each_baseline`]. Baselines never promise the velocity bound; each keeps
+        /// `|u_i| <= u_max` by construction. `v_r = (v_max + v_min)/2` is the velocity they
+        /// steer to. What a baseline uses and checks is in its file
+        /// (`controller::baseline`, which also gives `information` and `check_gains`).
+        #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+        #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+        pub enum LawSpec {
+            /// The paper's law, eqs. (u) and (sigma).
+            #[default]
+            Paper,
+            $(
+                $(#[$doc])*
+                $kind { $($(#[$attr])* $field: $ty,)* },
+            )*
+        }
+
+        impl LawSpec {
+            /// Every baseline's name (its file, its `kind`), in the order of the list.
+            pub const BASELINES: &'static [&'static str] = &[$(stringify!($file),)*];
+
+            /// The law's name as in output columns.
+            pub fn name(&self) -> &'static str {
+                match self {
+                    LawSpec::Paper => "paper",
+                    $(LawSpec::$kind { .. } => stringify!($file),)*
+                }
+            }
+
+            /// The gains as `(name, value)` pairs, in the list's order (an optional gain
+            /// only when given).
+            pub fn gains(&self) -> Vec<(&'static str, f64)> {
+                match *self {
+                    LawSpec::Paper => vec![],
+                    $(LawSpec::$kind { $($field,)* } => [$((stringify!($field), Gain::value($field)),)*]
+                        .into_iter()
+                        .filter_map(|(g, v)| Some((g, v?)))
+                        .collect(),)*
+                }
+            }
+        }
+    };
+}
+
+for_each_baseline!(law_spec);
+
+/// A gain's value as written: a number, or an optional one.
+trait Gain {
+    fn value(self) -> Option<f64>;
+}
+
+impl Gain for f64 {
+    fn value(self) -> Option<f64> {
+        Some(self)
+    }
+}
+
+impl Gain for Option<f64> {
+    fn value(self) -> Option<f64> {
+        self
+    }
 }
 
 fn one() -> f64 {
@@ -115,88 +170,6 @@ fn quarter() -> f64 {
 impl LawSpec {
     pub fn is_paper(&self) -> bool {
         matches!(self, LawSpec::Paper)
-    }
-    /// The law's name as in output columns.
-    pub fn name(&self) -> &'static str {
-        match self {
-            LawSpec::Paper => "paper",
-            LawSpec::SaturatedPd { .. } => "saturated_pd",
-            LawSpec::Ren2008Bounded { .. } => "ren2008_bounded",
-            LawSpec::Ren2008Relative { .. } => "ren2008_relative",
-            LawSpec::VelocityFreeBounded { .. } => "velocity_free_bounded",
-            LawSpec::Liu2016FixedTime { .. } => "liu2016_fixed_time",
-        }
-    }
-    /// Which measurements the law uses.
-    pub fn information(&self) -> Information {
-        match self {
-            LawSpec::Paper | LawSpec::SaturatedPd { .. } | LawSpec::Ren2008Bounded { .. } => {
-                Information::PAPER
-            }
-            LawSpec::Ren2008Relative { .. } | LawSpec::Liu2016FixedTime { .. } => Information {
-                own_velocity: true,
-                neighbour_positions: true,
-                neighbour_velocities: true,
-            },
-            LawSpec::VelocityFreeBounded { .. } => Information {
-                own_velocity: false,
-                neighbour_positions: true,
-                neighbour_velocities: false,
-            },
-        }
-    }
-    /// The gains as `(name, value)` pairs.
-    pub fn gains(&self) -> Vec<(&'static str, f64)> {
-        match *self {
-            LawSpec::Paper => vec![],
-            LawSpec::SaturatedPd { k_p, k_d } => vec![("k_p", k_p), ("k_d", k_d)],
-            LawSpec::Ren2008Bounded { k_r, k_v } | LawSpec::Ren2008Relative { k_r, k_v } => {
-                vec![("k_r", k_r), ("k_v", k_v)]
-            }
-            LawSpec::VelocityFreeBounded { k_r, a, b } => vec![("k_r", k_r), ("a", a), ("b", b)],
-            LawSpec::Liu2016FixedTime {
-                c1,
-                c2,
-                c3,
-                c4,
-                gamma1,
-                gamma2,
-                f,
-            } => {
-                let mut g = vec![
-                    ("c1", c1),
-                    ("c2", c2),
-                    ("c3", c3),
-                    ("c4", c4),
-                    ("gamma1", gamma1),
-                    ("gamma2", gamma2),
-                ];
-                g.extend(f.map(|f| ("f", f)));
-                g
-            }
-        }
-    }
-    /// Checks the gains: each finite and > 0, and what a law needs beyond that (Liu et al.'s
-    /// `gamma1, gamma2 > 1`). On failure, the gain's name and the reason.
-    pub fn check_gains(&self) -> Result<(), (&'static str, String)> {
-        for (g, v) in self.gains() {
-            if !(v.is_finite() && v > 0.0) {
-                return Err((g, format!("must be finite and > 0, got {v}")));
-            }
-        }
-        if let LawSpec::Liu2016FixedTime { gamma1, gamma2, .. } = *self {
-            for (g, v) in [("gamma1", gamma1), ("gamma2", gamma2)] {
-                if v <= 1.0 {
-                    return Err((
-                        g,
-                        format!(
-                            "must be > 1 (exponents 1 - 1/{g} in (0, 1) and 1 + 1/{g}), got {v}"
-                        ),
-                    ));
-                }
-            }
-        }
-        Ok(())
     }
 }
 

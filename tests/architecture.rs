@@ -326,3 +326,108 @@ fn a_new_reference_is_written_as_architecture_md_shows() {
         assert!((r - g.v_r).abs() < g.m);
     }
 }
+
+/// Issue 18: a baseline is one file and one entry in `for_each_baseline!` (`spec.rs`). Each
+/// entry has its file `controller/baseline/<name>.rs`, which implements `Baseline` for the
+/// entry's type, and its name is its `kind` in scenarios and sweeps; no source file outside
+/// `controller/baseline/` and `spec.rs` names a baseline's `LawSpec` variant (the only dispatch
+/// is `baseline::with`, generated from the list).
+#[test]
+fn a_baseline_is_one_file_and_one_entry_in_the_list() {
+    use consensus_mc::controller::baseline::defaults;
+    let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/src"));
+    let laws = defaults();
+    assert!(laws.len() >= 5);
+    let mut types = Vec::new();
+    for law in &laws {
+        let debug = format!("{law:?}");
+        let ty = debug.split([' ', '{']).next().unwrap().to_string();
+        let file = root.join(format!("controller/baseline/{}.rs", law.name()));
+        let text =
+            std::fs::read_to_string(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        assert!(
+            text.contains(&format!("impl Baseline for {ty} {{")),
+            "{} implements Baseline for {ty}",
+            file.display()
+        );
+        let json = serde_json::to_value(law).unwrap();
+        assert_eq!(
+            json["kind"],
+            law.name(),
+            "the scenario kind of {ty} is its file's name"
+        );
+        types.push(ty);
+    }
+    for (m, text) in &modules(root) {
+        if m.starts_with(&["controller".to_string(), "baseline".to_string()]) || m == &["spec"] {
+            continue;
+        }
+        for ty in &types {
+            let named = format!("LawSpec::{ty}");
+            assert!(
+                !code(text).contains(&named),
+                "{} names {named}: a baseline's facts belong in its file",
+                name(m)
+            );
+        }
+    }
+}
+
+/// The example of ARCHITECTURE.md ("A new baseline law"): a smoothly saturated PD law written
+/// against the public traits compiles, runs in the step loop, and keeps `|u| <= u_max`.
+#[test]
+fn a_new_baseline_is_written_as_architecture_md_shows() {
+    use consensus_mc::controller::baseline::Baseline;
+    use consensus_mc::controller::law::Law;
+    use consensus_mc::controller::{GainsOf, Setting};
+    use consensus_mc::fastmath::{Exact, Math};
+    use consensus_mc::plant::DoubleIntegrator;
+    use consensus_mc::real::Real;
+    use consensus_mc::sim::{Workspace, run};
+    use consensus_mc::spec::{Information, Limits};
+
+    // What the list entry declares (here by hand: the entry would declare it).
+    #[derive(Debug, Clone, Copy)]
+    pub struct TanhPd {
+        pub k_p: f64,
+        pub k_d: f64,
+    }
+
+    impl Baseline for TanhPd {
+        const INFORMATION: Information = Information::PAPER;
+        type Law = Self;
+        fn law(&self, _: &Limits) -> Self {
+            *self
+        }
+    }
+
+    impl Law for TanhPd {
+        #[inline(always)]
+        fn control<M: Math, T: Real>(
+            &self,
+            p: &impl Setting<T>,
+            _: usize,
+            eta: T,
+            _: T,
+            v: T,
+            _: T,
+        ) -> (T, T, T) {
+            let (u_max, v_r) = (p.problem().limits.u_max, p.gains().v_r());
+            let e = v - v_r;
+            (M::tanh(eta * -self.k_p - e * self.k_d) * u_max, e, v_r)
+        }
+    }
+
+    let doc =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/ARCHITECTURE.md")).unwrap();
+    assert!(doc.contains("impl Baseline for TanhPd {") && doc.contains("TanhPd tanh_pd {"));
+    let (_, p) = consensus_mc::scenario::load(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/sweeps/scenarios/thm1_symmetric.json"
+    )))
+    .unwrap();
+    let law = TanhPd { k_p: 1.0, k_d: 2.0 }.law(&p.limits);
+    let m = run::<_, _, Exact>(&p, DoubleIntegrator, law, &mut Workspace::default(), None);
+    assert!(m.peak_abs_u <= p.limits.u_max && m.peak_abs_u > 0.0);
+    assert!(m.final_disagreement.is_finite());
+}

@@ -93,27 +93,10 @@ fn lanes_are_the_scalar_loop_bit_for_bit() {
 /// neighbours' velocities.
 #[test]
 fn baselines_in_lanes_are_the_scalar_loop_bit_for_bit() {
-    use consensus_mc::scenario::LawSpec;
-    let laws = [
-        LawSpec::SaturatedPd { k_p: 1.0, k_d: 2.0 },
-        LawSpec::Ren2008Bounded { k_r: 1.0, k_v: 2.0 },
-        LawSpec::Ren2008Relative { k_r: 1.0, k_v: 2.0 },
-        LawSpec::VelocityFreeBounded {
-            k_r: 1.0,
-            a: 2.0,
-            b: 2.0,
-        },
-        // Reads neighbours' velocities through its auxiliary buffer (`Law::gather_aux`).
-        LawSpec::Liu2016FixedTime {
-            c1: 2.0,
-            c2: 2.0,
-            c3: 0.25,
-            c4: 1.0,
-            gamma1: 2.0,
-            gamma2: 2.0,
-            f: None,
-        },
-    ];
+    // Every baseline of the list with its default gains (Liu et al.'s reads neighbours'
+    // velocities through its auxiliary buffer, `Law::gather_aux`).
+    let laws = consensus_mc::controller::baseline::defaults();
+    assert_eq!(laws.len(), consensus_mc::scenario::LawSpec::BASELINES.len());
     let mut groups = 0;
     for name in ["thm1_symmetric", "thm2_asymmetric", "peer_sym"] {
         let (_, mut base) = load(name);
@@ -135,7 +118,7 @@ fn baselines_in_lanes_are_the_scalar_loop_bit_for_bit() {
             }
         }
     }
-    assert_eq!(groups, 30);
+    assert_eq!(groups, 3 * laws.len() * 2);
 }
 
 #[test]

@@ -12,7 +12,7 @@
 
 mod common;
 use common::{run, run_traced, validate};
-use consensus_mc::controller::baseline::Liu2016FixedTime;
+use consensus_mc::controller::baseline::Liu2016Law;
 use consensus_mc::controller::law::Law;
 use consensus_mc::fastmath::Exact;
 use consensus_mc::scenario::{
@@ -103,7 +103,7 @@ fn formulas_by_hand() {
     let p = validate(&sc);
     sc.limits.u_max = 50.0;
     let p50 = validate(&sc);
-    let law = Liu2016FixedTime::new([2.0, 2.0, 0.25, 1.0], 2.0, 2.0, 2.0);
+    let law = Liu2016Law::new([2.0, 2.0, 0.25, 1.0], 2.0, 2.0, 2.0);
     assert_eq!((law.alpha, law.beta, law.p, law.q), (0.5, 1.5, 0.5, 1.5));
     // Agent 1 hears 0, 2, 4: s = 3 x1 - x0 - x2 - x4, zeta likewise from velocities.
     let (x, v) = ([1.0, 3.0, 0.5, 0.0, 2.0], [0.2, -0.4, 0.1, 0.0, 0.3]);

@@ -21,9 +21,7 @@ pub use metrics::{Outcome, RunMetrics, render};
 pub use trace::Trace;
 
 use crate::conditions::fixed_time;
-use crate::controller::baseline::{
-    Liu2016FixedTime, Ren2008Bounded, Ren2008Relative, SaturatedPd, VelocityFreeBounded,
-};
+use crate::controller::baseline::{self, WithLaw};
 use crate::controller::law::{Law, PaperLaw};
 use crate::controller::reference::{self, Reference, WithReference};
 use crate::controller::switching::{BoundaryLayer, Implicit, Sign};
@@ -31,7 +29,7 @@ use crate::fastmath::{Exact, Fast, FastGamma15, Math, MathMode};
 use crate::plant::{DoubleIntegrator, LaneArms, Manipulator, Plant};
 use crate::problem::{PlantParams, Problem};
 use crate::real::LANES;
-use crate::spec::{LawSpec, SwitchingSpec, World};
+use crate::spec::{SwitchingSpec, World};
 
 /// How often (in steps) the step loops look at the [`StopFlag`]: often enough that a run of
 /// any size stops within a fraction of a second, rarely enough to cost nothing.
@@ -168,29 +166,24 @@ fn dispatch<K: Kernel>(p: &Problem, k: K) -> K::Out {
 }
 
 fn with_law<P: Plant, K: Kernel>(p: &Problem, plant: P, k: K) -> K::Out {
-    match p.law {
-        LawSpec::Paper => reference::with(p.reference, WithSwitching { p, plant, k }),
-        LawSpec::SaturatedPd { k_p, k_d } => with_math(p, plant, SaturatedPd { k_p, k_d }, k),
-        LawSpec::Ren2008Bounded { k_r, k_v } => with_math(p, plant, Ren2008Bounded { k_r, k_v }, k),
-        LawSpec::Ren2008Relative { k_r, k_v } => {
-            with_math(p, plant, Ren2008Relative { k_r, k_v }, k)
-        }
-        LawSpec::VelocityFreeBounded { k_r, a, b } => {
-            with_math(p, plant, VelocityFreeBounded { k_r, a, b }, k)
-        }
-        LawSpec::Liu2016FixedTime {
-            c1,
-            c2,
-            c3,
-            c4,
-            gamma1,
-            gamma2,
-            f,
-        } => {
-            let f = f.unwrap_or(p.limits.tau_max);
-            let law = Liu2016FixedTime::new([c1, c2, c3, c4], gamma1, gamma2, f);
-            with_math(p, plant, law, k)
-        }
+    baseline::with(&p.law, &p.limits, OfLaw { p, plant, k })
+}
+
+/// The law chosen: the paper's on to its reference, a baseline on to the math mode.
+struct OfLaw<'a, P, K> {
+    p: &'a Problem,
+    plant: P,
+    k: K,
+}
+
+impl<P: Plant, K: Kernel> WithLaw for OfLaw<'_, P, K> {
+    type Out = K::Out;
+    fn paper(self) -> K::Out {
+        let OfLaw { p, plant, k } = self;
+        reference::with(p.reference, WithSwitching { p, plant, k })
+    }
+    fn baseline<L: Law>(self, law: L) -> K::Out {
+        with_math(self.p, self.plant, law, self.k)
     }
 }
 

@@ -32,14 +32,43 @@
 //!
 //! Like the other baselines its `e_i` and `r_i` are reported as `v_i - v_r` and `v_r`.
 
+use super::{Baseline, Liu2016FixedTime};
 use crate::controller::law::Law;
 use crate::controller::{GainsOf, Setting, Topology, clamp_sym, sgn};
 use crate::fastmath::{self, Math};
 use crate::problem::Problem;
 use crate::real::Real;
+use crate::spec::{Information, Limits};
 
+impl Baseline for Liu2016FixedTime {
+    const INFORMATION: Information = Information {
+        own_velocity: true,
+        neighbour_positions: true,
+        neighbour_velocities: true,
+    };
+    type Law = Liu2016Law;
+    /// `F` defaults to the scenario's `tau_max`.
+    fn law(&self, limits: &Limits) -> Liu2016Law {
+        let c = [self.c1, self.c2, self.c3, self.c4];
+        Liu2016Law::new(c, self.gamma1, self.gamma2, self.f.unwrap_or(limits.tau_max))
+    }
+    /// `gamma1, gamma2 > 1` (Theorem 1 of the source).
+    fn check(&self) -> Result<(), (&'static str, String)> {
+        for (g, v) in [("gamma1", self.gamma1), ("gamma2", self.gamma2)] {
+            if v <= 1.0 {
+                return Err((
+                    g,
+                    format!("must be > 1 (exponents 1 - 1/{g} in (0, 1) and 1 + 1/{g}), got {v}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The law the step loop runs: the exponents derived from `gamma1`, `gamma2` and `F` resolved.
 #[derive(Debug, Clone, Copy)]
-pub struct Liu2016FixedTime {
+pub struct Liu2016Law {
     pub c1: f64,
     pub c2: f64,
     pub c3: f64,
@@ -54,7 +83,7 @@ pub struct Liu2016FixedTime {
     pub f: f64,
 }
 
-impl Liu2016FixedTime {
+impl Liu2016Law {
     /// The law from the source's parameters: gains `c1..c4`, `gamma1` (exponents of `e`),
     /// `gamma2` (exponents of `s`) and `F`.
     pub fn new(c: [f64; 4], gamma1: f64, gamma2: f64, f: f64) -> Self {
@@ -84,7 +113,7 @@ fn pw<M: Math, T: Real>(a: T, g: f64) -> T {
     }
 }
 
-impl Law for Liu2016FixedTime {
+impl Law for Liu2016Law {
     /// `zeta_i = sum_j a_ij (v_i - v_j)` into the auxiliary buffer (the law has no state).
     #[inline(always)]
     fn gather_aux<M: Math, T: Real>(&self, p: &impl Setting<T>, _x: &[T], v: &[T], zeta: &mut [T]) {

@@ -2,13 +2,118 @@
 //! the velocity bound; every one keeps `|u_i| <= u_max` by construction (saturation, or a bounded
 //! sum scaled by `c_i`). Their `e_i` is `v_i - v_r` and their `r_i` is `v_r`, so the metrics
 //! of every law are measured alike.
+//!
+//! The list of baselines is [`crate::for_each_baseline`] (`spec.rs`): each entry's gains are
+//! the fields of its `LawSpec` variant and of the struct of the same name declared here, and
+//! its file `<name>.rs` implements [`Baseline`] (the measurements it uses, its checks, the law
+//! it compiles to) and [`Law`] on that law. [`with`], [`LawSpec::information`] and
+//! [`LawSpec::check_gains`] are generated from the list, so nothing else names a baseline.
 
-pub mod liu2016;
-pub mod ren2008;
-pub mod saturated_pd;
-pub mod velocity_free;
+use super::law::Law;
+use crate::spec::{Information, LawSpec, Limits};
 
-pub use liu2016::Liu2016FixedTime;
-pub use ren2008::{Ren2008Bounded, Ren2008Relative};
-pub use saturated_pd::SaturatedPd;
-pub use velocity_free::VelocityFreeBounded;
+/// A baseline's gains as the scenario gives them (the struct of its list entry).
+pub trait Baseline: Copy {
+    /// The measurements the law uses.
+    const INFORMATION: Information;
+    /// The law the step loop runs: the gains themselves, or quantities derived from them
+    /// and the limits once per run.
+    type Law: Law;
+    /// The law for a run with these limits.
+    fn law(&self, limits: &Limits) -> Self::Law;
+    /// What the law needs beyond every gain finite and > 0 (checked for every baseline):
+    /// on failure, the gain's name and the reason.
+    fn check(&self) -> Result<(), (&'static str, String)> {
+        Ok(())
+    }
+}
+
+/// A computation generic over the law, for [`with`].
+pub trait WithLaw {
+    type Out;
+    /// The paper's law (its reference and switching term are the problem's).
+    fn paper(self) -> Self::Out;
+    fn baseline<L: Law>(self, law: L) -> Self::Out;
+}
+
+macro_rules! declare {
+    ($(
+        $(#[$doc:meta])*
+        $kind:ident $file:ident { $($(#[$attr:meta])* $field:ident: $ty:ty,)* },
+    )*) => {
+        $(
+            pub mod $file;
+
+            $(#[$doc])*
+            #[derive(Debug, Clone, Copy, PartialEq)]
+            pub struct $kind {
+                $(pub $field: $ty,)*
+            }
+        )*
+
+        /// Calls `v` with the law of `law` for a run with `limits`, statically dispatched (the
+        /// step loop is compiled once per law).
+        pub fn with<V: WithLaw>(law: &LawSpec, limits: &Limits, v: V) -> V::Out {
+            match *law {
+                LawSpec::Paper => v.paper(),
+                $(LawSpec::$kind { $($field,)* } => v.baseline(Baseline::law(&$kind { $($field,)* }, limits)),)*
+            }
+        }
+
+        impl LawSpec {
+            /// Which measurements the law uses.
+            pub fn information(&self) -> Information {
+                match self {
+                    LawSpec::Paper => Information::PAPER,
+                    $(LawSpec::$kind { .. } => <$kind as Baseline>::INFORMATION,)*
+                }
+            }
+
+            /// Checks the gains: each finite and > 0, and what the baseline's file asks beyond
+            /// that. On failure, the gain's name and the reason.
+            pub fn check_gains(&self) -> Result<(), (&'static str, String)> {
+                for (g, v) in self.gains() {
+                    if !(v.is_finite() && v > 0.0) {
+                        return Err((g, format!("must be finite and > 0, got {v}")));
+                    }
+                }
+                match *self {
+                    LawSpec::Paper => Ok(()),
+                    $(LawSpec::$kind { $($field,)* } => Baseline::check(&$kind { $($field,)* }),)*
+                }
+            }
+        }
+    };
+}
+
+crate::for_each_baseline!(declare);
+
+pub use liu2016_fixed_time::Liu2016Law;
+
+/// Every baseline with its default gains (as `kind = "<name>"` alone gives them), in the
+/// order of the list: what a test or a study that covers every baseline iterates.
+pub fn defaults() -> Vec<LawSpec> {
+    LawSpec::BASELINES
+        .iter()
+        .map(|name| {
+            toml::from_str(&format!("kind = \"{name}\""))
+                .unwrap_or_else(|e| panic!("the defaults of baseline {name}: {e}"))
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each baseline's `kind` in scenarios is its file's name, and its defaults pass its checks.
+    #[test]
+    fn every_baseline_is_named_by_its_file() {
+        assert!(LawSpec::BASELINES.len() >= 5);
+        for (law, name) in defaults().into_iter().zip(LawSpec::BASELINES) {
+            assert_eq!(law.name(), *name);
+            assert!(!law.is_paper());
+            law.check_gains().unwrap();
+        }
+    }
+}

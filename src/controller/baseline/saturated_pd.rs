@@ -1,15 +1,19 @@
 //! Saturated PD consensus, `u_i = sat_{u_max}(-k_p eta_i - k_d (v_i - v_r))`: what a
 //! practitioner tries first, with the same measurements as the paper's law.
 
+use super::{Baseline, SaturatedPd};
 use crate::controller::law::Law;
 use crate::controller::{GainsOf, Setting, clamp_sym};
 use crate::fastmath::Math;
 use crate::real::Real;
+use crate::spec::{Information, Limits};
 
-#[derive(Debug, Clone, Copy)]
-pub struct SaturatedPd {
-    pub k_p: f64,
-    pub k_d: f64,
+impl Baseline for SaturatedPd {
+    const INFORMATION: Information = Information::PAPER;
+    type Law = Self;
+    fn law(&self, _: &Limits) -> Self {
+        *self
+    }
 }
 
 impl Law for SaturatedPd {

@@ -8,18 +8,26 @@
 //! law steers to `v_r`, as every law here does); for symmetric bounds `v_r = 0` and it vanishes.
 //! `psi_i(0) = -b x_i(0)`, so `theta_i(0) = 0`; `psi` advances by forward Euler at the samples.
 
-use super::ren2008::{position_sums, scaled_sum};
+use super::ren2008_bounded::{position_sums, scaled_sum};
+use super::{Baseline, VelocityFreeBounded};
 use crate::controller::law::Law;
 use crate::controller::{GainsOf, Setting};
 use crate::fastmath::Math;
 use crate::problem::Problem;
 use crate::real::Real;
+use crate::spec::{Information, Limits};
 
-#[derive(Debug, Clone, Copy)]
-pub struct VelocityFreeBounded {
-    pub k_r: f64,
-    pub a: f64,
-    pub b: f64,
+impl Baseline for VelocityFreeBounded {
+    /// Neighbours' relative positions only: no velocity at all.
+    const INFORMATION: Information = Information {
+        own_velocity: false,
+        neighbour_positions: true,
+        neighbour_velocities: false,
+    };
+    type Law = Self;
+    fn law(&self, _: &Limits) -> Self {
+        *self
+    }
 }
 
 impl Law for VelocityFreeBounded {
