@@ -14,13 +14,11 @@ use crate::real::{F8, LANES, M8, Real};
 /// agent has fewer. A masked slot leaves the lane's sum untouched (a select, not an added
 /// zero: `-0.0 + 0.0` would be `+0.0`), so every lane adds exactly its own terms in its own
 /// order. When every lane has the same graph the slots are that graph's CSR and the
-/// neighbours' values are loaded as whole vectors; otherwise a slot holds, per lane, the flat
-/// index `j * LANES + l` of its neighbour's value in the `[agent][lane]` layout of an `F8`
-/// column, read with one AVX-512 gather where the processor has it ([`Access`]).
+/// neighbours' values are loaded as whole vectors.
 #[derive(Debug, Clone, Default)]
 pub struct LaneGraph {
     pub(super) n: usize,
-    access: Access,
+    shared: bool,
     pub(super) rp: Vec<usize>,
     cols: Vec<[u32; LANES]>,
     pub(super) w: Vec<F8>,
@@ -33,8 +31,7 @@ impl LaneGraph {
         let n = gs[0].n();
         assert!(gs.iter().all(|g| g.n() == n), "lanes of one graph size");
         self.n = n;
-        let shared = gs.iter().all(|g| *g == gs[0]);
-        self.access = Access::of(shared, n);
+        self.shared = gs.iter().all(|g| *g == gs[0]);
         self.rp.clear();
         self.cols.clear();
         self.w.clear();
@@ -49,18 +46,11 @@ impl LaneGraph {
                 for l in 0..LANES {
                     let r = row(l);
                     if q < r.len() {
-                        let j = gs[l].cols32()[r.start + q];
-                        // `at` reads `xs[j]` without a check of its own.
-                        assert!((j as usize) < n, "in-neighbour outside the graph");
-                        c[l] = j;
+                        c[l] = gs[l].cols32()[r.start + q];
+                        // `at` reads `xs[c[l]]` without a check of its own.
+                        assert!((c[l] as usize) < n, "in-neighbour outside the graph");
                         w.0[l] = gs[l].weights()[r.start + q];
                         m.set(l, true);
-                    }
-                }
-                if !shared {
-                    // Flat: below `n * LANES`, which `Access::of` checked fits an `i32`.
-                    for (l, c) in c.iter_mut().enumerate() {
-                        *c = *c * LANES as u32 + l as u32;
                     }
                 }
                 self.cols.push(c);
@@ -86,33 +76,28 @@ impl Topology<F8> for LaneGraph {
     }
     #[inline(always)]
     fn at(&self, j: [u32; LANES], xs: &[F8]) -> F8 {
-        if self.access == Access::Shared {
-            return xs[j[0] as usize];
+        if self.shared {
+            xs[j[0] as usize]
+        } else {
+            // One check for the eight loads: every slot's agent is below `n` (`load`).
+            assert!(xs.len() >= self.n);
+            let flat = xs.as_ptr().cast::<f64>();
+            F8(std::array::from_fn(
+                #[inline(always)]
+                |l| {
+                    // SAFETY: `j[l] < n <= xs.len()` and `l < LANES`, so the element is
+                    // inside `xs` (an `F8` is `LANES` contiguous `f64`s, `repr(C)`).
+                    unsafe { *flat.add(j[l] as usize * LANES + l) }
+                },
+            ))
         }
-        // One check for the eight loads: every slot's flat index is below `n * LANES`
-        // (`load`), and `xs` holds `LANES` contiguous `f64`s per agent (`F8` is `repr(C)`).
-        assert!(xs.len() >= self.n);
-        let flat = xs.as_ptr().cast::<f64>();
-        #[cfg(target_arch = "x86_64")]
-        if self.access == Access::Gather {
-            // SAFETY: `Access::Gather` is chosen only where the processor has AVX-512F, and
-            // every index is inside `xs` (above).
-            return unsafe { gather(flat, &j) };
-        }
-        F8(std::array::from_fn(
-            #[inline(always)]
-            |l| {
-                // SAFETY: `j[l] < n * LANES <= xs.len() * LANES` (above).
-                unsafe { *flat.add(j[l] as usize) }
-            },
-        ))
     }
     #[inline(always)]
     fn edge_sum(&self, i: usize, mut f: impl FnMut(F8, [u32; LANES]) -> F8) -> F8 {
         let mut s = F8::splat(0.0);
         let r = self.rp[i]..self.rp[i + 1];
         let (cols, w, mask) = (&self.cols[r.clone()], &self.w[r.clone()], &self.mask[r]);
-        if self.access == Access::Shared {
+        if self.shared {
             for (&c, &w) in cols.iter().zip(w) {
                 s = s + f(w, c);
             }
@@ -123,57 +108,6 @@ impl Topology<F8> for LaneGraph {
         }
         s
     }
-}
-
-/// How [`LaneGraph::at`] reads a neighbour's value in each lane.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-enum Access {
-    /// One graph for every lane: the neighbour's whole vector.
-    #[default]
-    Shared,
-    /// Graphs that differ, one AVX-512 gather of the eight flat indices.
-    Gather,
-    /// Graphs that differ, eight loads (no AVX-512, or too many agents for `i32` indices).
-    Loads,
-}
-
-impl Access {
-    fn of(shared: bool, n: usize) -> Access {
-        if shared {
-            return Access::Shared;
-        }
-        #[cfg(target_arch = "x86_64")]
-        if n.checked_mul(LANES).is_some_and(|f| f <= i32::MAX as usize)
-            && std::arch::is_x86_feature_detected!("avx512f")
-        {
-            return Access::Gather;
-        }
-        let _ = n;
-        Access::Loads
-    }
-}
-
-/// `flat[j[l]]` in lane `l`: the values the eight loads of [`LaneGraph::at`] read, the same
-/// bits, with one instruction. Inlined into the AVX-512 step loop; elsewhere (never reached
-/// there: [`Access::of`] picks [`Access::Gather`] only where the processor has AVX-512F,
-/// and only lanes reach it, which run that loop) it is a call.
-///
-/// # Safety
-/// The processor has AVX-512F, and every `flat[j[l]]` is inside one allocation.
-#[cfg(target_arch = "x86_64")]
-#[inline]
-#[target_feature(enable = "avx512f")]
-unsafe fn gather(flat: *const f64, j: &[u32; LANES]) -> F8 {
-    use std::arch::x86_64::{__m256i, _mm256_loadu_si256, _mm512_i32gather_pd, _mm512_store_pd};
-    let mut out = F8::splat(0.0);
-    // SAFETY: the caller's: AVX-512F, indices inside `flat`'s allocation (each below
-    // `i32::MAX`, `Access::of`); `out` is 64-byte aligned (`F8` is `align(64)`).
-    unsafe {
-        let idx = _mm256_loadu_si256(j.as_ptr().cast::<__m256i>());
-        let v = _mm512_i32gather_pd::<8>(idx, flat.cast());
-        _mm512_store_pd(out.0.as_mut_ptr(), v);
-    }
-    out
 }
 
 /// The gains of a group, one value per lane.
