@@ -9,7 +9,6 @@ use crate::design::KCondition;
 use crate::fastmath::Exact;
 use crate::graph::structure::connectivity;
 use crate::problem::{PlantParams, Problem};
-use crate::spec::SwitchingSpec;
 
 /// One inequality `lhs < rhs` (or `<=`), for one agent or for all.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -154,7 +153,7 @@ fn paper(p: &Problem) -> Conditions {
     let (result, equations, mut proven, theorem) =
         (cover.result, cover.equations, cover.proven, cover.theorem);
     notes.extend(cover.note);
-    if !matches!(p.switching, SwitchingSpec::Sign) {
+    if !p.switching.theorems() {
         notes.push("the theorems use sgn(e); with a boundary layer or implicit switching |u| <= u_max still holds but e settles in a band, not at 0, so the fixed-time argument does not apply as stated");
         proven = false;
     }

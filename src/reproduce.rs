@@ -132,7 +132,7 @@ impl Case {
             },
             controller: ControllerSpec::paper(
                 ReferenceKind::Tanh,
-                SwitchingSpec::Sign,
+                SwitchingSpec::default(),
                 ParamSpec::Explicit {
                     m,
                     alpha: PerAgent::All(1.8),

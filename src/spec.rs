@@ -219,32 +219,80 @@ macro_rules! reference_kind {
 
 for_each_reference!(reference_kind);
 
-/// The switching term that replaces `sgn(e_i)` in eq. (u).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum SwitchingSpec {
-    /// The paper's `sgn(e_i)`.
-    #[default]
-    Sign,
-    /// `sat(e_i / phi)`, a boundary layer of width `phi` > 0 (beyond the paper).
-    BoundaryLayer { phi: f64 },
-    /// Implicit (consistent) discretisation with nominal `b_min`: `sat(w / (h b_min alpha_i))`,
-    /// `w` the predicted next error (`docs/theory.md`, Acary & Brogliato 2010).
-    Implicit,
+/// The one list of switching terms, the value that replaces `sgn(e_i)` in eq. (u). Each
+/// entry `Type file` or `Type file { parameters }` is a variant of [`SwitchingSpec`]
+/// (`kind = "file"` in scenarios and sweeps, and the `switching` column) with the parameters
+/// as a scenario writes them, and the struct `controller::switching::Type` with the same
+/// fields, implemented in `src/controller/switching/file.rs`: the file that holds the term,
+/// whether the theorems cover it, its layer width and its checks beyond finite positive
+/// parameters. Adding a switching term is that file and one entry here (ARCHITECTURE.md).
+/// The first entry is the default: the paper's.
+#[macro_export]
+macro_rules! for_each_switching {
+    ($then:ident) => {
+        $then! {
+            /// The paper's `sgn(e_i)`.
+            Sign sign,
+            /// `sat(e_i / phi)`, a boundary layer of width `phi` > 0 (beyond the paper).
+            BoundaryLayer boundary_layer { phi: f64, },
+            /// Implicit (consistent) discretisation with nominal `b_min`:
+            /// `sat(w / (h b_min alpha_i))`, `w` the predicted next error (`docs/theory.md`,
+            /// Acary & Brogliato 2010).
+            Implicit implicit,
+        }
+    };
 }
 
-impl SwitchingSpec {
-    /// The width of the layer in which the term is not `±1`: 0 for `sgn`, `phi` for the
-    /// boundary layer, and `h b_min max_i alpha_i` for the implicit discretisation (the
-    /// error its predicted step can cancel), with sampling period `h` and gains `alpha`.
-    pub fn layer_width(&self, h: f64, b_min: f64, alpha: &[f64]) -> f64 {
-        match *self {
-            SwitchingSpec::Sign => 0.0,
-            SwitchingSpec::BoundaryLayer { phi } => phi,
-            SwitchingSpec::Implicit => h * b_min * alpha.iter().cloned().fold(0.0, f64::max),
+macro_rules! switching_spec {
+    ($(#[$doc0:meta])* $kind0:ident $file0:ident, $(
+        $(#[$doc:meta])*
+        $kind:ident $file:ident $({ $($field:ident: $ty:ty,)* })?,
+    )*) => {
+        /// The switching term that replaces `sgn(e_i)` in eq. (u): one of the list
+        /// [`for_each_switching`], whose file in `controller::switching` holds its law and
+        /// its facts (`check`, `layer_width`, `theorems` are generated there).
+        #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+        #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+        pub enum SwitchingSpec {
+            $(#[$doc0])*
+            #[default]
+            $kind0,
+            $(
+                $(#[$doc])*
+                $kind $({ $($field: $ty,)* })?,
+            )*
         }
-    }
+
+        impl SwitchingSpec {
+            /// Every switching term's name (its file, its `kind`), in the order of the list.
+            pub const ALL: &'static [&'static str] =
+                &[stringify!($file0), $(stringify!($file),)*];
+
+            /// Its name in scenarios, sweeps and the `switching` column.
+            pub fn name(&self) -> &'static str {
+                match self {
+                    SwitchingSpec::$kind0 => stringify!($file0),
+                    $(SwitchingSpec::$kind { .. } => stringify!($file),)*
+                }
+            }
+
+            /// The parameters as `(name, value)` pairs, in the entry's order.
+            pub fn parameters(&self) -> Vec<(&'static str, f64)> {
+                match *self {
+                    SwitchingSpec::$kind0 => vec![],
+                    $(SwitchingSpec::$kind $({ $($field,)* })? => vec![$($((stringify!($field), $field),)*)?],)*
+                }
+            }
+
+            /// The paper's own term (the default).
+            pub fn is_paper(&self) -> bool {
+                matches!(self, SwitchingSpec::$kind0)
+            }
+        }
+    };
 }
+
+for_each_switching!(switching_spec);
 
 /// Which measurements a control law uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -260,6 +308,12 @@ impl Information {
         own_velocity: true,
         neighbour_positions: true,
         neighbour_velocities: false,
+    };
+
+    /// Own velocity and in-neighbours' positions and velocities (the relative-velocity laws).
+    pub const RELATIVE: Information = Information {
+        neighbour_velocities: true,
+        ..Information::PAPER
     };
 
     /// A short description such as `own velocity + neighbour positions`.

@@ -84,11 +84,11 @@ fn ablation_control_is_the_paper_control_where_tanh_is_linear() {
     let g = &p.gains;
     let tanh = PaperLaw {
         reference: Tanh,
-        switching: Sign,
+        switching: Sign {},
     };
     let lin = PaperLaw {
         reference: Linear,
-        switching: Sign,
+        switching: Sign {},
     };
     let mut checked = 0;
     for i in 0..p.n() {

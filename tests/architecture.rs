@@ -431,3 +431,133 @@ fn a_new_baseline_is_written_as_architecture_md_shows() {
     assert!(m.peak_abs_u <= p.limits.u_max && m.peak_abs_u > 0.0);
     assert!(m.final_disagreement.is_finite());
 }
+
+/// Issue 18: a switching term is one file and one entry in `for_each_switching!` (`spec.rs`).
+/// Each entry has its file `controller/switching/<name>.rs`, which implements `Term` for the
+/// entry's type, and its name is its `kind` in scenarios and sweeps; no source file outside
+/// `controller/switching/` and `spec.rs` names a `SwitchingSpec` variant (the only dispatch is
+/// `switching::with`, generated from the list).
+#[test]
+fn a_switching_term_is_one_file_and_one_entry_in_the_list() {
+    use consensus_mc::spec::SwitchingSpec;
+    let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/src"));
+    assert!(SwitchingSpec::ALL.len() >= 3);
+    assert_eq!(SwitchingSpec::default().name(), "sign");
+    let mut types = Vec::new();
+    for name in SwitchingSpec::ALL {
+        let ty: String = name
+            .split('_')
+            .map(|w| w[..1].to_uppercase() + &w[1..])
+            .collect();
+        let file = root.join(format!("controller/switching/{name}.rs"));
+        let text =
+            std::fs::read_to_string(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        assert!(
+            text.contains(&format!("impl Term for {ty} {{")),
+            "{} implements Term for {ty}",
+            file.display()
+        );
+        types.push(ty);
+    }
+    for spec in [
+        SwitchingSpec::default(),
+        serde_json::from_str(r#"{"kind": "boundary_layer", "phi": 0.1}"#).unwrap(),
+        serde_json::from_str(r#"{"kind": "implicit"}"#).unwrap(),
+    ] {
+        let json = serde_json::to_value(spec).unwrap();
+        assert_eq!(
+            json["kind"],
+            spec.name(),
+            "the scenario kind is the file's name"
+        );
+        assert!(
+            format!("{spec:?}").starts_with(
+                &types[SwitchingSpec::ALL
+                    .iter()
+                    .position(|n| *n == spec.name())
+                    .unwrap()]
+            )
+        );
+    }
+    for (m, text) in &modules(root) {
+        if m.starts_with(&["controller".to_string(), "switching".to_string()]) || m == &["spec"] {
+            continue;
+        }
+        for ty in &types {
+            let named = format!("SwitchingSpec::{ty}");
+            assert!(
+                !code(text).contains(&named),
+                "{} names {named}: a switching term's facts belong in its file",
+                name(m)
+            );
+        }
+    }
+}
+
+/// The example of ARCHITECTURE.md ("A new switching term"): a smooth sign written against the
+/// public traits compiles, runs in the step loop with the paper's tanh reference, and keeps
+/// `|u| <= u_max`.
+#[test]
+fn a_new_switching_term_is_written_as_architecture_md_shows() {
+    use consensus_mc::controller::GainsOf;
+    use consensus_mc::controller::law::PaperLaw;
+    use consensus_mc::controller::reference::Tanh;
+    use consensus_mc::controller::switching::{Switching, Term};
+    use consensus_mc::fastmath::Exact;
+    use consensus_mc::plant::DoubleIntegrator;
+    use consensus_mc::real::Real;
+    use consensus_mc::sim::{Workspace, run};
+
+    // What the list entry declares (here by hand: the entry would declare it).
+    #[derive(Debug, Clone, Copy)]
+    pub struct SmoothSign {
+        pub eps: f64,
+    }
+
+    impl Term for SmoothSign {
+        type Switching = Self;
+        fn switching(&self, _h: f64, _b_min: f64) -> Self {
+            *self
+        }
+        fn given_width(&self) -> Option<f64> {
+            Some(self.eps)
+        }
+    }
+
+    impl Switching for SmoothSign {
+        #[inline(always)]
+        fn value<T: Real>(&self, _: &impl GainsOf<T>, _: usize, e: T, _: T) -> T {
+            e / (e.abs() + self.eps)
+        }
+    }
+
+    let doc =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/ARCHITECTURE.md")).unwrap();
+    assert!(
+        doc.contains("impl Term for SmoothSign {")
+            && doc.contains("SmoothSign smooth_sign { eps: f64, },")
+    );
+    const { assert!(!SmoothSign::THEOREMS) };
+    let (_, p) = consensus_mc::scenario::load(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/sweeps/scenarios/thm1_symmetric.json"
+    )))
+    .unwrap();
+    let s = SmoothSign { eps: 0.05 };
+    assert_eq!(
+        s.layer_width(p.h, p.limits.b_min, &p.gains.alpha),
+        Some(0.05)
+    );
+    let g = &p.gains;
+    for e in [-1e3, -0.05, 0.0, 0.05, 1e3] {
+        let v = s.switching(p.h, p.limits.b_min).value(g, 0, e, 0.0);
+        assert!(v.abs() < 1.0 && v * e >= 0.0);
+    }
+    let law = PaperLaw {
+        reference: Tanh,
+        switching: s.switching(p.h, p.limits.b_min),
+    };
+    let m = run::<_, _, Exact>(&p, DoubleIntegrator, law, &mut Workspace::default(), None);
+    assert!(m.peak_abs_u <= p.limits.u_max && m.peak_abs_u > 0.0);
+    assert!(m.final_disagreement.is_finite());
+}

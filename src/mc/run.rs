@@ -10,18 +10,10 @@ use crate::graph::Digraph;
 use crate::graph::facts::{GraphFacts, facts};
 use crate::graph::spectra::left_null_vector;
 use crate::problem::Problem;
-use crate::scenario::{self, SwitchingSpec};
+use crate::scenario;
 use crate::sim::lanes::{LANES, LaneWorkspace, compatible};
 use crate::sim::{self, Workspace};
 use crate::sweep::{Sweep, Variant, sample};
-
-fn switching_name(s: &SwitchingSpec) -> &'static str {
-    match s {
-        SwitchingSpec::Sign => "sign",
-        SwitchingSpec::BoundaryLayer { .. } => "boundary_layer",
-        SwitchingSpec::Implicit => "implicit",
-    }
-}
 
 fn skeleton(s: &Sweep, run: usize, v: &Variant) -> Row {
     Row {
@@ -39,11 +31,8 @@ fn skeleton(s: &Sweep, run: usize, v: &Variant) -> Row {
             .map(crate::scenario::ReferenceKind::name)
             .unwrap_or("-")
             .into(),
-        switching: switching_name(&v.switching).into(),
-        switching_phi: match v.switching {
-            SwitchingSpec::BoundaryLayer { phi } => Some(phi),
-            _ => None,
-        },
+        switching: v.switching.name().into(),
+        switching_phi: v.switching.given_width(),
         law: v.law.name().into(),
         information: v.law.information().describe(),
         ..Row::default()
@@ -315,12 +304,11 @@ pub fn prepare(s: &Sweep, run: usize, memo: &mut GraphMemo) -> Prepared {
                 continue;
             }
         };
-        if let SwitchingSpec::Implicit = var.switching {
-            row.switching_phi = Some(var.switching.layer_width(
-                p.h,
-                p.limits.b_min,
-                &p.gains.alpha,
-            ));
+        if let Some(width) = var
+            .switching
+            .layer_width(p.h, p.limits.b_min, &p.gains.alpha)
+        {
+            row.switching_phi = Some(width);
         }
         if s.lyapunov {
             sim::lyapunov::attach_with(&mut p, s.spectrum_limit, |g| {

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use super::{
     ControllerSpec, InitialState, LawSpec, Limits, OneOrEach, ParamSpec, PerAgent, PlantSpec,
-    Realisation, ReferenceKind, Scenario, SwitchingSpec, UncertaintySpec,
+    Realisation, ReferenceKind, Scenario, UncertaintySpec,
 };
 use crate::controller::reference;
 use crate::design;
@@ -377,7 +377,7 @@ fn check_law(c: &ControllerSpec) -> Result<(ReferenceKind, ParamSpec), FieldErro
             for (name, given) in [
                 ("controller.reference", c.reference.is_some()),
                 ("controller.params", c.params.is_some()),
-                ("controller.switching", c.switching != SwitchingSpec::Sign),
+                ("controller.switching", !c.switching.is_paper()),
             ] {
                 if given {
                     return Err(FieldError::new(
@@ -436,8 +436,8 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
     let (b, tau) = signals_of(&sc.uncertainty, l, v_r, n)?;
 
     let c = &sc.controller;
-    if let SwitchingSpec::BoundaryLayer { phi } = c.switching {
-        positive("controller.switching.phi", phi)?;
+    if let Err((name, msg)) = c.switching.check() {
+        return Err(FieldError::new(format!("controller.switching.{name}"), msg));
     }
     let (reference, params) = check_law(c)?;
     let (m, alpha, z, k, gamma) = gains_from(&params, reference, &graph, l, &derived)?;
@@ -462,8 +462,11 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
     derived.sliding_band = match sc.tolerances.sliding {
         Some(d) => positive("tolerances.sliding", d)?,
         None => {
-            let layer = c.switching.layer_width(h, l.b_min, &gains.alpha);
-            (2.0 * derived.allowance).max(layer)
+            let sampled = 2.0 * derived.allowance;
+            match c.switching.layer_width(h, l.b_min, &gains.alpha) {
+                Some(layer) => sampled.max(layer),
+                None => sampled,
+            }
         }
     };
 

@@ -24,12 +24,12 @@ use crate::conditions::fixed_time;
 use crate::controller::baseline::{self, WithLaw};
 use crate::controller::law::{Law, PaperLaw};
 use crate::controller::reference::{self, Reference, WithReference};
-use crate::controller::switching::{BoundaryLayer, Implicit, Sign};
+use crate::controller::switching::{self, Switching, WithSwitching};
 use crate::fastmath::{Exact, Fast, FastGamma15, Math, MathMode};
 use crate::plant::{DoubleIntegrator, LaneArms, Manipulator, Plant};
 use crate::problem::{PlantParams, Problem};
 use crate::real::LANES;
-use crate::spec::{SwitchingSpec, World};
+use crate::spec::World;
 
 /// How often (in steps) the step loops look at the [`StopFlag`]: often enough that a run of
 /// any size stops within a fraction of a second, rarely enough to cost nothing.
@@ -180,7 +180,7 @@ impl<P: Plant, K: Kernel> WithLaw for OfLaw<'_, P, K> {
     type Out = K::Out;
     fn paper(self) -> K::Out {
         let OfLaw { p, plant, k } = self;
-        reference::with(p.reference, WithSwitching { p, plant, k })
+        reference::with(p.reference, OfReference { p, plant, k })
     }
     fn baseline<L: Law>(self, law: L) -> K::Out {
         with_math(self.p, self.plant, law, self.k)
@@ -188,13 +188,13 @@ impl<P: Plant, K: Kernel> WithLaw for OfLaw<'_, P, K> {
 }
 
 /// The paper's law with the reference chosen, on to the switching term.
-struct WithSwitching<'a, P, K> {
+struct OfReference<'a, P, K> {
     p: &'a Problem,
     plant: P,
     k: K,
 }
 
-impl<P: Plant, K: Kernel> WithReference for WithSwitching<'_, P, K> {
+impl<P: Plant, K: Kernel> WithReference for OfReference<'_, P, K> {
     type Out = K::Out;
     fn call<R: Reference>(self, r: R) -> K::Out {
         with_switching(self.p, self.plant, r, self.k)
@@ -207,36 +207,45 @@ fn with_switching<P: Plant, R: Reference, K: Kernel>(
     reference: R,
     k: K,
 ) -> K::Out {
-    match p.switching {
-        SwitchingSpec::Sign => with_math(
+    switching::with(
+        &p.switching,
+        p.h,
+        p.limits.b_min,
+        OfSwitching {
+            p,
+            plant,
+            reference,
+            k,
+        },
+    )
+}
+
+/// The paper's law with the reference and switching term chosen, on to the math mode.
+struct OfSwitching<'a, P, R, K> {
+    p: &'a Problem,
+    plant: P,
+    reference: R,
+    k: K,
+}
+
+impl<P: Plant, R: Reference, K: Kernel> WithSwitching for OfSwitching<'_, P, R, K> {
+    type Out = K::Out;
+    fn call<S: Switching>(self, switching: S) -> K::Out {
+        let OfSwitching {
+            p,
+            plant,
+            reference,
+            k,
+        } = self;
+        with_math(
             p,
             plant,
             PaperLaw {
                 reference,
-                switching: Sign,
+                switching,
             },
             k,
-        ),
-        SwitchingSpec::BoundaryLayer { phi } => with_math(
-            p,
-            plant,
-            PaperLaw {
-                reference,
-                switching: BoundaryLayer { inv_phi: 1.0 / phi },
-            },
-            k,
-        ),
-        SwitchingSpec::Implicit => with_math(
-            p,
-            plant,
-            PaperLaw {
-                reference,
-                switching: Implicit {
-                    hb: p.h * p.limits.b_min,
-                },
-            },
-            k,
-        ),
+        )
     }
 }
 

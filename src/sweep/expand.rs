@@ -467,7 +467,7 @@ pub fn variants(
                     .map_err(|e| p.err(&format!("{entry}.law"), x, e.message().to_string()))?,
             };
             let switching = match &v.switching {
-                None => SwitchingSpec::Sign,
+                None => SwitchingSpec::default(),
                 Some(x) => substituted(x, "switching", &axes, &coords)
                     .try_into::<SwitchingSpec>()
                     .map_err(|e| {
@@ -535,13 +535,8 @@ fn checked(
     gains: GainsDraw,
     shared: &Shared<'_>,
 ) -> Result<Variant, SpecError> {
-    if let SwitchingSpec::BoundaryLayer { phi } = switching
-        && !(phi.is_finite() && phi > 0.0)
-    {
-        return Err(SpecError::new(
-            format!("{key}.switching.phi"),
-            format!("must be finite and > 0, got {phi}"),
-        ));
+    if let Err((name, msg)) = switching.check() {
+        return Err(SpecError::new(format!("{key}.switching.{name}"), msg));
     }
     match (law, v.reference) {
         (LawSpec::Paper, None) => {
@@ -553,7 +548,7 @@ fn checked(
         (LawSpec::Paper, Some(_)) => {}
         (law, _) => {
             if v.reference.is_some()
-                || switching != SwitchingSpec::Sign
+                || !switching.is_paper()
                 || !super::design_is_empty(&design)
                 || !gains.is_empty()
             {

@@ -413,7 +413,7 @@ pub fn draw(s: &Sweep, run: usize) -> Result<Drawn, String> {
         // Placeholder: every variant replaces the controller (`variant_scenario`).
         controller: ControllerSpec::paper(
             ReferenceKind::Tanh,
-            SwitchingSpec::Sign,
+            SwitchingSpec::default(),
             ParamSpec::Design(fr),
         ),
         initial: InitialState { x, v, xhat: None },
@@ -484,7 +484,7 @@ pub fn variant_scenario(s: &Sweep, drawn: &Drawn, v: usize) -> (Scenario, Fracti
         law => ControllerSpec {
             law,
             reference: None,
-            switching: SwitchingSpec::Sign,
+            switching: SwitchingSpec::default(),
             params: None,
         },
     };

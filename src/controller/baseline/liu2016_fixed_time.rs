@@ -41,11 +41,7 @@ use crate::real::Real;
 use crate::spec::{Information, Limits};
 
 impl Baseline for Liu2016FixedTime {
-    const INFORMATION: Information = Information {
-        own_velocity: true,
-        neighbour_positions: true,
-        neighbour_velocities: true,
-    };
+    const INFORMATION: Information = Information::RELATIVE;
     type Law = Liu2016Law;
     /// `F` defaults to the scenario's `tau_max`.
     fn law(&self, limits: &Limits) -> Liu2016Law {

@@ -13,11 +13,7 @@ use crate::real::Real;
 use crate::spec::{Information, Limits};
 
 impl Baseline for Ren2008Relative {
-    const INFORMATION: Information = Information {
-        own_velocity: true,
-        neighbour_positions: true,
-        neighbour_velocities: true,
-    };
+    const INFORMATION: Information = Information::RELATIVE;
     type Law = Self;
     fn law(&self, _: &Limits) -> Self {
         *self

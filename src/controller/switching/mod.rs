@@ -1,0 +1,167 @@
+//! The switching term of eq. (u): the paper's `sgn(e_i)` and remedies for its sampled-data
+//! chattering (`docs/theory.md`), one file each. Each term's value is in `[-1, 1]`, so
+//! `|u_i| <= u_max` still holds whichever runs.
+//!
+//! The list of switching terms is [`crate::for_each_switching`] (`spec.rs`): each entry's
+//! parameters are the fields of its `SwitchingSpec` variant and of the struct of the same
+//! name declared here, and its file `<name>.rs` implements [`Term`] (whether the theorems
+//! cover it, its layer width, its checks, the [`Switching`] the loop runs). [`with`] and
+//! `SwitchingSpec`'s `check`, `layer_width`, `given_width` and `theorems` are generated from
+//! the list, so nothing else names a switching term.
+
+use super::GainsOf;
+use crate::real::Real;
+use crate::spec::SwitchingSpec;
+
+/// A switching term as the step loop runs it, chosen once per run (static dispatch).
+pub trait Switching: Copy + Send + Sync {
+    /// The value replacing `sgn(e_i)` for agent `i`, given `e_i` and `sigma(e_i)`.
+    fn value<T: Real>(&self, g: &impl GainsOf<T>, i: usize, e: T, sigma: T) -> T;
+}
+
+/// A switching term as the scenario gives it (the struct of its list entry).
+pub trait Term: Copy {
+    /// The theorems are proved with this term (only `sgn(e_i)`): with any other, the
+    /// conditions report says that no theorem covers the run as stated.
+    const THEOREMS: bool = false;
+    /// What the step loop runs: the parameters themselves, or quantities derived from them
+    /// once per run.
+    type Switching: Switching;
+    /// The term for a run with sampling period `h` and known bound `b_min`.
+    fn switching(&self, h: f64, b_min: f64) -> Self::Switching;
+    /// The width of the layer in which the term is not `±1`, when its parameters fix it (a
+    /// boundary layer's `phi`).
+    fn given_width(&self) -> Option<f64> {
+        None
+    }
+    /// The width of that layer in a run with sampling period `h`, bound `b_min` and gains
+    /// `alpha`; `None` for a term that is `±1` away from `e_i = 0`.
+    fn layer_width(&self, _h: f64, _b_min: f64, _alpha: &[f64]) -> Option<f64> {
+        self.given_width()
+    }
+    /// What the term needs beyond every parameter finite and > 0 (checked for every term):
+    /// on failure, the parameter's name and the reason.
+    fn check(&self) -> Result<(), (&'static str, String)> {
+        Ok(())
+    }
+}
+
+/// A computation generic over the switching term, for [`with`].
+pub trait WithSwitching {
+    type Out;
+    fn call<S: Switching>(self, s: S) -> Self::Out;
+}
+
+macro_rules! declare {
+    ($(
+        $(#[$doc:meta])*
+        $kind:ident $file:ident $({ $($field:ident: $ty:ty,)* })?,
+    )*) => {
+        $(
+            pub mod $file;
+
+            $(#[$doc])*
+            #[derive(Debug, Clone, Copy, PartialEq)]
+            pub struct $kind {
+                $($(pub $field: $ty,)*)?
+            }
+        )*
+
+        /// Calls `v` with the switching term of `spec` for a run with sampling period `h` and
+        /// bound `b_min`, statically dispatched (the step loop is compiled once per term).
+        pub fn with<V: WithSwitching>(spec: &SwitchingSpec, h: f64, b_min: f64, v: V) -> V::Out {
+            match *spec {
+                $(SwitchingSpec::$kind $({ $($field,)* })? => {
+                    v.call(Term::switching(&$kind { $($($field,)*)? }, h, b_min))
+                })*
+            }
+        }
+
+        impl SwitchingSpec {
+            /// The term as its file's [`Term`] sees it.
+            fn with_term<O>(&self, f: impl TermFn<O>) -> O {
+                match *self {
+                    $(SwitchingSpec::$kind $({ $($field,)* })? => f.call(&$kind { $($($field,)*)? }),)*
+                }
+            }
+        }
+    };
+}
+
+crate::for_each_switching!(declare);
+
+/// A function of any [`Term`] (for `SwitchingSpec::with_term`).
+trait TermFn<O> {
+    fn call<S: Term>(self, s: &S) -> O;
+}
+
+impl SwitchingSpec {
+    /// The theorems are proved with this term (only the paper's `sgn`).
+    pub fn theorems(&self) -> bool {
+        struct F;
+        impl TermFn<bool> for F {
+            fn call<S: Term>(self, _: &S) -> bool {
+                S::THEOREMS
+            }
+        }
+        self.with_term(F)
+    }
+
+    /// The layer width when the term's parameters fix it: [`Term::given_width`].
+    pub fn given_width(&self) -> Option<f64> {
+        struct F;
+        impl TermFn<Option<f64>> for F {
+            fn call<S: Term>(self, s: &S) -> Option<f64> {
+                s.given_width()
+            }
+        }
+        self.with_term(F)
+    }
+
+    /// The layer width in a run: [`Term::layer_width`].
+    pub fn layer_width(&self, h: f64, b_min: f64, alpha: &[f64]) -> Option<f64> {
+        struct F<'a>(f64, f64, &'a [f64]);
+        impl TermFn<Option<f64>> for F<'_> {
+            fn call<S: Term>(self, s: &S) -> Option<f64> {
+                s.layer_width(self.0, self.1, self.2)
+            }
+        }
+        self.with_term(F(h, b_min, alpha))
+    }
+
+    /// Checks the parameters: each finite and > 0, and what the term's file asks beyond
+    /// that. On failure, the parameter's name and the reason.
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
+        for (name, v) in self.parameters() {
+            if !(v.is_finite() && v > 0.0) {
+                return Err((name, format!("must be finite and > 0, got {v}")));
+            }
+        }
+        struct F;
+        impl TermFn<Result<(), (&'static str, String)>> for F {
+            fn call<S: Term>(self, s: &S) -> Result<(), (&'static str, String)> {
+                s.check()
+            }
+        }
+        self.with_term(F)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each term's `kind` in scenarios is its file's name, and the default is the paper's.
+    #[test]
+    fn every_switching_term_is_named_by_its_file() {
+        assert_eq!(SwitchingSpec::default().name(), SwitchingSpec::ALL[0]);
+        assert!(SwitchingSpec::default().is_paper() && SwitchingSpec::default().theorems());
+        for name in SwitchingSpec::ALL {
+            let spec: Result<SwitchingSpec, _> = toml::from_str(&format!("kind = \"{name}\""));
+            if let Ok(spec) = spec {
+                assert_eq!(spec.name(), *name);
+                spec.check().unwrap();
+            }
+        }
+    }
+}
