@@ -10,6 +10,45 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+/// Lane groups are filled across record batches (a partial group of one batch's runs waits
+/// for the next batch's, `mc::engine::Carry`): the rows are those of the same sweep in one
+/// batch, where no group waits, column by column.
+#[test]
+fn lane_groups_filled_across_batches_give_the_rows_of_one_batch() {
+    use arrow_array::RecordBatch;
+    let d = tmpdir("carry");
+    let text = std::fs::read_to_string(data("tiny.toml")).unwrap();
+    assert!(text.contains("batch_rows = 12"));
+    let mut tables = Vec::new();
+    for rows in [3, 12, 100_000] {
+        let sweep = d.join(format!("b{rows}.toml"));
+        std::fs::write(
+            &sweep,
+            text.replace("batch_rows = 12", &format!("batch_rows = {rows}")),
+        )
+        .unwrap();
+        let out = d.join(format!("b{rows}.arrow"));
+        run_cli(&[
+            "run",
+            s(&sweep),
+            "--quiet",
+            "--threads",
+            "2",
+            "--out",
+            s(&out),
+        ]);
+        let f = consensus_mc::mc::store::open_file(&out).unwrap();
+        let schema = f.schema();
+        let batches: Vec<RecordBatch> = f.map(|b| b.unwrap()).collect();
+        assert_eq!(batches.len(), if rows == 100_000 { 1 } else { 60 / rows });
+        tables.push(arrow_select::concat::concat_batches(&schema, &batches).unwrap());
+    }
+    assert_eq!(tables[0].num_rows(), 60);
+    for t in &tables[1..] {
+        assert_eq!(t.columns(), tables[0].columns());
+    }
+}
+
 #[test]
 fn same_bytes_for_any_thread_count_and_sharding() {
     let d = tmpdir("bytes");

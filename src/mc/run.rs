@@ -147,6 +147,24 @@ pub type Simulated = Result<sim::RunMetrics, String>;
 /// agents in one lane group kept one of two workers idle. The tasks depend on the problems
 /// and on `workers`; the rows do not (a lane is bit-for-bit its run alone).
 pub fn lane_tasks(preps: &[Prepared], workers: usize) -> Vec<LaneTask> {
+    spread(groups(preps), workers)
+}
+
+/// [`lane_tasks`] for runs carried from one record batch to the next: a partial group (fewer
+/// than [`LANES`] runs) made only of runs from `wait_from` on is left out, to be filled with
+/// the next batch's runs; every group with an earlier run is in. The engine gives the
+/// runs of the batch just prepared as `wait_from`, so a run waits at most one batch.
+pub fn lane_tasks_now(preps: &[Prepared], workers: usize, wait_from: usize) -> Vec<LaneTask> {
+    let tasks = groups(preps)
+        .into_iter()
+        .filter(|t| t.runs.len() == LANES || t.runs[0] < wait_from)
+        .collect();
+    spread(tasks, workers)
+}
+
+/// Greedy buckets, variant by variant and in run order, of at most [`LANES`] runs that can
+/// share a lane group; a pair already simulated (its problem taken by [`record`]) is left out.
+fn groups(preps: &[Prepared]) -> Vec<LaneTask> {
     let variants = preps.first().map_or(0, |p| p.problems.len());
     let mut tasks = Vec::new();
     for vi in 0..variants {
@@ -173,6 +191,11 @@ pub fn lane_tasks(preps: &[Prepared], workers: usize) -> Vec<LaneTask> {
         }
         tasks.extend(open);
     }
+    tasks
+}
+
+/// Fewer tasks than workers: each run alone (see [`lane_tasks`]).
+fn spread(mut tasks: Vec<LaneTask>, workers: usize) -> Vec<LaneTask> {
     if tasks.len() < workers {
         tasks = tasks
             .into_iter()
@@ -218,9 +241,18 @@ pub fn simulate_task(preps: &[Prepared], t: &LaneTask, ws: &mut Workspaces) -> V
 
 /// Writes the tasks' results into the prepared rows and returns all rows in run order.
 pub fn apply(preps: &mut [Prepared], tasks: &[LaneTask], results: Vec<Vec<Simulated>>) -> Vec<Row> {
+    record_results(preps, tasks, results);
+    take_rows(preps)
+}
+
+/// Writes the tasks' results into the prepared rows, and takes each simulated problem out
+/// (a later [`lane_tasks_now`] leaves the pair out).
+pub fn record_results(preps: &mut [Prepared], tasks: &[LaneTask], results: Vec<Vec<Simulated>>) {
     for (t, res) in tasks.iter().zip(results) {
         for (&ri, r) in t.runs.iter().zip(res) {
-            let row = &mut preps[ri].rows[t.variant];
+            let prep = &mut preps[ri];
+            prep.problems[t.variant] = None;
+            let row = &mut prep.rows[t.variant];
             match r {
                 Ok(m) => record(row, m),
                 Err(msg) => {
@@ -230,6 +262,10 @@ pub fn apply(preps: &mut [Prepared], tasks: &[LaneTask], results: Vec<Vec<Simula
             }
         }
     }
+}
+
+/// The rows of prepared runs, in run order.
+pub fn take_rows(preps: &mut [Prepared]) -> Vec<Row> {
     preps
         .iter_mut()
         .flat_map(|p| std::mem::take(&mut p.rows))
@@ -370,6 +406,11 @@ pub fn prepare(s: &Sweep, run: usize, memo: &mut GraphMemo) -> Prepared {
 }
 
 impl Prepared {
+    /// Variants still to simulate.
+    pub fn pending(&self) -> usize {
+        self.problems.iter().filter(|p| p.is_some()).count()
+    }
+
     fn invalid(s: &Sweep, run: usize, outcome: &str, msg: String) -> Self {
         Prepared {
             rows: invalid(s, run, outcome, msg),
