@@ -561,7 +561,7 @@ impl Carry {
             .iter()
             .map(|p| s.variants.len() as u64 - p.pending() as u64)
             .sum();
-        self.count(rejected, variants, spaces);
+        count_rows(&self.rows_done, rejected, variants, spaces);
         self.preps.extend(fresh);
         self.pieces.push_back(piece);
         let tasks = per_run::lane_tasks_now(&self.preps, rayon::current_num_threads(), wait_from);
@@ -571,7 +571,7 @@ impl Carry {
             .with_max_len(1)
             .map(|t| {
                 let res = spaces.with_mine(|ws| per_run::simulate_task(preps, t, ws));
-                self.count(t.runs.len() as u64, variants, spaces);
+                count_rows(&self.rows_done, t.runs.len() as u64, variants, spaces);
                 res
             })
             .collect();
@@ -587,15 +587,16 @@ impl Carry {
         }
         out
     }
+}
 
-    /// Adds `rows` done to the progress counter, in whole runs (`variants` rows each).
-    fn count(&self, rows: u64, variants: u64, spaces: &WorkerSpaces) {
-        let before = self.rows_done.fetch_add(rows, Ordering::Relaxed);
-        spaces.2.fetch_add(
-            (before + rows) / variants - before / variants,
-            Ordering::Relaxed,
-        );
-    }
+/// Adds `rows` to `done`, and the runs they complete to the workers' progress counter (a run
+/// is `variants` rows).
+fn count_rows(done: &AtomicU64, rows: u64, variants: u64, spaces: &WorkerSpaces) {
+    let before = done.fetch_add(rows, Ordering::Relaxed);
+    spaces.2.fetch_add(
+        (before + rows) / variants - before / variants,
+        Ordering::Relaxed,
+    );
 }
 
 fn rows_of_chunk(s: &Sweep, runs: std::ops::Range<usize>, spaces: &WorkerSpaces) -> Vec<Row> {
@@ -612,10 +613,7 @@ fn rows_of_chunk(s: &Sweep, runs: std::ops::Range<usize>, spaces: &WorkerSpaces)
         .with_max_len(1)
         .map(|t| {
             let res = spaces.with_mine(|ws| per_run::simulate_task(&preps, t, ws));
-            let m = t.runs.len() as u64;
-            let before = rows_done.fetch_add(m, Ordering::Relaxed);
-            let runs = (before + m) / variants - before / variants;
-            spaces.2.fetch_add(runs, Ordering::Relaxed);
+            count_rows(&rows_done, t.runs.len() as u64, variants, spaces);
             res
         })
         .collect();

@@ -78,10 +78,44 @@ macro_rules! declare {
         }
 
         impl SwitchingSpec {
-            /// The term as its file's [`Term`] sees it.
-            fn with_term<O>(&self, f: impl TermFn<O>) -> O {
+            /// The theorems are proved with this term ([`Term::THEOREMS`]: only the paper's
+            /// `sgn`).
+            pub fn theorems(&self) -> bool {
+                match self {
+                    $(SwitchingSpec::$kind { .. } => <$kind as Term>::THEOREMS,)*
+                }
+            }
+
+            /// The layer width when the term's parameters fix it: [`Term::given_width`].
+            pub fn given_width(&self) -> Option<f64> {
                 match *self {
-                    $(SwitchingSpec::$kind $({ $($field,)* })? => f.call(&$kind { $($($field,)*)? }),)*
+                    $(SwitchingSpec::$kind $({ $($field,)* })? => {
+                        Term::given_width(&$kind { $($($field,)*)? })
+                    })*
+                }
+            }
+
+            /// The layer width in a run: [`Term::layer_width`].
+            pub fn layer_width(&self, h: f64, b_min: f64, alpha: &[f64]) -> Option<f64> {
+                match *self {
+                    $(SwitchingSpec::$kind $({ $($field,)* })? => {
+                        Term::layer_width(&$kind { $($($field,)*)? }, h, b_min, alpha)
+                    })*
+                }
+            }
+
+            /// Checks the parameters: each finite and > 0, and what the term's file asks
+            /// beyond that. On failure, the parameter's name and the reason.
+            pub fn check(&self) -> Result<(), (&'static str, String)> {
+                for (name, v) in self.parameters() {
+                    if !(v.is_finite() && v > 0.0) {
+                        return Err((name, format!("must be finite and > 0, got {v}")));
+                    }
+                }
+                match *self {
+                    $(SwitchingSpec::$kind $({ $($field,)* })? => {
+                        Term::check(&$kind { $($($field,)*)? })
+                    })*
                 }
             }
         }
@@ -89,63 +123,6 @@ macro_rules! declare {
 }
 
 crate::for_each_switching!(declare);
-
-/// A function of any [`Term`] (for `SwitchingSpec::with_term`).
-trait TermFn<O> {
-    fn call<S: Term>(self, s: &S) -> O;
-}
-
-impl SwitchingSpec {
-    /// The theorems are proved with this term (only the paper's `sgn`).
-    pub fn theorems(&self) -> bool {
-        struct F;
-        impl TermFn<bool> for F {
-            fn call<S: Term>(self, _: &S) -> bool {
-                S::THEOREMS
-            }
-        }
-        self.with_term(F)
-    }
-
-    /// The layer width when the term's parameters fix it: [`Term::given_width`].
-    pub fn given_width(&self) -> Option<f64> {
-        struct F;
-        impl TermFn<Option<f64>> for F {
-            fn call<S: Term>(self, s: &S) -> Option<f64> {
-                s.given_width()
-            }
-        }
-        self.with_term(F)
-    }
-
-    /// The layer width in a run: [`Term::layer_width`].
-    pub fn layer_width(&self, h: f64, b_min: f64, alpha: &[f64]) -> Option<f64> {
-        struct F<'a>(f64, f64, &'a [f64]);
-        impl TermFn<Option<f64>> for F<'_> {
-            fn call<S: Term>(self, s: &S) -> Option<f64> {
-                s.layer_width(self.0, self.1, self.2)
-            }
-        }
-        self.with_term(F(h, b_min, alpha))
-    }
-
-    /// Checks the parameters: each finite and > 0, and what the term's file asks beyond
-    /// that. On failure, the parameter's name and the reason.
-    pub fn check(&self) -> Result<(), (&'static str, String)> {
-        for (name, v) in self.parameters() {
-            if !(v.is_finite() && v > 0.0) {
-                return Err((name, format!("must be finite and > 0, got {v}")));
-            }
-        }
-        struct F;
-        impl TermFn<Result<(), (&'static str, String)>> for F {
-            fn call<S: Term>(self, s: &S) -> Result<(), (&'static str, String)> {
-                s.check()
-            }
-        }
-        self.with_term(F)
-    }
-}
 
 #[cfg(test)]
 mod tests {
@@ -158,9 +135,13 @@ mod tests {
         assert!(SwitchingSpec::default().is_paper() && SwitchingSpec::default().theorems());
         for name in SwitchingSpec::ALL {
             let spec: Result<SwitchingSpec, _> = toml::from_str(&format!("kind = \"{name}\""));
-            if let Ok(spec) = spec {
-                assert_eq!(spec.name(), *name);
-                spec.check().unwrap();
+            match spec {
+                Ok(spec) => {
+                    assert_eq!(spec.name(), *name);
+                    spec.check().unwrap();
+                }
+                // A term with parameters has no defaults: it is named, and asks for them.
+                Err(e) => assert!(e.to_string().contains("missing field"), "{name}: {e}"),
             }
         }
     }
