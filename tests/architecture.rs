@@ -237,6 +237,35 @@ fn a_cycle_is_found_when_there_is_one() {
 /// and is the reference's name in scenarios and sweeps; and no source file outside
 /// `controller/reference/` names a reference other than the default `tanh` (the only
 /// dispatch is `reference::with`, generated from the list).
+/// The file `controller/<folder>/<file>.rs` of a list entry implements `trait_` for its type.
+fn implements(root: &Path, folder: &str, file: &str, trait_: &str, ty: &str) {
+    let path = root.join(format!("controller/{folder}/{file}.rs"));
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert!(
+        text.contains(&format!("impl {trait_} for {ty} {{")),
+        "{} implements {trait_} for {ty}",
+        path.display()
+    );
+}
+
+/// No module outside `controller/<folder>/` and `spec` names `<enum_>::<ty>` for a type of
+/// `types`: a list entry's facts belong in its file.
+fn named_only_in(root: &Path, folder: &str, enum_: &str, types: &[String]) {
+    for (m, text) in &modules(root) {
+        if m.starts_with(&["controller".to_string(), folder.to_string()]) || m == &["spec"] {
+            continue;
+        }
+        for ty in types {
+            let named = format!("{enum_}::{ty}");
+            assert!(
+                !code(text).contains(&named),
+                "{} names {named}: its facts belong in its file (controller/{folder}/)",
+                name(m)
+            );
+        }
+    }
+}
+
 #[test]
 fn a_reference_is_one_file_and_one_entry_in_the_list() {
     use consensus_mc::controller::reference::facts;
@@ -245,14 +274,7 @@ fn a_reference_is_one_file_and_one_entry_in_the_list() {
     assert!(ReferenceKind::ALL.len() >= 4);
     for &kind in ReferenceKind::ALL {
         let ty = format!("{kind:?}");
-        let file = root.join(format!("controller/reference/{}.rs", kind.name()));
-        let text =
-            std::fs::read_to_string(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
-        assert!(
-            text.contains(&format!("impl Reference for {ty} {{")),
-            "{} implements Reference for {ty}",
-            file.display()
-        );
+        implements(root, "reference", kind.name(), "Reference", &ty);
         assert_eq!(
             serde_json::to_string(&kind).unwrap(),
             format!("\"{}\"", kind.name()),
@@ -260,23 +282,14 @@ fn a_reference_is_one_file_and_one_entry_in_the_list() {
         );
         assert_eq!(facts(kind).kind, kind);
     }
-    let mods = modules(root);
-    for (m, text) in &mods {
-        if m.starts_with(&["controller".to_string(), "reference".to_string()]) || m == &["spec"] {
-            continue;
-        }
-        for &kind in ReferenceKind::ALL {
-            let named = format!("ReferenceKind::{kind:?}");
-            if kind != ReferenceKind::Tanh {
-                assert!(
-                    !code(text).contains(&named),
-                    "{} names {named}: a reference's facts belong in its file (controller/reference/{}.rs)",
-                    name(m),
-                    kind.name()
-                );
-            }
-        }
-    }
+    // The tanh reference is the default one: a baseline's problem and the sweep's placeholder
+    // scenario carry it, so it may be named anywhere.
+    let types: Vec<String> = ReferenceKind::ALL
+        .iter()
+        .filter(|&&k| k != ReferenceKind::Tanh)
+        .map(|k| format!("{k:?}"))
+        .collect();
+    named_only_in(root, "reference", "ReferenceKind", &types);
 }
 
 /// The example of ARCHITECTURE.md ("A new reference velocity"): a softsign reference written
@@ -342,14 +355,7 @@ fn a_baseline_is_one_file_and_one_entry_in_the_list() {
     for law in &laws {
         let debug = format!("{law:?}");
         let ty = debug.split([' ', '{']).next().unwrap().to_string();
-        let file = root.join(format!("controller/baseline/{}.rs", law.name()));
-        let text =
-            std::fs::read_to_string(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
-        assert!(
-            text.contains(&format!("impl Baseline for {ty} {{")),
-            "{} implements Baseline for {ty}",
-            file.display()
-        );
+        implements(root, "baseline", law.name(), "Baseline", &ty);
         let json = serde_json::to_value(law).unwrap();
         assert_eq!(
             json["kind"],
@@ -358,19 +364,7 @@ fn a_baseline_is_one_file_and_one_entry_in_the_list() {
         );
         types.push(ty);
     }
-    for (m, text) in &modules(root) {
-        if m.starts_with(&["controller".to_string(), "baseline".to_string()]) || m == &["spec"] {
-            continue;
-        }
-        for ty in &types {
-            let named = format!("LawSpec::{ty}");
-            assert!(
-                !code(text).contains(&named),
-                "{} names {named}: a baseline's facts belong in its file",
-                name(m)
-            );
-        }
-    }
+    named_only_in(root, "baseline", "LawSpec", &types);
 }
 
 /// The example of ARCHITECTURE.md ("A new baseline law"): a smoothly saturated PD law written
@@ -449,14 +443,7 @@ fn a_switching_term_is_one_file_and_one_entry_in_the_list() {
             .split('_')
             .map(|w| w[..1].to_uppercase() + &w[1..])
             .collect();
-        let file = root.join(format!("controller/switching/{name}.rs"));
-        let text =
-            std::fs::read_to_string(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
-        assert!(
-            text.contains(&format!("impl Term for {ty} {{")),
-            "{} implements Term for {ty}",
-            file.display()
-        );
+        implements(root, "switching", name, "Term", &ty);
         types.push(ty);
     }
     for spec in [
@@ -479,19 +466,7 @@ fn a_switching_term_is_one_file_and_one_entry_in_the_list() {
             )
         );
     }
-    for (m, text) in &modules(root) {
-        if m.starts_with(&["controller".to_string(), "switching".to_string()]) || m == &["spec"] {
-            continue;
-        }
-        for ty in &types {
-            let named = format!("SwitchingSpec::{ty}");
-            assert!(
-                !code(text).contains(&named),
-                "{} names {named}: a switching term's facts belong in its file",
-                name(m)
-            );
-        }
-    }
+    named_only_in(root, "switching", "SwitchingSpec", &types);
 }
 
 /// The example of ARCHITECTURE.md ("A new switching term"): a smooth sign written against the
