@@ -53,7 +53,7 @@ for rep in $(seq "$reps"); do
   done
 done
 python3 - "$dir" <<'PY'
-import collections, glob, os, statistics, sys
+import collections, statistics, sys
 import pyarrow.compute as pc, pyarrow.ipc as ipc
 d = sys.argv[1]
 def steps(f):
