@@ -16,9 +16,10 @@ cd "$(dirname "$0")/.."
 bin=${1:-target/release/consensus-mc}
 reps=${2:-3}
 dir=$(mktemp -d)
-python3 - "$dir" <<'PY'
+sizes="5 7 10 15" # the twin's graph sizes, sweeps/peers/twin_n$n.toml
+python3 - "$dir" $sizes <<'PY'
 import re, sys
-d = sys.argv[1]
+d, sizes = sys.argv[1], [int(n) for n in sys.argv[2:]]
 def blocks(text):
     i = text.find('[[variants]]')
     return text[:i], ['[[variants]]' + p for p in text[i:].split('[[variants]]')[1:]]
@@ -26,7 +27,7 @@ def named(head, name):
     return re.sub(r'name = "[^"]+"', f'name = "{name}"', head, count=1)
 head, parts = blocks(open('sweeps/default.toml').read())
 head7, _ = blocks(open('sweeps/peers/n7.toml').read())
-twins = {n: blocks(open(f'sweeps/peers/twin_n{n}.toml').read())[0] for n in (5, 7, 10, 15)}
+twins = {n: blocks(open(f'sweeps/peers/twin_n{n}.toml').read())[0] for n in sizes}
 for p in parts:
     lab = re.search(r'label\s*=\s*"([^"]+)"', p).group(1)
     open(f'{d}/main_{lab}.toml', 'w').write(named(head, f'm_{lab}') + p)
@@ -41,7 +42,7 @@ for rep in $(seq "$reps"); do
       case $kind in
         main) files=(main_$lab); extra=(--shard 0/3) ;;
         n7) files=(n7_$lab); extra=() ;;
-        twin) files=(twin5_$lab twin7_$lab twin10_$lab twin15_$lab); extra=() ;;
+        twin) files=(); for n in $sizes; do files+=(twin${n}_$lab); done; extra=() ;;
       esac
       s=$(date +%s.%N)
       for f in "${files[@]}"; do
@@ -52,10 +53,10 @@ for rep in $(seq "$reps"); do
     done
   done
 done
-python3 - "$dir" <<'PY'
+python3 - "$dir" $sizes <<'PY'
 import collections, statistics, sys
 import pyarrow.compute as pc, pyarrow.ipc as ipc
-d = sys.argv[1]
+d, sizes = sys.argv[1], sys.argv[2:]
 def steps(f):
     t = ipc.open_file(f).read_all()
     return pc.sum(pc.multiply(t['n'], t['steps'])).as_py()
@@ -64,7 +65,7 @@ for line in open(f'{d}/times'):
     _, kind, lab, s = line.split()
     times[(kind, lab)].append(float(s))
 def work(kind, lab):
-    pre = {'main': ['main'], 'n7': ['n7'], 'twin': ['twin5', 'twin7', 'twin10', 'twin15']}[kind]
+    pre = [f'twin{n}' for n in sizes] if kind == 'twin' else [kind]
     return sum(steps(f'{d}/{p}_{lab}.arrow') for p in pre)
 labs = sorted({lab for _, lab in times})
 tot = collections.defaultdict(lambda: [0.0, 0.0])
