@@ -25,6 +25,8 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod analysis;
+pub mod build_info;
+pub mod cli;
 pub mod conditions;
 pub mod controller;
 pub mod design;

@@ -47,6 +47,11 @@ fn lanes_match_scalar(ps: &[Problem]) -> usize {
     for (p, m) in ps.iter().zip(&got) {
         if let Some(m) = m {
             assert_eq!(text(m), text(&run(p)), "lane differs from the scalar loop");
+            // The run alone in the general copy of the loop (the plant and switching term
+            // chosen at run time, the baseline instruction set) gives the same bits as the
+            // copy `simulate` took (the fast one wherever the run qualifies).
+            let general = sim::simulate_general(p, &mut sim::Workspace::new(), None);
+            assert_eq!(text(m), text(&general), "the general copy differs");
             in_lanes += 1;
         }
     }
@@ -73,10 +78,8 @@ fn lanes_are_the_scalar_loop_bit_for_bit() {
         let (_, mut base) = load(name);
         base.steps = base.steps.min(3000);
         sim::lyapunov::attach(&mut base, 1000);
-        for math in [
-            consensus_mc::fastmath::MathMode::Fast,
-            consensus_mc::fastmath::MathMode::Exact,
-        ] {
+        // Exact math runs alone (`exact_runs_are_not_put_in_lanes`).
+        for math in [consensus_mc::fastmath::MathMode::Fast] {
             base.math = math;
             for size in [8, 3] {
                 let ps: Vec<Problem> = (0..size).map(|k| sibling(&base, k as u64)).collect();
@@ -85,7 +88,7 @@ fn lanes_are_the_scalar_loop_bit_for_bit() {
             }
         }
     }
-    assert_eq!(groups, 48);
+    assert_eq!(groups, 24);
 }
 
 /// The baselines in lanes, each on a symmetric and an asymmetric scenario (`v_r != 0`): the
@@ -103,10 +106,7 @@ fn baselines_in_lanes_are_the_scalar_loop_bit_for_bit() {
         base.steps = base.steps.min(3000);
         for law in &laws {
             base.law = *law;
-            for math in [
-                consensus_mc::fastmath::MathMode::Fast,
-                consensus_mc::fastmath::MathMode::Exact,
-            ] {
+            for math in [consensus_mc::fastmath::MathMode::Fast] {
                 base.math = math;
                 let ps: Vec<Problem> = (0..8).map(|k| sibling(&base, k as u64)).collect();
                 assert_eq!(
@@ -118,7 +118,23 @@ fn baselines_in_lanes_are_the_scalar_loop_bit_for_bit() {
             }
         }
     }
-    assert_eq!(groups, 3 * laws.len() * 2);
+    assert_eq!(groups, 3 * laws.len());
+}
+
+/// Exact math is not compiled in lanes: a group of exact runs is refused (the engine runs
+/// each alone), and no exact run is compatible with another.
+#[test]
+fn exact_runs_are_not_put_in_lanes() {
+    let (_, mut base) = load("thm1_symmetric");
+    base.steps = 300;
+    base.math = consensus_mc::fastmath::MathMode::Exact;
+    let ps: Vec<Problem> = (0..8).map(|k| sibling(&base, k as u64)).collect();
+    let refs: Vec<&Problem> = ps.iter().collect();
+    assert!(sim::simulate_lanes(&refs, &mut LaneWorkspace::new()).is_none());
+    assert!(!consensus_mc::sim::lanes::compatible(&ps[0], &ps[1]));
+    let mut fast = ps[0].clone();
+    fast.math = consensus_mc::fastmath::MathMode::Fast;
+    assert!(consensus_mc::sim::lanes::compatible(&fast, &fast));
 }
 
 #[test]
@@ -297,10 +313,7 @@ fn heterogeneous_lanes_are_the_scalar_loop_bit_for_bit() {
         base.steps = base.steps.min(3000);
         for source in [false, true] {
             for &(law, reference, switching) in &laws {
-                for math in [
-                    consensus_mc::fastmath::MathMode::Fast,
-                    consensus_mc::fastmath::MathMode::Exact,
-                ] {
+                for math in [consensus_mc::fastmath::MathMode::Fast] {
                     let mut b = base.clone();
                     (b.law, b.reference, b.switching, b.math) = (law, reference, switching, math);
                     let size = if groups % 3 == 2 { 5 } else { 8 };
@@ -341,7 +354,7 @@ fn heterogeneous_lanes_are_the_scalar_loop_bit_for_bit() {
             }
         }
     }
-    assert_eq!(groups, 3 * 2 * 17 * 2);
+    assert_eq!(groups, 3 * 2 * 17);
     assert!(tracked > 0, "some groups with the Lyapunov function");
     assert!(
         kinds.iter().all(|&c| c > 100),

@@ -91,7 +91,10 @@ fn replay_traces_every_variant_or_the_one_asked_for() {
         md["consensus_mc.variants"],
         "tanh,rho_layer,filtered_k_random"
     );
-    assert_eq!(md["consensus_mc.commit"], env!("CONSENSUS_MC_COMMIT"));
+    // The binary's commit (`--version`: `consensus-mc <version> <commit>[-dirty]`).
+    let version = String::from_utf8(run_cli(&["--version"]).stdout).unwrap();
+    let commit = version.split_whitespace().nth(2).unwrap();
+    assert_eq!(md["consensus_mc.commit"], commit.trim_end_matches("-dirty"));
     assert!(md["consensus_mc.source"].ends_with("run 4"));
     // Each variant's scenario is the one `scenario` prints for that run.
     for v in ["tanh", "rho_layer"] {

@@ -372,10 +372,10 @@ pub fn schema_for(s: &Sweep, shard: Option<Shard>, command: &str) -> Schema {
         keys::VERSION.to_string(),
         env!("CARGO_PKG_VERSION").to_string(),
     );
-    md.insert(
-        keys::COMMIT.to_string(),
-        env!("CONSENSUS_MC_COMMIT").to_string(),
-    );
+    let build = crate::build_info::get();
+    md.insert(keys::COMMIT.to_string(), build.commit.clone());
+    md.insert(keys::DIRTY.to_string(), build.dirty_text().to_string());
+    md.insert(keys::RUSTC.to_string(), build.rustc.clone());
     md.insert(keys::COMMAND.to_string(), command.to_string());
     if let Some(Shard { k, n }) = shard {
         md.insert(keys::SHARD.to_string(), format!("{k}/{n}"));
@@ -643,22 +643,24 @@ pub(crate) fn check_out(out: &Path, force: bool) -> Result<(), EngineError> {
     Ok(())
 }
 
-/// The build that wrote a file, as `version commit`.
+/// The build that wrote a file, as `version commit`, `-dirty` after a dirty tree's commit
+/// (as [`this_build`]).
 fn build_of(md: &BTreeMap<String, String>) -> String {
+    let dirty = if md.get(keys::DIRTY).is_some_and(|d| d == "true") {
+        "-dirty"
+    } else {
+        ""
+    };
     format!(
-        "{} {}",
+        "{} {}{dirty}",
         md.get(keys::VERSION).map_or("?", |s| s.as_str()),
         md.get(keys::COMMIT).map_or("?", |s| s.as_str())
     )
 }
 
-/// This build, as `version commit`.
+/// This build, as `version commit`, `-dirty` after a dirty tree's commit.
 pub fn this_build() -> String {
-    format!(
-        "{} {}",
-        env!("CARGO_PKG_VERSION"),
-        env!("CONSENSUS_MC_COMMIT")
-    )
+    crate::build_info::get().describe()
 }
 
 /// How the run starts: a fresh partial file, or one continued from its complete batches.
@@ -724,7 +726,7 @@ fn open_partial(
     }
     let mut other_build = None;
     let mut schema = schema.clone();
-    if [keys::VERSION, keys::COMMIT]
+    if [keys::VERSION, keys::COMMIT, keys::DIRTY]
         .iter()
         .any(|k| theirs.get(*k) != ours.get(*k))
     {
@@ -1279,6 +1281,7 @@ fn shard_parts(shards: &[PathBuf]) -> Result<Vec<Part>, EngineError> {
             keys::SEED,
             keys::VERSION,
             keys::COMMIT,
+            keys::DIRTY,
             keys::COMMAND,
             keys::RESUMED_FROM,
         ] {

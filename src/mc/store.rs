@@ -44,6 +44,10 @@ pub mod keys {
     pub const RUNS_TOTAL: &str = "consensus_mc.runs_total";
     pub const VERSION: &str = "consensus_mc.version";
     pub const COMMIT: &str = "consensus_mc.commit";
+    /// Whether the build's work tree had uncommitted changes: `true`, `false` or `unknown`.
+    pub const DIRTY: &str = "consensus_mc.dirty";
+    /// The compiler of the build (`rustc --version`).
+    pub const RUSTC: &str = "consensus_mc.rustc";
     pub const COMMAND: &str = "consensus_mc.command";
     /// `K/N` on a shard's file only.
     pub const SHARD: &str = "consensus_mc.shard";

@@ -37,3 +37,43 @@ pub trait Plant: Copy + Send + Sync {
         h: f64,
     ) -> (f64, f64);
 }
+
+/// Any plant, chosen per run at run time: what the general copies of the step loop run
+/// (`sim`, "the compiled axes" in ARCHITECTURE.md), one `match` per agent step. Each arm is
+/// the plant's own step, so the same bits as the plant alone.
+#[derive(Debug, Clone, Copy)]
+pub enum AnyPlant<'a> {
+    DoubleIntegrator,
+    Manipulator(Manipulator<'a>),
+    /// Arms that differ from lane to lane (lanes only).
+    Arms(LaneArms<'a>),
+}
+
+impl Plant for AnyPlant<'_> {
+    #[inline(always)]
+    fn step<T: Real>(&self, i: usize, x: T, v: T, u: T, b: T, tau: T, h: f64, hh: f64) -> (T, T) {
+        match self {
+            AnyPlant::DoubleIntegrator => DoubleIntegrator.step(i, x, v, u, b, tau, h, hh),
+            AnyPlant::Manipulator(m) => m.step(i, x, v, u, b, tau, h, hh),
+            AnyPlant::Arms(a) => a.step(i, x, v, u, b, tau, h, hh),
+        }
+    }
+
+    fn step_world(
+        &self,
+        i: usize,
+        x: f64,
+        v: f64,
+        u: f64,
+        b: &Signal,
+        tau: &Signal,
+        t: f64,
+        h: f64,
+    ) -> (f64, f64) {
+        match self {
+            AnyPlant::DoubleIntegrator => DoubleIntegrator.step_world(i, x, v, u, b, tau, t, h),
+            AnyPlant::Manipulator(m) => m.step_world(i, x, v, u, b, tau, t, h),
+            AnyPlant::Arms(a) => a.step_world(i, x, v, u, b, tau, t, h),
+        }
+    }
+}

@@ -16,12 +16,13 @@
 
 use super::lane_effects::{LaneInbox, LaneNetwork, LaneNetworked, LaneRunning};
 pub use super::lane_graph::{LaneGains, LaneGraph};
-use super::step::{Buffers, Unobserved, lane_problem, run_loop};
+use super::step::{Buffers, Isa, Unobserved, Vector, lane_problem, vector_available};
 use super::{Acc, RunMetrics, finish};
 use crate::controller::Setting;
 use crate::controller::law::Law;
 use crate::fastmath::Math;
 use crate::plant::Plant;
+use crate::fastmath::MathMode;
 use crate::problem::Problem;
 use crate::real::F8;
 
@@ -43,7 +44,9 @@ pub fn shares_structure(a: &Problem, b: &Problem) -> bool {
 /// weights, initial states, uncertainties (of any kind, per agent) and the implementation
 /// effects ([`super::lane_effects`]) may differ from lane to lane.
 pub fn compatible(a: &Problem, b: &Problem) -> bool {
-    a.n() == b.n()
+    eligible(a)
+        && eligible(b)
+        && a.n() == b.n()
         && std::mem::discriminant(&a.plant) == std::mem::discriminant(&b.plant)
         && a.limits == b.limits
         && a.law == b.law
@@ -61,6 +64,13 @@ pub fn compatible(a: &Problem, b: &Problem) -> bool {
         && a.effects.is_some() == b.effects.is_some()
         && !continuous(a)
         && !continuous(b)
+}
+
+/// Whether `p` can run in lanes at all: fast math (an exact run's libm calls go lane by lane
+/// anyway, and it runs alone), on a processor where the lanes' copies of the step loop run
+/// ([`vector_available`]: AVX2 on x86-64).
+pub fn eligible(p: &Problem) -> bool {
+    p.math == MathMode::Fast && vector_available()
 }
 
 /// Whether `p` runs in the continuous world (alone: see [`super::lane_effects`]).
@@ -125,7 +135,8 @@ impl LaneWorkspace {
 }
 
 /// The step loop ([`super::step::step_loop`]) at width [`LANES`] on a group of at most
-/// [`LANES`] problems that can share a lane group ([`compatible`]). `None` if the group does
+/// [`LANES`] problems that can share a lane group ([`compatible`]), with or without
+/// implementation effects, compiled for AVX2 ([`Vector`]). `None` if the group does
 /// not qualify; otherwise one entry per problem, `None` where that lane went non-finite (to
 /// be simulated alone: its metrics stop at the first non-finite sample, which lockstep cannot
 /// do cheaply; this changes nothing in its result).
@@ -135,7 +146,10 @@ pub(crate) fn run_lanes<P: Plant, L: Law, M: Math>(
     law: L,
     ws: &mut LaneWorkspace,
 ) -> Option<Vec<Option<RunMetrics>>> {
-    if ps.is_empty() || ps.len() > LANES || !ps.iter().all(|q| compatible(ps[0], q)) {
+    if ps.first()?.effects.is_none() {
+        return run_lanes_ideal::<P, L, M>(ps, plant, law, ws);
+    }
+    if ps.len() > LANES || !ps.iter().all(|q| compatible(ps[0], q)) {
         return None;
     }
     ws.reset(ps, &law);
@@ -146,69 +160,92 @@ pub(crate) fn run_lanes<P: Plant, L: Law, M: Math>(
         gains,
         net,
     } = ws;
-    let accs: [Acc; LANES] = if ps[0].effects.is_some() {
-        let lanes: [&Problem; LANES] = std::array::from_fn(|l| lane_problem(ps, l));
-        net.load(&lanes, graph);
-        let received = std::mem::take(&mut net.received);
-        let c = LaneNetworked {
-            p: ps[0],
-            gains: std::mem::take(gains),
-            inbox: LaneInbox {
-                graph: std::mem::take(graph),
-                received: &received,
-            },
-        };
-        let mut stage = LaneRunning {
-            net,
-            lanes,
-            received: &received,
-        };
-        let accs = run_loop::<P, L, M, F8, LANES, _, _, _>(
-            true,
-            ps,
-            &c,
-            plant,
-            law,
-            bufs,
-            stop,
-            &mut Unobserved,
-            &mut stage,
-        );
-        (*gains, *graph) = (c.gains, c.inbox.graph);
-        net.received = received;
-        accs
-    } else {
-        let c = LaneSetting {
-            p: ps[0],
-            gains: std::mem::take(gains),
+    let lanes: [&Problem; LANES] = std::array::from_fn(|l| lane_problem(ps, l));
+    net.load(&lanes, graph);
+    let received = std::mem::take(&mut net.received);
+    let c = LaneNetworked {
+        p: ps[0],
+        gains: std::mem::take(gains),
+        inbox: LaneInbox {
             graph: std::mem::take(graph),
-        };
-        let accs = run_loop::<P, L, M, F8, LANES, _, _, _>(
-            true,
-            ps,
-            &c,
-            plant,
-            law,
-            bufs,
-            stop,
-            &mut Unobserved,
-            &mut super::effects::Ideal,
-        );
-        (*gains, *graph) = (c.gains, c.graph);
-        accs
+            received: &received,
+        },
     };
+    let mut stage = LaneRunning {
+        net,
+        lanes,
+        received: &received,
+    };
+    let accs = Vector::run::<P, L, M, F8, LANES, _, _, _>(
+        true,
+        ps,
+        &c,
+        plant,
+        law,
+        bufs,
+        stop,
+        &mut Unobserved,
+        &mut stage,
+    );
+    (*gains, *graph) = (c.gains, c.inbox.graph);
+    net.received = received;
+    Some(metrics(ps, &accs, bufs))
+}
+
+/// [`run_lanes`] for a group without implementation effects: the only stage this compiles.
+pub(crate) fn run_lanes_ideal<P: Plant, L: Law, M: Math>(
+    ps: &[&Problem],
+    plant: P,
+    law: L,
+    ws: &mut LaneWorkspace,
+) -> Option<Vec<Option<RunMetrics>>> {
+    if ps.is_empty()
+        || ps.len() > LANES
+        || ps[0].effects.is_some()
+        || !ps.iter().all(|q| compatible(ps[0], q))
+    {
+        return None;
+    }
+    ws.reset(ps, &law);
+    let LaneWorkspace {
+        stop,
+        bufs,
+        graph,
+        gains,
+        ..
+    } = ws;
+    let c = LaneSetting {
+        p: ps[0],
+        gains: std::mem::take(gains),
+        graph: std::mem::take(graph),
+    };
+    let accs = Vector::run::<P, L, M, F8, LANES, _, _, _>(
+        true,
+        ps,
+        &c,
+        plant,
+        law,
+        bufs,
+        stop,
+        &mut Unobserved,
+        &mut super::effects::Ideal,
+    );
+    (*gains, *graph) = (c.gains, c.graph);
+    Some(metrics(ps, &accs, bufs))
+}
+
+/// Each lane's metrics, `None` where the lane went non-finite.
+fn metrics(ps: &[&Problem], accs: &[Acc; LANES], bufs: &Buffers<F8>) -> Vec<Option<RunMetrics>> {
     let mut v_final = vec![0.0; ps[0].n()];
-    Some(
-        (0..ps.len())
-            .map(|l| {
-                if accs[l].nonfinite_at.is_some() {
-                    return None;
-                }
-                for (o, vi) in v_final.iter_mut().zip(&bufs.v) {
-                    *o = vi.0[l];
-                }
-                Some(finish(ps[l], &accs[l], &v_final))
-            })
-            .collect(),
-    )
+    (0..ps.len())
+        .map(|l| {
+            if accs[l].nonfinite_at.is_some() {
+                return None;
+            }
+            for (o, vi) in v_final.iter_mut().zip(&bufs.v) {
+                *o = vi.0[l];
+            }
+            Some(finish(ps[l], &accs[l], &v_final))
+        })
+        .collect()
 }

@@ -25,8 +25,9 @@ use crate::controller::baseline::{self, WithLaw};
 use crate::controller::law::{Law, PaperLaw};
 use crate::controller::reference::{self, Reference, WithReference};
 use crate::controller::switching::{self, Switching, WithSwitching};
+use step::Isa;
 use crate::fastmath::{Exact, Fast, FastGamma15, Math, MathMode};
-use crate::plant::{DoubleIntegrator, LaneArms, Manipulator, Plant};
+use crate::plant::{AnyPlant, DoubleIntegrator, LaneArms, Manipulator, Plant};
 use crate::problem::{PlantParams, Problem};
 use crate::real::LANES;
 use crate::spec::World;
@@ -92,6 +93,13 @@ pub fn simulate(p: &Problem, ws: &mut Workspace, trace: Option<&mut Trace>) -> R
     dispatch(p, Scalar { ws, trace })
 }
 
+/// [`simulate`] in the general copy of the step loop, whether or not the problem
+/// [`takes_fast_copy`]: the same bits as [`simulate`] (`tests/lanes.rs` compares the two on
+/// every law), for tests and for timing the copies against each other.
+pub fn simulate_general(p: &Problem, ws: &mut Workspace, trace: Option<&mut Trace>) -> RunMetrics {
+    dispatch_in(p, Scalar { ws, trace }, false)
+}
+
 /// Simulates a group of problems that can share lanes ([`lanes::compatible`]: same size and
 /// law; graphs, gains and uncertainties may differ) in lockstep, bit-for-bit as [`simulate`] would one by one. `None` if the group does not
 /// qualify for lanes; a `None` entry where a lane went non-finite (simulate that one alone).
@@ -100,6 +108,9 @@ pub fn simulate_lanes(
     ws: &mut lanes::LaneWorkspace,
 ) -> Option<Vec<Option<RunMetrics>>> {
     let first = ps.first()?;
+    if !lanes::eligible(first) {
+        return None;
+    }
     if let PlantParams::Manipulator { .. } = &first.plant
         && ps.iter().any(|q| q.plant != first.plant)
     {
@@ -117,21 +128,46 @@ pub fn simulate_lanes(
                 g.push(*gl.get(i)?);
             }
         }
-        let arms = LaneArms {
+        let arms = AnyPlant::Arms(LaneArms {
             phi: &phi,
             g: &g,
             width: LANES,
-        };
-        return with_law(first, arms, Lanes { ps, ws });
+        });
+        return dispatch(first, Lanes { ps, ws, arms: Some(arms) });
     }
-    dispatch(first, Lanes { ps, ws })
+    dispatch(first, Lanes { ps, ws, arms: None })
 }
 
-/// A step loop over concrete (plant, law, math) types: what [`dispatch`] calls once the
-/// problem's variant has been turned into types.
+/// Which copy of the step loop a run takes. The loop is compiled per law; beyond the law,
+/// only two copies of each:
+/// - the **fast** copy, for the common run: the double integrator, fast math with every
+///   `gamma_i = 1.5`, no implementation effects, on a processor with AVX2
+///   ([`step::vector_available`]); every type static ([`DoubleIntegrator`], [`FastGamma15`],
+///   [`effects::Ideal`]) and compiled for AVX2 ([`step::Vector`]);
+/// - the **general** copies, for every other run: the plant chosen at run time
+///   ([`AnyPlant`]), the paper's switching term too ([`switching::AnySwitching`]), one copy
+///   per math mode and effect stage; alone compiled for the baseline instruction set
+///   ([`step::Baseline`]), in lanes for AVX2 (without AVX2, lanes are not used:
+///   [`lanes::eligible`]).
+///
+/// Each copy performs the same operations on a run, so the same bits (`tests/golden.rs`).
+pub fn takes_fast_copy(p: &Problem) -> bool {
+    p.plant == PlantParams::DoubleIntegrator
+        && p.math == MathMode::Fast
+        && p.gains.gamma.iter().all(|&g| g == 1.5)
+        && p.effects.is_none()
+        && step::vector_available()
+}
+
+/// A step loop over a concrete law, in its fast or its general copies (see
+/// [`takes_fast_copy`]): what [`dispatch`] calls once the problem's law has been turned into
+/// a type.
 trait Kernel {
     type Out;
-    fn call<P: Plant, L: Law, M: Math>(self, p: &Problem, plant: P, law: L) -> Self::Out;
+    /// The fast copy: the double integrator, [`FastGamma15`], no effects, [`step::Vector`].
+    fn fast<L: Law>(self, p: &Problem, law: L) -> Self::Out;
+    /// The general copies.
+    fn general<L: Law>(self, p: &Problem, law: L) -> Self::Out;
 }
 
 struct Scalar<'a, 'b> {
@@ -141,126 +177,131 @@ struct Scalar<'a, 'b> {
 
 impl Kernel for Scalar<'_, '_> {
     type Out = RunMetrics;
-    fn call<P: Plant, L: Law, M: Math>(self, p: &Problem, plant: P, law: L) -> RunMetrics {
-        run::<P, L, M>(p, plant, law, self.ws, self.trace)
+    fn fast<L: Law>(self, p: &Problem, law: L) -> RunMetrics {
+        alone_ideal::<_, L, FastGamma15, step::Vector>(p, DoubleIntegrator, law, self.ws, self.trace)
+    }
+    fn general<L: Law>(self, p: &Problem, law: L) -> RunMetrics {
+        let plant = match &p.plant {
+            PlantParams::DoubleIntegrator => AnyPlant::DoubleIntegrator,
+            PlantParams::Manipulator { phi, g } => AnyPlant::Manipulator(Manipulator { phi, g }),
+        };
+        match p.math {
+            MathMode::Fast => run::<_, L, Fast>(p, plant, law, self.ws, self.trace),
+            MathMode::Exact => run::<_, L, Exact>(p, plant, law, self.ws, self.trace),
+        }
     }
 }
 
-struct Lanes<'a, 'b> {
+struct Lanes<'a, 'b, 'c> {
     ps: &'a [&'b Problem],
     ws: &'a mut lanes::LaneWorkspace,
+    /// The arms of a group whose arms differ from lane to lane.
+    arms: Option<AnyPlant<'c>>,
 }
 
-impl Kernel for Lanes<'_, '_> {
+impl Kernel for Lanes<'_, '_, '_> {
     type Out = Option<Vec<Option<RunMetrics>>>;
-    fn call<P: Plant, L: Law, M: Math>(self, _: &Problem, plant: P, law: L) -> Self::Out {
-        lanes::run_lanes::<P, L, M>(self.ps, plant, law, self.ws)
+    fn fast<L: Law>(self, _: &Problem, law: L) -> Self::Out {
+        lanes::run_lanes_ideal::<_, L, FastGamma15>(self.ps, DoubleIntegrator, law, self.ws)
+    }
+    fn general<L: Law>(self, p: &Problem, law: L) -> Self::Out {
+        let plant = self.arms.unwrap_or(match &p.plant {
+            PlantParams::DoubleIntegrator => AnyPlant::DoubleIntegrator,
+            PlantParams::Manipulator { phi, g } => AnyPlant::Manipulator(Manipulator { phi, g }),
+        });
+        // `lanes::eligible`: fast math.
+        lanes::run_lanes::<_, L, Fast>(self.ps, plant, law, self.ws)
     }
 }
 
 fn dispatch<K: Kernel>(p: &Problem, k: K) -> K::Out {
-    match &p.plant {
-        PlantParams::DoubleIntegrator => with_law(p, DoubleIntegrator, k),
-        PlantParams::Manipulator { phi, g } => with_law(p, Manipulator { phi, g }, k),
-    }
+    dispatch_in(p, k, takes_fast_copy(p))
 }
 
-fn with_law<P: Plant, K: Kernel>(p: &Problem, plant: P, k: K) -> K::Out {
-    baseline::with(&p.law, &p.limits, OfLaw { p, plant, k })
+fn dispatch_in<K: Kernel>(p: &Problem, k: K, fast: bool) -> K::Out {
+    baseline::with(&p.law, &p.limits, OfLaw { p, k, fast })
 }
 
-/// The law chosen: the paper's on to its reference, a baseline on to the math mode.
-struct OfLaw<'a, P, K> {
+/// The law chosen: the paper's on to its reference, a baseline on to its copy.
+struct OfLaw<'a, K> {
     p: &'a Problem,
-    plant: P,
     k: K,
+    fast: bool,
 }
 
-impl<P: Plant, K: Kernel> WithLaw for OfLaw<'_, P, K> {
+impl<K: Kernel> WithLaw for OfLaw<'_, K> {
     type Out = K::Out;
     fn paper(self) -> K::Out {
-        let OfLaw { p, plant, k } = self;
-        reference::with(p.reference, OfReference { p, plant, k })
+        let OfLaw { p, k, fast } = self;
+        reference::with(p.reference, OfReference { p, k, fast })
     }
     fn baseline<L: Law>(self, law: L) -> K::Out {
-        with_math(self.p, self.plant, law, self.k)
+        if self.fast {
+            self.k.fast(self.p, law)
+        } else {
+            self.k.general(self.p, law)
+        }
     }
 }
 
-/// The paper's law with the reference chosen, on to the switching term.
-struct OfReference<'a, P, K> {
+/// The paper's law with the reference chosen, on to the switching term: static in the fast
+/// copy, chosen at run time in the general ones.
+struct OfReference<'a, K> {
     p: &'a Problem,
-    plant: P,
     k: K,
+    fast: bool,
 }
 
-impl<P: Plant, K: Kernel> WithReference for OfReference<'_, P, K> {
+impl<K: Kernel> WithReference for OfReference<'_, K> {
     type Out = K::Out;
-    fn call<R: Reference>(self, r: R) -> K::Out {
-        with_switching(self.p, self.plant, r, self.k)
+    fn call<R: Reference>(self, reference: R) -> K::Out {
+        let OfReference { p, k, fast } = self;
+        if fast {
+            switching::with(
+                &p.switching,
+                p.h,
+                p.limits.b_min,
+                OfSwitching { p, reference, k },
+            )
+        } else {
+            let switching = switching::any(&p.switching, p.h, p.limits.b_min);
+            k.general(
+                p,
+                PaperLaw {
+                    reference,
+                    switching,
+                },
+            )
+        }
     }
 }
 
-fn with_switching<P: Plant, R: Reference, K: Kernel>(
-    p: &Problem,
-    plant: P,
-    reference: R,
-    k: K,
-) -> K::Out {
-    switching::with(
-        &p.switching,
-        p.h,
-        p.limits.b_min,
-        OfSwitching {
-            p,
-            plant,
-            reference,
-            k,
-        },
-    )
-}
-
-/// The paper's law with the reference and switching term chosen, on to the math mode.
-struct OfSwitching<'a, P, R, K> {
+/// The paper's law with the reference and switching term chosen, in its fast copy.
+struct OfSwitching<'a, R, K> {
     p: &'a Problem,
-    plant: P,
     reference: R,
     k: K,
 }
 
-impl<P: Plant, R: Reference, K: Kernel> WithSwitching for OfSwitching<'_, P, R, K> {
+impl<R: Reference, K: Kernel> WithSwitching for OfSwitching<'_, R, K> {
     type Out = K::Out;
     fn call<S: Switching>(self, switching: S) -> K::Out {
-        let OfSwitching {
+        let OfSwitching { p, reference, k } = self;
+        k.fast(
             p,
-            plant,
-            reference,
-            k,
-        } = self;
-        with_math(
-            p,
-            plant,
             PaperLaw {
                 reference,
                 switching,
             },
-            k,
         )
     }
 }
 
-fn with_math<P: Plant, L: Law, K: Kernel>(p: &Problem, plant: P, law: L, k: K) -> K::Out {
-    match p.math {
-        MathMode::Fast if p.gains.gamma.iter().all(|&g| g == 1.5) => {
-            k.call::<P, L, FastGamma15>(p, plant, law)
-        }
-        MathMode::Fast => k.call::<P, L, Fast>(p, plant, law),
-        MathMode::Exact => k.call::<P, L, Exact>(p, plant, law),
-    }
-}
-
-/// One run: the step loop ([`step::step_loop`]) at width one, monomorphised per (plant,
-/// law, math), with the run's trace if asked for.
+/// One run of a law on a plant and math mode, with or without implementation effects: the
+/// step loop ([`step::step_loop`]) at width one, compiled for the baseline instruction set
+/// ([`step::Baseline`]), with the run's trace if asked for. The general copy of a law ([`simulate`]
+/// takes it for every run that [`takes_fast_copy`] does not), and the entry point for a law
+/// of one's own.
 pub fn run<P: Plant, L: Law, M: Math>(
     p: &Problem,
     plant: P,
@@ -268,25 +309,11 @@ pub fn run<P: Plant, L: Law, M: Math>(
     ws: &mut Workspace,
     trace: Option<&mut Trace>,
 ) -> RunMetrics {
-    ws.bufs.load(&[p], &law);
-    let mut obs = trace.map(|trace| step::Traced {
-        stride: trace.stride_for(p.steps),
-        trace,
-    });
-    let wide = p.n() >= 64;
-    let [acc] = match &p.effects {
-        None => step::run_loop::<P, L, M, f64, 1, _, _, _>(
-            wide,
-            &[p],
-            p,
-            plant,
-            law,
-            &mut ws.bufs,
-            &ws.stop,
-            &mut obs,
-            &mut effects::Ideal,
-        ),
+    match &p.effects {
+        None => alone_ideal::<P, L, M, step::Baseline>(p, plant, law, ws, trace),
         Some(e) => {
+            ws.bufs.load(&[p], &law);
+            let mut obs = observer(p, trace);
             ws.net.load(p);
             let received = std::mem::take(&mut ws.net.received);
             let c = effects::Networked::new(p, &received);
@@ -299,8 +326,8 @@ pub fn run<P: Plant, L: Law, M: Math>(
                 tau: &p.tau,
                 continuous: e.spec.world == World::Continuous,
             };
-            let acc = step::run_loop::<P, L, M, f64, 1, _, _, _>(
-                wide,
+            let [acc] = step::Baseline::run::<P, L, M, f64, 1, _, _, _>(
+                p.n() >= 64,
                 &[p],
                 &c,
                 plant,
@@ -311,9 +338,41 @@ pub fn run<P: Plant, L: Law, M: Math>(
                 &mut stage,
             );
             ws.net.received = received;
-            acc
+            finish(p, &acc, &ws.bufs.v)
         }
-    };
+    }
+}
+
+/// The run's trace observer, if a trace is asked for.
+fn observer<'a>(p: &Problem, trace: Option<&'a mut Trace>) -> Option<step::Traced<'a>> {
+    trace.map(|trace| step::Traced {
+        stride: trace.stride_for(p.steps),
+        trace,
+    })
+}
+
+/// One run without implementation effects, in the copy of the step loop compiled for `I`.
+fn alone_ideal<P: Plant, L: Law, M: Math, I: step::Isa>(
+    p: &Problem,
+    plant: P,
+    law: L,
+    ws: &mut Workspace,
+    trace: Option<&mut Trace>,
+) -> RunMetrics {
+    debug_assert!(p.effects.is_none());
+    ws.bufs.load(&[p], &law);
+    let mut obs = observer(p, trace);
+    let [acc] = I::run::<P, L, M, f64, 1, _, _, _>(
+        p.n() >= 64,
+        &[p],
+        p,
+        plant,
+        law,
+        &mut ws.bufs,
+        &ws.stop,
+        &mut obs,
+        &mut effects::Ideal,
+    );
     finish(p, &acc, &ws.bufs.v)
 }
 

@@ -403,52 +403,122 @@ where
     accs
 }
 
-/// [`step_loop`] compiled for the processor's widest vectors, chosen at run time: AVX-512
-/// when `wide` (lanes, or a run of a few dozen agents or more: below, the masked remainders of
-/// the agent loops cost more than the wider vectors gain; the default sweep, n <= 15, ran
-/// 38 % slower with it) and the processor has it, AVX2 otherwise, SSE2 without either. No
-/// fused multiply-add is formed: the same bits on every path.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn run_loop<P, L, M, T, const W: usize, S, O, E>(
-    wide: bool,
-    ps: &[&Problem],
-    c: &S,
-    plant: P,
-    law: L,
-    bufs: &mut Buffers<T>,
-    stop: &StopFlag,
-    obs: &mut O,
-    fx: &mut E,
-) -> [Acc; W]
-where
-    P: Plant,
-    L: Law,
-    M: Math,
-    T: Real,
-    S: Setting<T>,
-    O: Observer<T>,
-    E: Stage<T>,
-{
+/// Whether [`Vector`] copies of the step loop can run here: AVX2 and FMA on x86-64 (the
+/// loop forms no fused multiply-add; FMA is only enabled beside AVX2), always elsewhere.
+pub fn vector_available() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
-        if wide && std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the processor has the features the function is compiled for.
-            return unsafe {
-                loop_avx512::<P, L, M, T, W, S, O, E>(ps, c, plant, law, bufs, stop, obs, fx)
-            };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: as above.
-            return unsafe {
-                loop_avx2::<P, L, M, T, W, S, O, E>(ps, c, plant, law, bufs, stop, obs, fx)
-            };
-        }
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
     }
-    step_loop::<P, L, M, T, W, S, O, E>(ps, c, plant, law, bufs, stop, obs, fx)
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        true
+    }
 }
 
-#[cfg(target_arch = "x86_64")]
+/// The instruction set a copy of [`step_loop`] is compiled for. Each copy is compiled for
+/// one: [`Baseline`] (no target features: the general copies, and every processor) or
+/// [`Vector`] (AVX2, chosen by the caller only where [`vector_available`]; with the cargo
+/// feature `avx512`, AVX-512 too, chosen at run time). No fused multiply-add is formed, so
+/// every copy gives the same bits.
+pub(crate) trait Isa {
+    #[allow(clippy::too_many_arguments)]
+    fn run<P, L, M, T, const W: usize, S, O, E>(
+        wide: bool,
+        ps: &[&Problem],
+        c: &S,
+        plant: P,
+        law: L,
+        bufs: &mut Buffers<T>,
+        stop: &StopFlag,
+        obs: &mut O,
+        fx: &mut E,
+    ) -> [Acc; W]
+    where
+        P: Plant,
+        L: Law,
+        M: Math,
+        T: Real,
+        S: Setting<T>,
+        O: Observer<T>,
+        E: Stage<T>;
+}
+
+/// [`step_loop`] as the crate is compiled (SSE2 on x86-64).
+pub(crate) struct Baseline;
+
+/// [`step_loop`] compiled for AVX2 (and, with the cargo feature `avx512`, for AVX-512 when
+/// `wide`: lanes, or a run of a few dozen agents or more, and the processor has it).
+pub(crate) struct Vector;
+
+impl Isa for Baseline {
+    #[inline(always)]
+    fn run<P, L, M, T, const W: usize, S, O, E>(
+        _wide: bool,
+        ps: &[&Problem],
+        c: &S,
+        plant: P,
+        law: L,
+        bufs: &mut Buffers<T>,
+        stop: &StopFlag,
+        obs: &mut O,
+        fx: &mut E,
+    ) -> [Acc; W]
+    where
+        P: Plant,
+        L: Law,
+        M: Math,
+        T: Real,
+        S: Setting<T>,
+        O: Observer<T>,
+        E: Stage<T>,
+    {
+        step_loop::<P, L, M, T, W, S, O, E>(ps, c, plant, law, bufs, stop, obs, fx)
+    }
+}
+
+impl Isa for Vector {
+    #[inline(always)]
+    fn run<P, L, M, T, const W: usize, S, O, E>(
+        wide: bool,
+        ps: &[&Problem],
+        c: &S,
+        plant: P,
+        law: L,
+        bufs: &mut Buffers<T>,
+        stop: &StopFlag,
+        obs: &mut O,
+        fx: &mut E,
+    ) -> [Acc; W]
+    where
+        P: Plant,
+        L: Law,
+        M: Math,
+        T: Real,
+        S: Setting<T>,
+        O: Observer<T>,
+        E: Stage<T>,
+    {
+        let _ = wide;
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[cfg(feature = "avx512")]
+            if wide && std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the processor has the features the function is compiled for.
+                return unsafe {
+                    loop_avx512::<P, L, M, T, W, S, O, E>(ps, c, plant, law, bufs, stop, obs, fx)
+                };
+            }
+            assert!(vector_available(), "a Vector copy of the step loop chosen without AVX2");
+            // SAFETY: the processor has the features the function is compiled for (asserted).
+            unsafe { loop_avx2::<P, L, M, T, W, S, O, E>(ps, c, plant, law, bufs, stop, obs, fx) }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        step_loop::<P, L, M, T, W, S, O, E>(ps, c, plant, law, bufs, stop, obs, fx)
+    }
+}
+
+#[cfg(all(target_arch = "x86_64", feature = "avx512"))]
 #[target_feature(enable = "avx512f,avx2,fma")]
 #[allow(clippy::too_many_arguments)]
 unsafe fn loop_avx512<P, L, M, T, const W: usize, S, O, E>(

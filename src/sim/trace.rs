@@ -256,7 +256,7 @@ pub fn write_traces(path: &Path, traces: &[(&str, &Trace, TraceInfo)]) -> Result
     );
     md.insert(
         "consensus_mc.commit".to_string(),
-        env!("CONSENSUS_MC_COMMIT").to_string(),
+        crate::build_info::get().commit.clone(),
     );
     let schema = Arc::new(Trace::schema().with_metadata(md));
     let arrow = |source| OutputError::Arrow {

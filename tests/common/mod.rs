@@ -57,8 +57,10 @@ pub fn rel(a: f64, b: f64) -> f64 {
     if s == 0.0 { 0.0 } else { (a - b).abs() / s }
 }
 
-/// The binary under test: this build's, or `CONSENSUS_MC_TEST_BIN` (to run a test against
-/// an older binary and see it fail before a fix).
+/// The binary under test: this build's (`target/<profile>/consensus-mc`, which `cargo test`
+/// builds beside the tests: the binary's package `cli/` has tests of its own), or
+/// `CONSENSUS_MC_TEST_BIN` (to run a test against an older binary and see it fail before a
+/// fix).
 pub fn bin() -> std::process::Command {
     std::process::Command::new(bin_path())
 }
@@ -67,7 +69,22 @@ pub fn bin() -> std::process::Command {
 pub fn bin_path() -> PathBuf {
     std::env::var_os("CONSENSUS_MC_TEST_BIN")
         .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_BIN_EXE_consensus-mc")))
+        .unwrap_or_else(|| {
+            // This test's executable is `target/<profile>/deps/<test>-<hash>`.
+            let exe = std::env::current_exe().expect("the test's own path");
+            let bin = exe
+                .parent()
+                .and_then(Path::parent)
+                .expect("target/<profile>/deps")
+                .join(format!("consensus-mc{}", std::env::consts::EXE_SUFFIX));
+            assert!(
+                bin.exists(),
+                "{} is missing: run the tests with `cargo test` from the repository's root \
+                 (it builds the binary too), or set CONSENSUS_MC_TEST_BIN",
+                bin.display()
+            );
+            bin
+        })
 }
 
 /// `tests/data/<name>`.

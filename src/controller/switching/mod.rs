@@ -77,6 +77,34 @@ macro_rules! declare {
             }
         }
 
+        /// Any switching term as the loop runs it, chosen per run at run time: what the
+        /// general copies of the step loop run (`sim`, "the compiled axes" in
+        /// ARCHITECTURE.md), one `match` per value. The same operations as the term alone,
+        /// so the same bits.
+        #[derive(Debug, Clone, Copy)]
+        pub enum AnySwitching {
+            $($kind(<$kind as Term>::Switching),)*
+        }
+
+        impl Switching for AnySwitching {
+            #[inline(always)]
+            fn value<T: Real>(&self, g: &impl GainsOf<T>, i: usize, e: T, sigma: T) -> T {
+                match self {
+                    $(AnySwitching::$kind(s) => s.value(g, i, e, sigma),)*
+                }
+            }
+        }
+
+        /// The switching term of `spec` for a run with sampling period `h` and bound
+        /// `b_min`, chosen at run time ([`AnySwitching`]).
+        pub fn any(spec: &SwitchingSpec, h: f64, b_min: f64) -> AnySwitching {
+            match *spec {
+                $(SwitchingSpec::$kind $({ $($field,)* })? => {
+                    AnySwitching::$kind(Term::switching(&$kind { $($($field,)*)? }, h, b_min))
+                })*
+            }
+        }
+
         impl SwitchingSpec {
             /// The theorems are proved with this term ([`Term::THEOREMS`]: only the paper's
             /// `sgn`).

@@ -1,5 +1,7 @@
 //! The `consensus-mc` command: argument parsing, one small function per subcommand calling
-//! the library, and one place ([`exit_code`]) mapping typed errors to the exit-code table:
+//! the library, and one place (`exit_code`) mapping typed errors to the exit-code table.
+//! The binary (`cli/src/main.rs`) is [`main`] called with the build's identity, which only
+//! the binary knows at build time ([`crate::build_info`]):
 //!
 //! | code | meaning |
 //! |---|---|
@@ -15,12 +17,12 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
-use consensus_mc::{analysis, conditions, error, mc, reproduce, scenario, sim, sweep};
+use crate::build_info::{self, Build};
+use crate::{analysis, conditions, error, mc, reproduce, scenario, sim, sweep};
 
 #[derive(Parser)]
 #[command(
     name = "consensus-mc",
-    version = concat!(env!("CARGO_PKG_VERSION"), " (commit ", env!("CONSENSUS_MC_COMMIT"), ")"),
     about = "Monte-Carlo engine for robust consensus controllers (Wang, Zuo & Wang, arXiv:2303.00505)",
     after_help = "Exit codes: 0 ok, 1 a check failed, 2 bad input, 3 I/O or environment error, 130 interrupted."
 )]
@@ -399,8 +401,19 @@ enum Done {
     CheckFailed,
 }
 
-fn main() -> ExitCode {
-    let cli = Cli::parse();
+/// The `consensus-mc` command on this process's arguments, for the build `build` (its
+/// identity written into every results file): what `cli/src/main.rs` calls.
+pub fn main(build: Build) -> ExitCode {
+    // Once per process: clap keeps `&'static str`s.
+    let version: &'static str = Box::leak(build.describe().into_boxed_str());
+    build_info::set(build);
+    let matches = <Cli as clap::CommandFactory>::command()
+        .version(version)
+        .get_matches();
+    let cli = match <Cli as clap::FromArgMatches>::from_arg_matches(&matches) {
+        Ok(cli) => cli,
+        Err(e) => e.exit(),
+    };
     let result = match cli.command {
         Command::Simulate(a) => simulate(a),
         Command::Conditions(a) => conditions_cmd(a),
@@ -528,16 +541,16 @@ fn outln(text: &str) -> anyhow::Result<()> {
     out(&format!("{text}\n"))
 }
 
-/// JSON on stdout, non-finite numbers as "inf", "-inf", "nan" (`consensus_mc::json`).
+/// JSON on stdout, non-finite numbers as "inf", "-inf", "nan" (`crate::json`).
 fn json<T: serde::Serialize>(x: &T) -> anyhow::Result<()> {
-    outln(&consensus_mc::json::to_string_pretty(x).context("to JSON")?)
+    outln(&crate::json::to_string_pretty(x).context("to JSON")?)
 }
 
 fn simulate(a: SimulateArgs) -> anyhow::Result<Done> {
     let (sc, mut p) = scenario::load(&a.scenario)?;
     let trace_samples = a.trace.as_ref().map(|_| a.trace_samples);
     mc::estimate::estimate_scenario(&sc, trace_samples).check(1, 1, &a.limits.limits())?;
-    sim::lyapunov::attach(&mut p, consensus_mc::graph::spectra::DEFAULT_SPECTRUM_LIMIT);
+    sim::lyapunov::attach(&mut p, crate::graph::spectra::DEFAULT_SPECTRUM_LIMIT);
     let mut tr = a.trace.as_ref().map(|_| sim::Trace::new(a.trace_samples));
     let m = sim::simulate(&p, &mut sim::Workspace::new(), tr.as_mut());
     if let (Some(path), Some(tr)) = (&a.trace, &tr) {
@@ -665,8 +678,8 @@ fn check(a: CheckArgs) -> anyhow::Result<Done> {
             return Err(mc::engine::EngineError::Exists { path: a.reference }.into());
         }
         let r = analysis::check::reference_of(&t)?;
-        let text = consensus_mc::json::to_string_pretty(&r)? + "\n";
-        consensus_mc::io::write_text(&a.reference, &text)?;
+        let text = crate::json::to_string_pretty(&r)? + "\n";
+        crate::io::write_text(&a.reference, &text)?;
         eprintln!(
             "{}: reference written from {}",
             a.reference.display(),
