@@ -54,7 +54,10 @@ fn main() {
     // Edits to tracked files change the dirty flag before they reach the index: every
     // top-level entry git tracks is watched (folders recursively; `target/` is not tracked).
     let tracked = git(root, &["ls-files"]).unwrap_or_default();
-    let mut tops: Vec<&str> = tracked.lines().filter_map(|f| f.split('/').next()).collect();
+    let mut tops: Vec<&str> = tracked
+        .lines()
+        .filter_map(|f| f.split('/').next())
+        .collect();
     tops.dedup();
     for top in tops {
         println!("cargo:rerun-if-changed={}", root.join(top).display());

@@ -36,7 +36,11 @@ impl Build {
     /// `version commit`, the commit followed by `-dirty` when the tree was dirty: what
     /// `--version` prints and what a resumed partial file is compared with.
     pub fn describe(&self) -> String {
-        let dirty = if self.dirty == Some(true) { "-dirty" } else { "" };
+        let dirty = if self.dirty == Some(true) {
+            "-dirty"
+        } else {
+            ""
+        };
         format!("{} {}{dirty}", self.version, self.commit)
     }
 

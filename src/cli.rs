@@ -9,22 +9,23 @@
 //! | 1 | a check failed (a condition, a replay mismatch, a regression check) |
 //! | 2 | bad input: a file, key, field or argument that cannot be used; output refused |
 //! | 3 | an I/O or environment error (cannot write, disk full, no threads) |
+//! | 4 | `run`: the file is complete, but no row holds a simulated result (every one `invalid_scenario`, `non_finite` or `panicked`) |
 //! | 130 | interrupted (Ctrl-C, SIGTERM) |
 
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Context;
-use clap::{Args, Parser, Subcommand};
 use crate::build_info::{self, Build};
 use crate::{analysis, conditions, error, mc, reproduce, scenario, sim, sweep};
+use anyhow::Context;
+use clap::{Args, Parser, Subcommand};
 
 #[derive(Parser)]
 #[command(
     name = "consensus-mc",
     about = "Monte-Carlo engine for robust consensus controllers (Wang, Zuo & Wang, arXiv:2303.00505)",
-    after_help = "Exit codes: 0 ok, 1 a check failed, 2 bad input, 3 I/O or environment error, 130 interrupted."
+    after_help = "Exit codes: 0 ok, 1 a check failed, 2 bad input, 3 I/O or environment error, 4 a sweep whose every row failed (invalid, non-finite or panicked), 130 interrupted."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -335,12 +336,16 @@ struct TuneArgs {
     /// Only write the report from the results folder of an earlier `tune` (needs --report).
     #[arg(long, requires = "report")]
     report_only: bool,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
-    threads: Option<std::num::NonZeroUsize>,
+    /// Worker threads, 1 to 1024 (default: all cores). The results do not depend on it.
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
+    threads: Option<u16>,
     /// Overwrite existing results files.
     #[arg(long)]
     force: bool,
+    /// Continue an interrupted `tune`: the arms' complete files are kept (their sweeps
+    /// checked), a partial file is continued, the rest is run.
+    #[arg(long, conflicts_with = "force")]
+    resume: bool,
     /// No progress bars.
     #[arg(long)]
     quiet: bool,
@@ -399,6 +404,8 @@ impl FormatArg {
 enum Done {
     Ok,
     CheckFailed,
+    /// A sweep ran and wrote its file, but no row holds a simulated result.
+    AllFailed,
 }
 
 /// The `consensus-mc` command on this process's arguments, for the build `build` (its
@@ -441,9 +448,9 @@ pub fn main(build: Build) -> ExitCode {
     match result {
         Ok(Done::Ok) => ExitCode::SUCCESS,
         Ok(Done::CheckFailed) => ExitCode::from(1),
-        Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
+        Ok(Done::AllFailed) => ExitCode::from(4),
         Err(e) => {
-            eprintln!("error: {}", message(&e));
+            crate::note!("error: {}", message(&e));
             ExitCode::from(exit_code(&e))
         }
     }
@@ -466,6 +473,7 @@ fn exit_code(e: &anyhow::Error) -> u8 {
                 EngineError::Input(_)
                 | EngineError::Exists { .. }
                 | EngineError::NotAFile { .. }
+                | EngineError::Symlink { .. }
                 | EngineError::PartialExists { .. }
                 | EngineError::ResumeMismatch { .. }
                 | EngineError::OtherBuild { .. }
@@ -522,19 +530,27 @@ fn message(e: &anyhow::Error) -> String {
     s
 }
 
-fn is_broken_pipe(e: &anyhow::Error) -> bool {
-    e.chain().any(|c| {
-        c.downcast_ref::<std::io::Error>()
-            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
-    })
-}
+/// Set once stdout has been closed by its reader: nothing more is written to it.
+static STDOUT_CLOSED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
-/// Writes to stdout; a closed pipe comes back as an error that exits quietly with 0.
+/// Writes to stdout. A closed pipe (`| head -1`) ends the output there and nothing else: the
+/// command goes on, and its verdict and exit code are those it would have had.
 fn out(text: &str) -> anyhow::Result<()> {
+    use std::sync::atomic::Ordering;
+    if STDOUT_CLOSED.load(Ordering::Relaxed) {
+        return Ok(());
+    }
     let mut stdout = std::io::stdout().lock();
-    stdout.write_all(text.as_bytes())?;
-    stdout.flush()?;
-    Ok(())
+    match stdout
+        .write_all(text.as_bytes())
+        .and_then(|()| stdout.flush())
+    {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {
+            STDOUT_CLOSED.store(true, Ordering::Relaxed);
+            Ok(())
+        }
+        r => Ok(r?),
+    }
 }
 
 fn outln(text: &str) -> anyhow::Result<()> {
@@ -554,13 +570,13 @@ fn simulate(a: SimulateArgs) -> anyhow::Result<Done> {
     let mut tr = a.trace.as_ref().map(|_| sim::Trace::new(a.trace_samples));
     let m = sim::simulate(&p, &mut sim::Workspace::new(), tr.as_mut());
     if let (Some(path), Some(tr)) = (&a.trace, &tr) {
-        eprintln!(
+        crate::note!(
             "{}",
             sim::trace::write_scenario_trace(path, &a.scenario, &sc, tr, p.n())?
         );
     }
     if let Some(e) = &p.effects {
-        eprintln!(
+        crate::note!(
             "{}: implementation effects on ({}): no theorem covers this run (docs/effects.md)",
             a.scenario.display(),
             e.describe()
@@ -610,14 +626,18 @@ fn run(a: RunArgs) -> anyhow::Result<Done> {
     };
     let sum = mc::engine::run(&s, &opts)?;
     for m in sum.messages(&s, &opts) {
-        eprintln!("{m}");
+        crate::note!("{m}");
     }
-    Ok(Done::Ok)
+    Ok(if sum.all_failed() {
+        Done::AllFailed
+    } else {
+        Done::Ok
+    })
 }
 
 fn merge(a: MergeArgs) -> anyhow::Result<Done> {
     mc::engine::merge(&a.shards, &a.out, a.force)?;
-    eprintln!("{}: merged {} shards", a.out.display(), a.shards.len());
+    crate::note!("{}: merged {} shards", a.out.display(), a.shards.len());
     Ok(Done::Ok)
 }
 
@@ -634,7 +654,7 @@ fn replay(a: ReplayArgs) -> anyhow::Result<Done> {
     let mismatches = mc::replay::replay(&a.file, a.run, a.variant.as_deref())?;
     outln(&mc::replay::build_line(&a.file)?)?;
     if let Some(path) = &a.trace {
-        eprintln!(
+        crate::note!(
             "{}",
             mc::replay::write_trace(&a.file, a.run, a.variant.as_deref(), path)?
         );
@@ -680,7 +700,7 @@ fn check(a: CheckArgs) -> anyhow::Result<Done> {
         let r = analysis::check::reference_of(&t)?;
         let text = crate::json::to_string_pretty(&r)? + "\n";
         crate::io::write_text(&a.reference, &text)?;
-        eprintln!(
+        crate::note!(
             "{}: reference written from {}",
             a.reference.display(),
             a.file.display()
@@ -729,7 +749,7 @@ fn report(a: ReportArgs) -> anyhow::Result<Done> {
     let t = analysis::table::Table::read(&a.file)?;
     check_out_dir(&a.out, a.force)?;
     let r = analysis::report::write_report(&t, &a.out, a.baseline.as_deref())?;
-    eprintln!(
+    crate::note!(
         "{}: report of {} rows with {} figures",
         r.readme.display(),
         r.rows,
@@ -741,7 +761,7 @@ fn report(a: ReportArgs) -> anyhow::Result<Done> {
 fn robustness(a: RobustnessArgs) -> anyhow::Result<Done> {
     check_out_dir(&a.out, a.force)?;
     let r = analysis::robustness::write(&a.files, &a.out)?;
-    eprintln!(
+    crate::note!(
         "{}: robustness report of {} effects",
         r.readme.display(),
         r.effects
@@ -755,7 +775,7 @@ fn convert(a: ConvertArgs) -> anyhow::Result<Done> {
         .out
         .unwrap_or_else(|| mc::convert::default_out(&a.file, to));
     let c = mc::convert::convert(&a.file, &out, to, a.force)?;
-    eprintln!(
+    crate::note!(
         "{}: {} rows converted from {} to {}",
         c.out.display(),
         c.rows,
@@ -776,11 +796,13 @@ fn tune(a: TuneArgs) -> anyhow::Result<Done> {
             out: out.clone(),
             threads: a.threads.map(usize::from),
             force: a.force,
+            resume: a.resume,
             progress: !a.quiet,
+            stop: Some(mc::engine::stop_on_ctrl_c()),
             command: format!("consensus-mc tune {}", a.sweep.display()),
         };
         let r = tune::tune(&plan, &opts).map_err(tune::TuneError::into_inner)?;
-        eprintln!(
+        crate::note!(
             "{}: {} arms, {} tuning rows, {} evaluation rows; chosen gains in tuning.md",
             out.display(),
             r.arms.len(),
@@ -790,7 +812,7 @@ fn tune(a: TuneArgs) -> anyhow::Result<Done> {
     }
     if let Some(dir) = &a.report {
         tune::write_report(&out, dir, &a.baseline).map_err(tune::TuneError::into_inner)?;
-        eprintln!("{}: comparison report", dir.join("README.md").display());
+        crate::note!("{}: comparison report", dir.join("README.md").display());
     }
     Ok(Done::Ok)
 }
@@ -799,7 +821,7 @@ fn reproduce_cmd(a: ReproduceArgs) -> anyhow::Result<Done> {
     check_out_dir(&a.out, a.force)?;
     let summary = reproduce::run(&a.out)?;
     out(&summary)?;
-    eprintln!(
+    crate::note!(
         "{}: the study's summary (README.md) and one folder per scenario (scenario, conditions, metrics, trace, figure)",
         a.out.display()
     );

@@ -131,7 +131,7 @@ pub fn evaluate(p: &Problem) -> Conditions {
     } else {
         baseline(p)
     };
-    if p.effects.is_some() {
+    if p.effects.as_ref().is_some_and(|e| e.any_on()) {
         c.theorem = false;
         c.proven = false;
         c.notes.push("implementation effects are on (delay, packet loss, noise, quantisation or actuator): no theorem of the paper covers the run; the conditions of the ideal loop are shown for orientation only");

@@ -17,7 +17,7 @@ where
         std::fs::create_dir_all(dir).map_err(io(dir))?;
     }
     let tmp = tmp_name(path);
-    let file = File::create(&tmp).map_err(io(&tmp))?;
+    let file = create_no_follow(&tmp).map_err(io(&tmp))?;
     let mut w = BufWriter::new(file);
     let res = write(&mut w)
         .and_then(|()| {
@@ -71,8 +71,37 @@ fn io(p: &Path) -> impl Fn(std::io::Error) -> OutputError + '_ {
     }
 }
 
+/// Creates (or truncates) `path` for writing without following a symbolic link there (on
+/// Unix `O_NOFOLLOW`: a link fails to open instead of having its target overwritten).
+pub fn create_no_follow(path: &Path) -> std::io::Result<File> {
+    let mut o = std::fs::OpenOptions::new();
+    o.write(true).create(true).truncate(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        o.custom_flags(O_NOFOLLOW);
+    }
+    o.open(path)
+}
+
+/// `O_NOFOLLOW` of Linux and the BSDs (the standard library does not name it).
+#[cfg(all(unix, any(target_os = "linux", target_os = "android")))]
+pub const O_NOFOLLOW: i32 = 0o400000;
+#[cfg(all(unix, not(any(target_os = "linux", target_os = "android"))))]
+pub const O_NOFOLLOW: i32 = 0x0100;
+
 fn tmp_name(path: &Path) -> PathBuf {
     let mut s = path.as_os_str().to_owned();
     s.push(".tmp");
     PathBuf::from(s)
+}
+
+/// `eprintln!` that cannot panic: with stderr closed (`2>&1 | head -1`, `2>&-`) the message
+/// is lost, never the command's result or its exit code.
+#[macro_export]
+macro_rules! note {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr().lock(), $($arg)*);
+    }};
 }

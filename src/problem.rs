@@ -143,6 +143,22 @@ pub struct Effects {
 }
 
 impl Effects {
+    /// Whether any effect changes the loop: a delay or a loss, noise, a quantiser, a rate
+    /// limit or a lag, or the continuous world. With none (every level zero, or only
+    /// `world = "held"`) the run is bit for bit the ideal loop, and the theorems' conditions
+    /// apply to it as to one without `effects`.
+    pub fn any_on(&self) -> bool {
+        self.max_delay() > 0
+            || self.p_loss > 0.0
+            || self
+                .noise
+                .is_some_and(|(_, levels)| levels.iter().any(|&l| l > 0.0))
+            || self.quantiser.is_some()
+            || self.rate_step.is_some()
+            || self.lag_gain.is_some()
+            || self.spec.world == crate::spec::World::Continuous
+    }
+
     /// `max_ij d_ij`.
     pub fn max_delay(&self) -> u32 {
         self.delays.iter().copied().max().unwrap_or(0)

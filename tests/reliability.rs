@@ -765,3 +765,558 @@ fn r13_13_json_writes_non_finite_numbers_unambiguously() {
         .expect("k inequality of agent 0");
     assert_eq!(k0["rhs"], "inf", "{k0}");
 }
+
+/// The tiny test sweep with `[limits]` replaced by `limits` (a TOML table body).
+fn tiny_with_limits(dir: &Path, name: &str, limits: &str) -> PathBuf {
+    let text = std::fs::read_to_string(data("tiny.toml")).unwrap();
+    let a = text.find("[limits]").unwrap();
+    let b = text.find("[graph]").unwrap();
+    let sweep = dir.join(name);
+    std::fs::write(
+        &sweep,
+        format!("{}[limits]\n{limits}\n\n{}", &text[..a], &text[b..]),
+    )
+    .unwrap();
+    sweep
+}
+
+/// Issue 29.1: a sweep with ordinary bounds on `b` (`b_min = 1.0, b_max = 1.2`, sines) ran
+/// every row as `invalid_scenario` (the realisation `mid ± half` one ulp outside) and exited
+/// 0. Now every row is simulated.
+#[test]
+fn a29_1_ordinary_b_bounds_give_simulated_rows() {
+    let d = tmpdir("a29-bounds");
+    let sweep = tiny_with_limits(
+        &d,
+        "b12.toml",
+        "v_min = -1.0\nv_max = 1.0\nu_max = 2.0\nb_min = 1.0\nb_max = 1.2\ntau_max = 0.3",
+    );
+    let out = d.join("b12.arrow");
+    let o = bin()
+        .args(["run", s(&sweep), "--quiet", "--out", s(&out)])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", err(&o));
+    assert!(!err(&o).contains("no simulated result"), "{}", err(&o));
+    let t = consensus_mc::analysis::table::Table::read(&out).unwrap();
+    let outcomes = t.str("outcome").unwrap();
+    assert!(
+        outcomes
+            .iter()
+            .all(|o| matches!(o.as_deref(), Some("converged" | "not_converged"))),
+        "{outcomes:?}"
+    );
+}
+
+/// Issue 29.1: a sweep whose every row has no simulated result says so on stderr and exits 4
+/// (the file is complete); one where only some rows failed says how many and exits 0. Here
+/// `b_min` is drawn so that Assumption 1 (`tau_max < b_min u_max`) can hold (so the sweep
+/// loads) but, at this seed, fails in every run of the first sweep and in some of the second.
+#[test]
+fn a29_1_a_sweep_of_failed_rows_does_not_end_in_silence() {
+    let d = tmpdir("a29-failed");
+    for (name, b_min, all) in [("all", "0.1, 0.1951", true), ("some", "0.1, 0.4", false)] {
+        let sweep = tiny_with_limits(
+            &d,
+            &format!("{name}.toml"),
+            &format!(
+                "v_min = -1.0\nv_max = 1.0\nu_max = 2.0\nb_min = {{ uniform = [{b_min}] }}\nb_max = 1.2\ntau_max = 0.39"
+            ),
+        );
+        let out = d.join(format!("{name}.arrow"));
+        let o = bin()
+            .args(["run", s(&sweep), "--quiet", "--out", s(&out)])
+            .output()
+            .unwrap();
+        let t = consensus_mc::analysis::table::Table::read(&out).unwrap();
+        let outcomes = t.str("outcome").unwrap();
+        let failed = outcomes
+            .iter()
+            .filter(|o| o.as_deref() == Some("invalid_scenario"))
+            .count();
+        if all {
+            assert_eq!(failed, outcomes.len(), "{outcomes:?}");
+            assert_eq!(o.status.code(), Some(4), "{}", err(&o));
+            assert!(
+                err(&o).contains(&format!(
+                    "error: {failed} of {failed} rows have no simulated result ({failed} invalid_scenario)"
+                )),
+                "{}",
+                err(&o)
+            );
+        } else {
+            assert!(failed > 0 && failed < outcomes.len(), "{outcomes:?}");
+            assert_eq!(o.status.code(), Some(0), "{}", err(&o));
+            assert!(
+                err(&o).contains(&format!(
+                    "warning: {failed} of {} rows have no simulated result",
+                    outcomes.len()
+                )),
+                "{}",
+                err(&o)
+            );
+        }
+    }
+}
+
+/// A pipe whose reading end is already closed: every write to it fails with EPIPE, as when
+/// `| head -1` has exited.
+fn closed_pipe() -> std::io::PipeWriter {
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    writer
+}
+
+/// Issue 29.3: closing stdout early ended the output and turned a failed check into exit 0.
+/// Now the verdict is the same as with stdout open: `conditions` of a scenario whose
+/// conditions fail exits 1, `check` of a regression exits 1.
+#[test]
+fn a29_3_a_closed_stdout_never_changes_the_verdict() {
+    let d = tmpdir("a29-stdout");
+    let sc = common::scenario_path("no_spanning_tree");
+    let alone = bin().args(["conditions", s(&sc)]).output().unwrap();
+    assert_eq!(alone.status.code(), Some(1), "{}", err(&alone));
+    let piped = bin()
+        .args(["conditions", s(&sc)])
+        .stdout(closed_pipe())
+        .output()
+        .unwrap();
+    assert_eq!(piped.status.code(), Some(1), "{}", err(&piped));
+    // `check` against a reference the file does not meet.
+    let out = d.join("tiny.arrow");
+    run_cli(&["run", s(&data("tiny.toml")), "--quiet", "--out", s(&out)]);
+    let reference = d.join("ref.json");
+    let o = bin()
+        .args(["check", s(&out), "--write-reference", s(&reference)])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", err(&o));
+    let mut r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&reference).unwrap()).unwrap();
+    bump_converged_rates(&mut r);
+    std::fs::write(&reference, r.to_string()).unwrap();
+    let alone = bin()
+        .args(["check", s(&out), "--reference", s(&reference)])
+        .output()
+        .unwrap();
+    assert_eq!(alone.status.code(), Some(1), "{}", err(&alone));
+    let piped = bin()
+        .args(["check", s(&out), "--reference", s(&reference)])
+        .stdout(closed_pipe())
+        .output()
+        .unwrap();
+    assert_eq!(piped.status.code(), Some(1), "{}", err(&piped));
+}
+
+/// Issue 29.4: a closed stderr (`2>&1 | head -1`) made `run` panic (exit 101) although the
+/// file was complete. Now it exits 0 with the file written; `convert` the same.
+#[test]
+fn a29_4_a_closed_stderr_does_not_panic() {
+    let d = tmpdir("a29-stderr");
+    let out = d.join("tiny.arrow");
+    let o = bin()
+        .args(["run", s(&data("tiny.toml")), "--out", s(&out)])
+        .stderr(closed_pipe())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0));
+    assert_eq!(rows(&out), 30);
+    let pq = d.join("tiny.parquet");
+    let o = bin()
+        .args(["convert", s(&out), "--out", s(&pq)])
+        .stderr(closed_pipe())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0));
+    assert!(pq.exists());
+}
+
+/// Raises every `consensus_rate` of a reference above what any file can reach (a
+/// regression for `check`).
+fn bump_converged_rates(v: &mut serde_json::Value) {
+    match v {
+        serde_json::Value::Object(m) => {
+            for (k, x) in m.iter_mut() {
+                if k == "consensus_rate" {
+                    x["value"] = serde_json::json!(2.0);
+                } else {
+                    bump_converged_rates(x);
+                }
+            }
+        }
+        serde_json::Value::Array(a) => a.iter_mut().for_each(bump_converged_rates),
+        _ => {}
+    }
+}
+
+/// Issue 29.6: a symbolic link at `OUT.partial`, `OUT.tmp` or `OUT.lock` was followed and
+/// its target overwritten. Now `run` refuses it (exit 2) and the target is untouched.
+#[cfg(unix)]
+#[test]
+fn a29_6_a_symlink_beside_the_output_is_refused() {
+    let d = tmpdir("a29-symlink");
+    let out = d.join("a.arrow");
+    for ext in ["partial", "tmp", "lock"] {
+        let victim = d.join(format!("victim-{ext}"));
+        std::fs::write(&victim, "precious").unwrap();
+        let link = side(&out, ext);
+        std::os::unix::fs::symlink(&victim, &link).unwrap();
+        let o = bin()
+            .args([
+                "run",
+                s(&data("tiny.toml")),
+                "--quiet",
+                "--force",
+                "--out",
+                s(&out),
+            ])
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{ext}: {}", err(&o));
+        assert!(err(&o).contains("symbolic link"), "{ext}: {}", err(&o));
+        assert_eq!(
+            std::fs::read_to_string(&victim).unwrap(),
+            "precious",
+            "{ext}"
+        );
+        assert!(!out.exists());
+        std::fs::remove_file(&link).unwrap();
+    }
+}
+
+/// Issue 29.5: `summarize --by COL:Q` took any `Q` (18446744073709551615 panicked,
+/// 4294967296 aborted on a 34 GB allocation). Now `Q` is 2 to 100, refused otherwise (exit 2).
+#[test]
+fn a29_5_quantile_bins_are_bounded() {
+    let d = tmpdir("a29-bins");
+    let out = d.join("tiny.arrow");
+    run_cli(&["run", s(&data("tiny.toml")), "--quiet", "--out", s(&out)]);
+    for q in [
+        "18446744073709551615",
+        "4294967296",
+        "1000000000",
+        "101",
+        "1",
+    ] {
+        let o = bin()
+            .args([
+                "summarize",
+                s(&out),
+                "--by",
+                &format!("initial_disagreement:{q}"),
+            ])
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{q}: {}", err(&o));
+        assert!(err(&o).contains("from 2 to 100"), "{q}: {}", err(&o));
+    }
+    let o = bin()
+        .args(["summarize", s(&out), "--by", "initial_disagreement:100"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", err(&o));
+}
+
+/// Issue 29.2: huge finite values were accepted (`x_spread = 1e308` panicked in `validate`
+/// and `scenario`; `v_max = 1.7e308`, `b_max = 9.2e18` made every row fail; `n = 1e308` gave
+/// a garbled message). Now every numeric key has a physical range, checked at load with its
+/// key path (exit 2); subnormal values are refused too.
+#[test]
+fn a29_2_extreme_values_are_refused_at_load_with_their_key() {
+    let d = tmpdir("a29-extreme");
+    let text = std::fs::read_to_string(data("tiny.toml")).unwrap();
+    for (from, to, key) in [
+        ("x_spread = 1.0", "x_spread = 1e308", "initial.x_spread"),
+        ("v_max = 1.0", "v_max = 1.7e308", "limits.v_max"),
+        ("v_min = [-1.0, 0.0]", "v_min = -1e308", "limits.v_min"),
+        ("b_max = 1.2", "b_max = 9.2e18", "limits.b_max"),
+        (
+            "n = { choice = [4, 6] }",
+            "n = { choice = [4, 1e308] }",
+            "graph.n",
+        ),
+        ("w_hi = 0.6", "w_hi = 5e-324", "graph.w_hi"),
+        ("horizon = 4.0", "horizon = 1e300", "horizon"),
+    ] {
+        assert!(text.contains(from), "{from}");
+        let sweep = d.join("extreme.toml");
+        std::fs::write(&sweep, text.replace(from, to)).unwrap();
+        for cmd in [
+            vec!["validate", s(&sweep)],
+            vec!["scenario", s(&sweep), "--run", "0"],
+            vec![
+                "run",
+                s(&sweep),
+                "--quiet",
+                "--force",
+                "--out",
+                s(&d.join("x.arrow")),
+            ],
+        ] {
+            let o = bin().args(&cmd).output().unwrap();
+            assert_eq!(o.status.code(), Some(2), "{to} {cmd:?}: {}", err(&o));
+            assert!(
+                err(&o).contains(key) && err(&o).contains("extreme.toml"),
+                "{to} {cmd:?}: {}",
+                err(&o)
+            );
+        }
+        assert!(!d.join("x.arrow").exists());
+    }
+}
+
+/// Issue 29.11: `delay = 2.5` samples silently became 3, and a delay of 10,000 samples ran
+/// on a 4,000-step horizon (every row not converged). Both are refused at load (exit 2).
+#[test]
+fn a29_11_a_fractional_or_endless_delay_is_refused() {
+    let d = tmpdir("a29-delay");
+    let text = std::fs::read_to_string(data("tiny.toml")).unwrap();
+    for (delay, says) in [
+        ("2.5", "not a whole number"),
+        ("[1, 2.5]", "not a whole number"),
+        ("4000", "no message would arrive"),
+    ] {
+        let sweep = d.join("delay.toml");
+        std::fs::write(&sweep, format!("{text}\n[effects]\ndelay = {delay}\n")).unwrap();
+        let o = bin().args(["validate", s(&sweep)]).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{delay}: {}", err(&o));
+        assert!(
+            err(&o).contains("effects.delay") && err(&o).contains(says),
+            "{delay}: {}",
+            err(&o)
+        );
+    }
+    let sweep = d.join("delay.toml");
+    std::fs::write(&sweep, format!("{text}\n[effects]\ndelay = 3999\n")).unwrap();
+    let o = bin().args(["validate", s(&sweep)]).output().unwrap();
+    assert!(o.status.success(), "{}", err(&o));
+}
+
+/// Issue 29.9: `merge t0 t1 --out t0 --force` overwrote an input shard, and Arrow shards mixed
+/// with a Parquet one gave other bytes than the unsharded run. Both are refused (exit 2), the
+/// shards untouched.
+#[test]
+fn a29_9_merge_never_overwrites_a_shard_nor_mixes_containers() {
+    let d = tmpdir("a29-merge");
+    let shard = |k: usize| d.join(format!("t{k}.arrow"));
+    for k in 0..2 {
+        run_cli(&[
+            "run",
+            s(&data("tiny.toml")),
+            "--quiet",
+            "--shard",
+            &format!("{k}/2"),
+            "--out",
+            s(&shard(k)),
+        ]);
+    }
+    let before = std::fs::read(shard(0)).unwrap();
+    let o = bin()
+        .args([
+            "merge",
+            s(&shard(0)),
+            s(&shard(1)),
+            "--out",
+            s(&shard(0)),
+            "--force",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", err(&o));
+    assert!(err(&o).contains("is one of the shards"), "{}", err(&o));
+    assert_eq!(std::fs::read(shard(0)).unwrap(), before);
+    let pq = d.join("t1.parquet");
+    run_cli(&["convert", s(&shard(1)), "--out", s(&pq)]);
+    let o = bin()
+        .args([
+            "merge",
+            s(&shard(0)),
+            s(&pq),
+            "--out",
+            s(&d.join("m.arrow")),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", err(&o));
+    assert!(
+        err(&o).contains("shards of one container only"),
+        "{}",
+        err(&o)
+    );
+    assert!(!d.join("m.arrow").exists());
+    // Shards of one container merge as before.
+    run_cli(&[
+        "merge",
+        s(&shard(0)),
+        s(&shard(1)),
+        "--out",
+        s(&d.join("m.arrow")),
+    ]);
+}
+
+/// Issue 29.10: one flipped byte changed `t100` from 19.167 to -1.76e107 and every command
+/// read the file without complaint. Now each byte of a small results file is flipped in turn
+/// (Arrow IPC and Parquet): every read either fails with an error or returns the original
+/// values, never other values (the digest of the data in the file's footer,
+/// `store::Digest`), and never panics.
+#[test]
+fn a29_10_a_flipped_byte_is_an_error_or_harmless() {
+    use consensus_mc::analysis::table::Table;
+    let d = tmpdir("a29-flip");
+    let text = std::fs::read_to_string(data("tiny.toml"))
+        .unwrap()
+        .replace("runs = 10", "runs = 2");
+    let sweep = d.join("flip.toml");
+    std::fs::write(&sweep, text).unwrap();
+    for format in ["arrow", "parquet"] {
+        let out = d.join(format!("flip.{format}"));
+        run_cli(&[
+            "run",
+            s(&sweep),
+            "--quiet",
+            "--format",
+            format,
+            "--out",
+            s(&out),
+        ]);
+        let original = std::fs::read(&out).unwrap();
+        let values = |t: &Table| format!("{:?}", t.columns);
+        let want = values(&Table::read(&out).unwrap());
+        let flipped = d.join(format!("flipped.{format}"));
+        let (mut errors, mut same) = (0, 0);
+        for i in 0..original.len() {
+            let mut bytes = original.clone();
+            bytes[i] ^= 0x10;
+            std::fs::write(&flipped, &bytes).unwrap();
+            let read = std::panic::catch_unwind(|| Table::read(&flipped));
+            match read {
+                Err(_) => panic!("{format}: reading with byte {i} flipped panicked"),
+                Ok(Err(_)) => errors += 1,
+                Ok(Ok(t)) => {
+                    assert_eq!(
+                        values(&t),
+                        want,
+                        "{format}: byte {i} flipped changed the values"
+                    );
+                    same += 1;
+                }
+            }
+        }
+        assert!(
+            errors > 0 && errors + same == original.len(),
+            "{format}: {errors} {same}"
+        );
+    }
+}
+
+/// Issue 29.12, the minor items: too many runs is said of `runs` (not `replicate_offset`); a
+/// label holding a line break or an escape code is refused; a sweep that is not UTF-8 names
+/// the line and byte; a resumed sweep that differs prints the differing lines, not both
+/// texts; an `effects` object that switches nothing on leaves the conditions as proven as
+/// without it.
+#[test]
+fn a29_12_minor_input_messages() {
+    let d = tmpdir("a29-minor");
+    let text = std::fs::read_to_string(data("tiny.toml")).unwrap();
+    let refused = |name: &str, body: &[u8], says: &[&str]| {
+        let sweep = d.join(name);
+        std::fs::write(&sweep, body).unwrap();
+        let o = bin().args(["validate", s(&sweep)]).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{name}: {}", err(&o));
+        for w in says {
+            assert!(err(&o).contains(w), "{name}: {w}: {}", err(&o));
+        }
+    };
+    refused(
+        "runs.toml",
+        text.replace("runs = 10", "runs = 5000000000").as_bytes(),
+        &["runs: runs = 5000000000"],
+    );
+    refused(
+        "label.toml",
+        text.replace("label = \"tanh\"", "label = \"ta\\nnh\"")
+            .as_bytes(),
+        &["variants[0].label", "control character"],
+    );
+    refused(
+        "escape.toml",
+        text.replace("label = \"tanh\"", "label = \"\\u001b[31mred\"")
+            .as_bytes(),
+        &["variants[0].label", "control character"],
+    );
+    let mut bytes = text.clone().into_bytes();
+    let at = text.find("seed").unwrap();
+    bytes[at] = 0xff;
+    refused(
+        "latin.toml",
+        &bytes,
+        &["not UTF-8", &format!("byte {at}"), "latin.toml:3:"],
+    );
+
+    // Resume with another sweep: the differing line, not the whole texts.
+    let sweep = d.join("a.toml");
+    std::fs::write(&sweep, data_with_slow_batches(&text)).unwrap();
+    let out = d.join("a.arrow");
+    let mut child = spawn_run(&sweep, &out, &[]);
+    wait_for(&partial(&out), 5_000, &mut child);
+    kill(&child, "KILL");
+    let _ = child.wait();
+    std::fs::write(
+        &sweep,
+        data_with_slow_batches(&text).replace("seed = 11", "seed = 12"),
+    )
+    .unwrap();
+    let o = bin()
+        .args(["run", s(&sweep), "--quiet", "--resume", "--out", s(&out)])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", err(&o));
+    assert!(
+        err(&o).contains("line 3: - seed = 11") && err(&o).contains("line 3: + seed = 12"),
+        "{}",
+        err(&o)
+    );
+    assert!(err(&o).lines().count() < 10, "{}", err(&o));
+}
+
+/// The tiny sweep with more runs (so that a run can be killed after its first batches).
+fn data_with_slow_batches(text: &str) -> String {
+    text.replace("runs = 10", "runs = 400")
+        .replace("horizon = 4.0", "horizon = 20.0")
+}
+
+/// Issue 29.12: an `effects` object that switches nothing on (`{"world": "held"}`, or every
+/// level zero) made `conditions` say "implementation effects are on" with `proven` false,
+/// although the run is bit for bit the ideal loop. Now its conditions are those of the run
+/// without `effects`.
+#[test]
+fn a29_12_effects_that_switch_nothing_on_keep_the_theorem() {
+    let d = tmpdir("a29-noeffects");
+    let text = std::fs::read_to_string(common::scenario_path("thm1_symmetric")).unwrap();
+    let conditions = |extra: Option<serde_json::Value>| {
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        if let Some(e) = extra {
+            v["effects"] = e;
+        }
+        let sc = d.join("sc.json");
+        std::fs::write(&sc, v.to_string()).unwrap();
+        let o = bin()
+            .args(["conditions", "--json", s(&sc)])
+            .output()
+            .unwrap();
+        let c: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        (o.status.code(), c["proven"].clone(), c["notes"].to_string())
+    };
+    let ideal = conditions(None);
+    assert_eq!(ideal.1, serde_json::json!(true), "{ideal:?}");
+    for e in [
+        serde_json::json!({"world": "held"}),
+        serde_json::json!({"p_loss": 0.0, "noise": {"kind": "gaussian", "position": 0.0, "velocity": 0.0, "received": 0.0}}),
+    ] {
+        let got = conditions(Some(e.clone()));
+        assert_eq!(got, ideal, "{e}");
+        assert!(!got.2.contains("implementation effects are on"), "{e}");
+    }
+    let on = conditions(Some(serde_json::json!({"p_loss": 0.1})));
+    assert_eq!(on.1, serde_json::json!(false));
+}

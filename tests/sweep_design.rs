@@ -513,3 +513,77 @@ fn covariates_and_the_run_seed() {
         assert!(f64s("frac_alpha").is_valid(i), "alpha is still a fraction");
     }
 }
+
+/// A valid sweep never makes an invalid scenario of its own draws: for every uncertainty
+/// kind, at bounds drawn at random (including the audit's `b` in [1.0, 1.2], [0.8, 1.5],
+/// [0.8, 2], [0.5, 1.8], where `mid ± half` landed one ulp outside and every row came back
+/// `invalid_scenario`), every drawn scenario validates.
+#[test]
+fn a_valid_sweep_draws_only_valid_scenarios_at_any_bounds() {
+    let mut rng = ChaCha8Rng::seed_from_u64(29);
+    let mut bounds: Vec<(f64, f64, f64)> = vec![
+        (1.0, 1.2, 0.3),
+        (0.8, 1.5, 0.3),
+        (0.8, 2.0, 0.3),
+        (0.5, 1.8, 0.3),
+    ];
+    for _ in 0..60 {
+        let b_min: f64 = rng.random_range(0.05..3.0);
+        let b_max = b_min + rng.random_range(0.0..3.0);
+        // Assumption 1: tau_max < b_min u_max (u_max = 2).
+        let tau_max = rng.random_range(0.0..1.9 * b_min);
+        bounds.push((b_min, b_max, tau_max));
+    }
+    let kinds = ["constant", "sines", "switching", "adversarial"];
+    let mut checked = 0;
+    for (b_min, b_max, tau_max) in bounds {
+        for b_kind in &kinds[..3] {
+            for tau_kind in kinds {
+                let text = format!(
+                    r#"name = "bounds"
+seed = 3
+runs = 3
+step = 1e-3
+horizon = 1.0
+
+[plant]
+kind = "double_integrator"
+
+[limits]
+v_min = -1.0
+v_max = 1.0
+u_max = 2.0
+b_min = {b_min:?}
+b_max = {b_max:?}
+tau_max = {tau_max:?}
+
+[graph]
+family = "strongly_connected"
+n = 4
+
+[uncertainty]
+b = {{ kind = "{b_kind}" }}
+tau = {{ kind = "{tau_kind}" }}
+
+[[variants]]
+label = "tanh"
+reference = "tanh"
+"#
+                );
+                let s = Sweep::parse(&text, Path::new("bounds.toml"))
+                    .unwrap_or_else(|e| panic!("{b_kind}/{tau_kind} at {b_min}, {b_max}: {e}"));
+                for run in 0..s.total_runs() {
+                    let sc = s.scenario_of(run, None).unwrap();
+                    if let Err(e) = consensus_mc::scenario::validate(&sc) {
+                        panic!(
+                            "b {b_kind} in [{b_min:?}, {b_max:?}], tau {tau_kind} up to \
+                             {tau_max:?}, run {run}: {e}"
+                        );
+                    }
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert_eq!(checked, 64 * 3 * 4 * 3);
+}

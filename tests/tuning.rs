@@ -106,7 +106,9 @@ fn tuning_and_evaluation_are_disjoint_and_the_arms_share_their_scenarios() {
         out: out.clone(),
         threads: Some(2),
         force: false,
+        resume: false,
         progress: false,
+        stop: None,
         command: "test".into(),
     };
     let record = tune::tune(&plan, &opts).unwrap();
@@ -350,4 +352,91 @@ fn overlapping_or_missing_tuning_input_is_an_error() {
     // An unknown key inside [tuning].
     let t = format!("{TUNING}\nbudget = 3");
     assert!(plan(&t, VARIANTS).is_err());
+}
+
+mod common;
+
+/// Issue 29.7: `tune` had no interrupt handling and no resume (SIGTERM gave 143 and left the
+/// partial file and lock; a rerun exited 2 until `--force` redid everything). Now SIGTERM
+/// stops it with exit 130 and the partial file of the complete batches, a plain rerun is
+/// refused, and `--resume` finishes it with the same records as an uninterrupted `tune`.
+#[test]
+fn an_interrupted_tune_resumes() {
+    use std::process::Stdio;
+    let d = tmp("resume");
+    std::fs::create_dir_all(&d).unwrap();
+    let sweep = d.join("tune_test.toml");
+    let body = text(TUNING, VARIANTS)
+        .replace("runs = 6", "runs = 60")
+        .replace("horizon = 3.0", "horizon = 30.0")
+        .replace("runs = 5\n", "runs = 40\n");
+    std::fs::write(&sweep, body).unwrap();
+    let out = d.join("out");
+    let tune = |extra: &[&str]| {
+        let mut c = common::bin();
+        c.args([
+            "tune",
+            sweep.to_str().unwrap(),
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(extra);
+        c
+    };
+    let mut child = tune(&[]).stderr(Stdio::piped()).spawn().unwrap();
+    let partial = out.join("tuning-nominal.arrow.partial");
+    let start = std::time::Instant::now();
+    while std::fs::metadata(&partial).map_or(0, |m| m.len()) < 5_000 {
+        assert!(start.elapsed().as_secs() < 120, "no partial file");
+        assert!(child.try_wait().unwrap().is_none(), "tune ended early");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        partial.exists(),
+        "the partial file keeps the complete batches"
+    );
+    let again = tune(&[]).output().unwrap();
+    assert_eq!(
+        again.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    let resumed = tune(&["--resume"]).output().unwrap();
+    assert!(
+        resumed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&resumed.stderr)
+    );
+    let whole = d.join("whole");
+    let fresh = common::bin()
+        .args([
+            "tune",
+            sweep.to_str().unwrap(),
+            "--quiet",
+            "--out",
+            whole.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(fresh.status.success());
+    for f in ["tuning.json", "tuning.md"] {
+        assert_eq!(
+            std::fs::read_to_string(out.join(f)).unwrap(),
+            std::fs::read_to_string(whole.join(f)).unwrap(),
+            "{f}"
+        );
+    }
 }

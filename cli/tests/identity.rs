@@ -15,7 +15,12 @@ fn root() -> &'static Path {
 
 /// `git` in the repository, `None` outside a checkout (a source archive).
 fn git(args: &[&str]) -> Option<String> {
-    let out = Command::new("git").arg("-C").arg(root()).args(args).output().ok()?;
+    let out = Command::new("git")
+        .arg("-C")
+        .arg(root())
+        .args(args)
+        .output()
+        .ok()?;
     out.status
         .success()
         .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
@@ -61,10 +66,16 @@ fn a_results_file_carries_the_commit_the_dirty_flag_and_the_compiler() {
         .status()
         .unwrap();
     assert!(status.success());
-    let md = consensus_mc::analysis::table::Table::read(&out).unwrap().metadata;
+    let md = consensus_mc::analysis::table::Table::read(&out)
+        .unwrap()
+        .metadata;
     let (commit, dirty) = expected();
     assert_eq!(md["consensus_mc.commit"], commit);
     assert_eq!(md["consensus_mc.dirty"], dirty);
-    assert!(md["consensus_mc.rustc"].starts_with("rustc "), "{}", md["consensus_mc.rustc"]);
+    assert!(
+        md["consensus_mc.rustc"].starts_with("rustc "),
+        "{}",
+        md["consensus_mc.rustc"]
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -97,10 +97,10 @@ pub struct EffectStudy {
 }
 
 fn bad(t: &Table, what: &'static str) -> ReportError {
-    ReportError::Table(TableError::Column {
+    ReportError::Table(TableError::Argument {
         path: t.path.clone(),
-        column: "(sweep metadata)".into(),
-        ty: what,
+        arg: "its sweep (the file's metadata)".into(),
+        reason: format!("not one effect's robustness sweep: it needs {what}"),
     })
 }
 

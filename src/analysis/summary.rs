@@ -169,6 +169,10 @@ pub fn consensus_observations(t: &Table) -> Result<Vec<Option<Obs>>, TableError>
 /// One grouping column: its values as text, or `column:q`, a numeric column cut into `q`
 /// bins at its type-7 quantiles over the table's rows (`algebraic_connectivity:4`: quartile
 /// bins; every variant of a run falls in the run's bin).
+/// The most quantile bins `--by column:q` makes (percentiles): beyond, bins hold too few
+/// runs for their statistics, and the edges alone would take memory in proportion to `q`.
+pub const MAX_BINS: usize = 100;
+
 enum By {
     Text(String),
     Bins { column: String, edges: Vec<f64> },
@@ -180,12 +184,14 @@ impl By {
             return Ok(By::Text(spec.to_string()));
         };
         let q: usize = match q.parse() {
-            Ok(q) if q >= 2 => q,
+            Ok(q) if (2..=MAX_BINS).contains(&q) => q,
             _ => {
-                return Err(TableError::Column {
+                return Err(TableError::Argument {
                     path: t.path.clone(),
-                    column: spec.to_string(),
-                    ty: "a numeric column with a bin count >= 2 (column:q)",
+                    arg: spec.to_string(),
+                    reason: format!(
+                        "`column:q` takes a bin count q from 2 to {MAX_BINS} (q quantile bins of the column), got `{q}`"
+                    ),
                 });
             }
         };

@@ -28,6 +28,13 @@ pub enum TableError {
         column: String,
         ty: &'static str,
     },
+    /// An argument that names a column but cannot be used with it.
+    #[error("{path}: `{arg}`: {reason}")]
+    Argument {
+        path: PathBuf,
+        arg: String,
+        reason: String,
+    },
 }
 
 /// One column, as plain vectors.

@@ -127,6 +127,10 @@ pub enum EngineError {
     #[error("{path}: is a folder; --out takes a file name")]
     NotAFile { path: PathBuf },
     #[error(
+        "{path}: is a symbolic link; the files written beside an output are never reached through one (its target would be overwritten): remove it"
+    )]
+    Symlink { path: PathBuf },
+    #[error(
         "{path}: a partial results file exists; pass --resume to continue it or --force to start again"
     )]
     PartialExists { path: PathBuf },
@@ -180,6 +184,8 @@ pub struct Summary {
     pub out: PathBuf,
     pub runs: usize,
     pub rows: usize,
+    /// The rows with no simulated result, by outcome.
+    pub failed: Failed,
     pub resumed_runs: usize,
     pub seconds: f64,
     /// The cost estimate, as printed.
@@ -192,7 +198,58 @@ pub struct Summary {
     pub stop: Option<StopRecord>,
 }
 
+/// The rows of a results file that hold no simulated result, by outcome.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Failed {
+    pub invalid_scenario: usize,
+    pub non_finite: usize,
+    pub panicked: usize,
+}
+
+impl Failed {
+    pub fn total(&self) -> usize {
+        self.invalid_scenario + self.non_finite + self.panicked
+    }
+
+    /// Counts the failed rows of a batch of results (its `outcome` column).
+    fn count(&mut self, b: &RecordBatch) -> Result<(), String> {
+        let col = b
+            .column_by_name("outcome")
+            .and_then(|c| c.as_any().downcast_ref::<arrow_array::StringArray>())
+            .ok_or("no outcome column of strings")?;
+        for o in col.iter() {
+            match o {
+                Some("invalid_scenario") => self.invalid_scenario += 1,
+                Some("non_finite") => self.non_finite += 1,
+                Some("panicked") => self.panicked += 1,
+                _ => {}
+            }
+        }
+        Ok(())
+    }
+
+    /// `3 invalid_scenario, 1 panicked` (the outcomes that occur).
+    pub fn describe(&self) -> String {
+        [
+            (self.invalid_scenario, "invalid_scenario"),
+            (self.non_finite, "non_finite"),
+            (self.panicked, "panicked"),
+        ]
+        .iter()
+        .filter(|(c, _)| *c > 0)
+        .map(|(c, name)| format!("{c} {name}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+    }
+}
+
 impl Summary {
+    /// Whether the file holds rows and none of them has a simulated result (every row
+    /// `invalid_scenario`, `non_finite` or `panicked`): `run` says so and exits 4.
+    pub fn all_failed(&self) -> bool {
+        self.rows > 0 && self.failed.total() == self.rows
+    }
+
     /// What `consensus-mc run` prints when the sweep `s` has run with `opts`: the totals, and
     /// what the user should know (resumed from another build, an interrupt that came too
     /// late, where `[stopping]` stopped) and, with progress on, the next command to run.
@@ -221,6 +278,24 @@ impl Summary {
         }
         if let Some(st) = &self.stop {
             m.push(stopping::describe(st));
+        }
+        if self.failed.total() > 0 {
+            m.push(format!(
+                "{}: {} of {} rows have no simulated result ({}){}",
+                if self.all_failed() {
+                    "error"
+                } else {
+                    "warning"
+                },
+                self.failed.total(),
+                self.rows,
+                self.failed.describe(),
+                if self.failed.invalid_scenario + self.failed.panicked > 0 {
+                    "; the `message` column says why"
+                } else {
+                    ""
+                }
+            ));
         }
         m.push(format!(
             "{}: {} runs x {variants} variants = {} rows in {:.1} s{}",
@@ -275,12 +350,12 @@ pub fn stop_on_ctrl_c() -> Arc<AtomicBool> {
     let flag = stop.clone();
     let _ = ctrlc::set_handler(move || {
         if flag.swap(true, Ordering::SeqCst) {
-            eprintln!(
+            crate::note!(
                 "\nsecond interrupt: exiting now (the partial file keeps the complete batches; --resume continues it)"
             );
             std::process::exit(130);
         }
-        eprintln!(
+        crate::note!(
             "\ninterrupt: stopping the runs in flight (they are not written); press Ctrl-C again to exit at once"
         );
     });
@@ -630,6 +705,14 @@ fn rows_of_chunk(s: &Sweep, runs: std::ops::Range<usize>, spaces: &WorkerSpaces)
 /// Refuses an output path that cannot be written before any work: a folder, or an existing
 /// file without `--force`.
 pub(crate) fn check_out(out: &Path, force: bool) -> Result<(), EngineError> {
+    // The files written beside the output are never reached through a link: a link there
+    // (in a shared folder, placed by anyone) would have its target overwritten.
+    for ext in ["partial", "tmp", "lock"] {
+        let side = PathBuf::from(format!("{}.{ext}", out.display()));
+        if std::fs::symlink_metadata(&side).is_ok_and(|m| m.file_type().is_symlink()) {
+            return Err(EngineError::Symlink { path: side });
+        }
+    }
     if out.is_dir() {
         return Err(EngineError::NotAFile {
             path: out.to_path_buf(),
@@ -641,6 +724,30 @@ pub(crate) fn check_out(out: &Path, force: bool) -> Result<(), EngineError> {
         });
     }
     Ok(())
+}
+
+/// The lines where two texts differ (`-` the first's, `+` the second's, with the line
+/// number), at most 20 of them: what a resumed sweep's mismatch prints instead of both texts.
+fn line_diff(a: &str, b: &str) -> String {
+    let (la, lb): (Vec<&str>, Vec<&str>) = (a.lines().collect(), b.lines().collect());
+    let mut out = Vec::new();
+    for i in 0..la.len().max(lb.len()) {
+        let (x, y) = (la.get(i), lb.get(i));
+        if x != y {
+            if let Some(x) = x {
+                out.push(format!("  line {}: - {x}", i + 1));
+            }
+            if let Some(y) = y {
+                out.push(format!("  line {}: + {y}", i + 1));
+            }
+        }
+    }
+    let more = out.len().saturating_sub(20);
+    out.truncate(20);
+    if more > 0 {
+        out.push(format!("  ... and {more} more lines"));
+    }
+    out.join("\n")
 }
 
 /// The build that wrote a file, as `version commit`, `-dirty` after a dirty tree's commit
@@ -714,13 +821,20 @@ fn open_partial(
     let ours = store::metadata(schema);
     for key in [keys::SWEEP_TEXT, keys::SEED, keys::SHARD, keys::RUNS_TOTAL] {
         if theirs.get(key) != ours.get(key) {
+            let (t, o) = (
+                theirs.get(key).map_or("none", |s| s.as_str()),
+                ours.get(key).map_or("none", |s| s.as_str()),
+            );
             return Err(EngineError::ResumeMismatch {
                 path: partial,
-                reason: format!(
-                    "its {key} differs from this run's ({} instead of {})",
-                    theirs.get(key).map_or("none", |s| s.as_str()),
-                    ours.get(key).map_or("none", |s| s.as_str())
-                ),
+                reason: if key == keys::SWEEP_TEXT {
+                    format!(
+                        "its sweep differs from this run's (- the partial file's line, + this sweep's):\n{}",
+                        line_diff(t, o)
+                    )
+                } else {
+                    format!("its {key} differs from this run's ({t} instead of {o})")
+                },
             });
         }
     }
@@ -789,6 +903,7 @@ pub fn run(s: &Sweep, opts: &Options) -> Result<Summary, EngineError> {
             out: out.clone(),
             runs: runs.len(),
             rows: 0,
+            failed: Failed::default(),
             resumed_runs: 0,
             seconds: 0.0,
             estimate: described,
@@ -808,7 +923,7 @@ pub fn run(s: &Sweep, opts: &Options) -> Result<Summary, EngineError> {
             message: e.to_string(),
         })?;
     if opts.progress {
-        eprintln!("{}: {described}", out.display());
+        crate::note!("{}: {described}", out.display());
     }
 
     let schema = schema_for(s, opts.shard, &opts.command);
@@ -876,11 +991,12 @@ pub fn run(s: &Sweep, opts: &Options) -> Result<Summary, EngineError> {
     let (kept, stop, extra) = watch.finish(pieces.len());
     let pieces = &pieces[..kept];
     let runs = runs.start..pieces.last().map_or(runs.start, |p| p.end);
-    let rows = finalize_checked(s, opts, &partial, &extra, pieces, &runs)?;
+    let (rows, failed) = finalize_checked(s, opts, &partial, &extra, pieces, &runs)?;
     Ok(Summary {
         out: out.clone(),
         runs: runs.len(),
         rows,
+        failed,
         resumed_runs,
         seconds: start.elapsed().as_secs_f64(),
         estimate: described,
@@ -1146,7 +1262,7 @@ fn finalize_checked(
     extra: &BTreeMap<String, String>,
     pieces: &[Range<usize>],
     runs: &Range<usize>,
-) -> Result<usize, EngineError> {
+) -> Result<(usize, Failed), EngineError> {
     let v = s.variants.len();
     let expect = runs.len().checked_mul(v).ok_or_else(|| {
         EngineError::Input(InputError::Spec {
@@ -1157,6 +1273,7 @@ fn finalize_checked(
         })
     })?;
     let position = std::cell::Cell::new(0usize);
+    let mut failed = Failed::default();
     let mut next_piece = pieces.iter();
     store::finalize(
         partial,
@@ -1168,6 +1285,7 @@ fn finalize_checked(
                 .next()
                 .ok_or_else(|| format!("more batches than the {} of this run", pieces.len()))?;
             check_piece(b, piece, v)?;
+            failed.count(b)?;
             position.set(position.get() + b.num_rows());
             Ok(())
         },
@@ -1183,13 +1301,24 @@ fn finalize_checked(
             }
         },
     )?;
-    Ok(position.get())
+    Ok((position.get(), failed))
 }
 
 /// Merges shard files into one file identical to an unsharded run: same sweep, seed,
 /// version and commit; shards `0..N` each exactly once; runs contiguous, none missing or
 /// repeated; the shards' batches joined again into the unsharded run's batches.
 pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<(), EngineError> {
+    // `--force` may replace an output, never one of the inputs being read.
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    };
+    if let Some(p) = shards.iter().find(|p| same(p, out)) {
+        return Err(EngineError::Merge(format!(
+            "--out {} is one of the shards being merged: write the merged file elsewhere",
+            p.display()
+        )));
+    }
     check_out(out, force)?;
     let parts = shard_parts(shards)?;
     let (_, first_path, first_md) = &parts[0];
@@ -1216,8 +1345,19 @@ pub fn merge(shards: &[PathBuf], out: &Path, force: bool) -> Result<(), EngineEr
     for (_, path, _) in &parts {
         readers.push(store::open_file(path)?);
     }
-    // The merged file is written in the shards' container (the first shard's).
+    // The merged file is written in the shards' container, which must be one: batches read
+    // back from Parquet are laid out differently from Arrow IPC's, so a mixed merge would
+    // hold the same table in other bytes than the unsharded run.
     let format = readers[0].format;
+    if let Some(((_, path, _), r)) = parts.iter().zip(&readers).find(|(_, r)| r.format != format) {
+        return Err(EngineError::Merge(format!(
+            "{} is {}, {} is {}: shards of one container only (convert the odd one first: `consensus-mc convert`)",
+            path.display(),
+            r.format.name(),
+            parts[0].1.display(),
+            format.name()
+        )));
+    }
     let schema_ref = Arc::new(schema.clone());
     let sizes = all.iter().map(|r| r.len() * v).collect();
     let batches = readers.into_iter().flat_map(|r| r.batches());

@@ -86,13 +86,11 @@ impl OutputLock {
             })?;
         }
         for _ in 0..8 {
-            let mut file = OpenOptions::new()
-                .read(true)
-                .write(true)
-                .create(true)
-                .truncate(false)
-                .open(&path)
-                .map_err(io)?;
+            let mut options = OpenOptions::new();
+            options.read(true).write(true).create(true).truncate(false);
+            #[cfg(unix)]
+            std::os::unix::fs::OpenOptionsExt::custom_flags(&mut options, crate::io::O_NOFOLLOW);
+            let mut file = options.open(&path).map_err(io)?;
             match file.try_lock() {
                 Ok(()) => {}
                 Err(std::fs::TryLockError::WouldBlock) => {
@@ -109,7 +107,7 @@ impl OutputLock {
                     });
                 }
                 Err(std::fs::TryLockError::Error(e)) if unsupported(&e) => {
-                    eprintln!(
+                    crate::note!(
                         "warning: {}: this file system does not support file locks ({e}); a second process on this output is not refused, only caught by the row check at the end",
                         path.display()
                     );

@@ -48,12 +48,22 @@ pub mod keys {
     pub const DIRTY: &str = "consensus_mc.dirty";
     /// The compiler of the build (`rustc --version`).
     pub const RUSTC: &str = "consensus_mc.rustc";
+    /// The digest of the data ([`super::Digest`]), in the footer of the file (the Arrow IPC
+    /// file's custom metadata, Parquet's key-value metadata), written as the batches are.
+    pub const DIGEST: &str = "consensus_mc.digest";
     pub const COMMAND: &str = "consensus_mc.command";
     /// `K/N` on a shard's file only.
     pub const SHARD: &str = "consensus_mc.shard";
     /// `version commit` of the build that wrote the first rows, on a file resumed with
     /// `--allow-other-build` from another build's partial file only.
     pub const RESUMED_FROM: &str = "consensus_mc.resumed_from_build";
+}
+
+fn incomplete(path: &Path) -> impl Fn(String) -> OutputError + '_ {
+    move |reason| OutputError::Incomplete {
+        path: path.to_path_buf(),
+        reason,
+    }
 }
 
 fn arrow_err(path: &Path) -> impl Fn(ArrowError) -> OutputError + '_ {
@@ -89,7 +99,7 @@ impl Partial {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(io_err(dir))?;
         }
-        let file = File::create(path).map_err(io_err(path))?;
+        let file = crate::io::create_no_follow(path).map_err(io_err(path))?;
         let mut writer =
             StreamWriter::try_new_with_options(BufWriter::new(file), schema, options())
                 .map_err(arrow_err(path))?;
@@ -262,6 +272,59 @@ impl Iterator for Results {
     }
 }
 
+/// The batches with a panic of the container's reader (on a damaged file) turned into an
+/// error that ends them: a damaged file is an error, never a crash.
+fn unwound(mut batches: Batches) -> Batches {
+    let mut done = false;
+    Box::new(std::iter::from_fn(move || {
+        if done {
+            return None;
+        }
+        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| batches.next())) {
+            Ok(b) => b,
+            Err(_) => {
+                done = true;
+                Some(Err(ArrowError::ComputeError(
+                    "damaged file: its reader failed on a batch".into(),
+                )))
+            }
+        }
+    }))
+}
+
+/// The batches, each fed to a [`Digest`]; after the last, an error if the digest differs
+/// from the one recorded in the file (a read stopped before the end checks nothing).
+fn verified(batches: Batches, recorded: String, schema: Arc<Schema>) -> Batches {
+    let mut digest = Digest::default();
+    let mut batches = batches;
+    let mut done = false;
+    Box::new(std::iter::from_fn(move || {
+        if done {
+            return None;
+        }
+        match batches.next() {
+            Some(Ok(b)) => Some(match digest.feed(&b) {
+                Ok(()) => Ok(b),
+                Err(e) => {
+                    done = true;
+                    Err(ArrowError::ComputeError(e))
+                }
+            }),
+            Some(Err(e)) => {
+                done = true;
+                Some(Err(e))
+            }
+            None => {
+                done = true;
+                digest
+                    .check(&recorded, &schema)
+                    .err()
+                    .map(|e| Err(ArrowError::ComputeError(e)))
+            }
+        }
+    }))
+}
+
 /// Opens a final results file for reading, Arrow IPC or Parquet by its magic bytes (a
 /// missing or unreadable file is bad input, not a write error). Every command that reads a
 /// results file reads it through this function.
@@ -275,22 +338,44 @@ pub fn open_file(path: &Path) -> Result<Results, InputError> {
         path: path.to_path_buf(),
         source,
     })?;
-    let (schema, batches): (Arc<Schema>, Batches) = match format {
+    let (schema, batches, digest): (Arc<Schema>, Batches, Option<String>) = match format {
         Format::Arrow => {
-            let r = FileReader::try_new(BufReader::new(file), None)
+            let r = std::panic::catch_unwind(|| FileReader::try_new(BufReader::new(file), None))
+                .unwrap_or_else(|_| Err(ArrowError::ComputeError("its reader failed".into())))
                 .map_err(|e| bad(format!("damaged Arrow IPC file: {e}")))?;
-            (r.schema(), Box::new(r))
+            let digest = r.custom_metadata().get(keys::DIGEST).cloned();
+            (r.schema(), Box::new(r), digest)
         }
         Format::Parquet => {
-            let b = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
-                .map_err(|e| bad(format!("damaged Parquet file: {e}")))?;
-            let schema = b.schema().clone();
+            let b = std::panic::catch_unwind(|| {
+                parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
+                    .map_err(|e| e.to_string())
+            })
+            .unwrap_or_else(|_| Err("its reader failed".into()))
+            .map_err(|e| bad(format!("damaged Parquet file: {e}")))?;
+            // The key-value pairs come back as schema metadata too: the digest stays out of
+            // it (it belongs to the data, which a conversion rewrites with its own).
+            let mut schema = b.schema().as_ref().clone();
+            schema.metadata.remove(keys::DIGEST);
+            let schema = Arc::new(schema);
+            let digest = b
+                .metadata()
+                .file_metadata()
+                .key_value_metadata()
+                .and_then(|kv| kv.iter().find(|k| k.key == keys::DIGEST))
+                .and_then(|k| k.value.clone());
             let r = b
                 .with_batch_size(PARQUET_READ_BATCH)
                 .build()
                 .map_err(|e| bad(format!("damaged Parquet file: {e}")))?;
-            (schema, Box::new(r))
+            (schema, Box::new(r), digest)
         }
+    };
+    let batches = unwound(batches);
+    let batches = match digest {
+        Some(recorded) => verified(batches, recorded, schema.clone()),
+        // Files written before the digest (and other programs' files) are read as they are.
+        None => batches,
     };
     Ok(Results {
         path: path.to_path_buf(),
@@ -389,6 +474,97 @@ where
 }
 
 /// Copies batches into the final file at `out` in `format`, atomically.
+/// A digest of a table's values: one CRC-32 per column over its rows in order (each row its
+/// validity byte, then its value: `f64` and integers as little-endian bytes, booleans as one
+/// byte, strings as their length in four bytes then their UTF-8 bytes), written as
+/// `crc32:` and the columns' CRCs in hex, comma-separated. It depends on the values only, not
+/// on how the rows are cut into batches or laid out in memory, so a file read back in other
+/// batches (Parquet) gives the same digest, and so do the unsharded run and its merged
+/// shards. Every final results file carries it ([`keys::DIGEST`]); every read of the whole
+/// file checks it ([`Results`]), so a flipped byte that the containers' own checks let
+/// through is an error naming the column, never a silently changed number.
+#[derive(Debug, Clone, Default)]
+pub struct Digest {
+    columns: Vec<crc32fast::Hasher>,
+}
+
+impl Digest {
+    /// Feeds a batch's rows (batches in row order).
+    pub fn feed(&mut self, b: &RecordBatch) -> Result<(), String> {
+        use arrow_array::Array;
+        use arrow_array::cast::AsArray;
+        use arrow_array::types::{Float64Type, UInt32Type, UInt64Type};
+        use arrow_schema::DataType;
+        if self.columns.is_empty() {
+            self.columns = vec![crc32fast::Hasher::new(); b.num_columns()];
+        }
+        if self.columns.len() != b.num_columns() {
+            return Err("batches with different numbers of columns".into());
+        }
+        for (h, (c, f)) in self
+            .columns
+            .iter_mut()
+            .zip(b.columns().iter().zip(b.schema().fields()))
+        {
+            for i in 0..c.len() {
+                let valid = c.is_valid(i);
+                h.update(&[valid as u8]);
+                if !valid {
+                    continue;
+                }
+                match c.data_type() {
+                    DataType::Float64 => {
+                        h.update(&c.as_primitive::<Float64Type>().value(i).to_le_bytes())
+                    }
+                    DataType::UInt64 => {
+                        h.update(&c.as_primitive::<UInt64Type>().value(i).to_le_bytes())
+                    }
+                    DataType::UInt32 => {
+                        h.update(&c.as_primitive::<UInt32Type>().value(i).to_le_bytes())
+                    }
+                    DataType::Boolean => h.update(&[c.as_boolean().value(i) as u8]),
+                    DataType::Utf8 => {
+                        let v = c.as_string::<i32>().value(i);
+                        h.update(&(v.len() as u32).to_le_bytes());
+                        h.update(v.as_bytes());
+                    }
+                    other => {
+                        return Err(format!("column `{}` of type {other}: no digest", f.name()));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// `crc32:` and the columns' CRCs.
+    pub fn finish(&self) -> String {
+        let crcs: Vec<String> = self
+            .columns
+            .iter()
+            .map(|h| format!("{:08x}", h.clone().finalize()))
+            .collect();
+        format!("crc32:{}", crcs.join(","))
+    }
+
+    /// Compares with a recorded digest: `Err` names the first column that differs.
+    pub fn check(&self, recorded: &str, schema: &Schema) -> Result<(), String> {
+        let got = self.finish();
+        if got == recorded {
+            return Ok(());
+        }
+        let want: Vec<&str> = recorded.trim_start_matches("crc32:").split(',').collect();
+        let have: Vec<&str> = got.trim_start_matches("crc32:").split(',').collect();
+        let column = (0..have.len().max(want.len()))
+            .find(|&i| have.get(i) != want.get(i))
+            .and_then(|i| schema.fields().get(i).map(|f| f.name().clone()))
+            .unwrap_or_else(|| "?".into());
+        Err(format!(
+            "the data does not match the digest written with it (first in column `{column}`): the file is damaged"
+        ))
+    }
+}
+
 pub fn write_final<I>(
     out: &Path,
     schema: &Schema,
@@ -402,9 +578,13 @@ where
         Format::Arrow => {
             let mut fw =
                 FileWriter::try_new_with_options(w, schema, options()).map_err(arrow_err(out))?;
+            let mut digest = Digest::default();
             for b in batches {
-                fw.write(&b?).map_err(arrow_err(out))?;
+                let b = b?;
+                digest.feed(&b).map_err(incomplete(out))?;
+                fw.write(&b).map_err(arrow_err(out))?;
             }
+            fw.write_metadata(keys::DIGEST, digest.finish());
             fw.finish().map_err(arrow_err(out))
         }
         Format::Parquet => {
@@ -430,9 +610,16 @@ where
                 source: ArrowError::ExternalError(Box::new(e)),
             };
             let mut pw = ArrowWriter::try_new(w, schema, Some(props)).map_err(perr)?;
+            let mut digest = Digest::default();
             for b in batches {
-                pw.write(&b?).map_err(perr)?;
+                let b = b?;
+                digest.feed(&b).map_err(incomplete(out))?;
+                pw.write(&b).map_err(perr)?;
             }
+            pw.append_key_value_metadata(parquet::file::metadata::KeyValue::new(
+                keys::DIGEST.to_string(),
+                digest.finish(),
+            ));
             pw.close().map_err(perr)?;
             Ok(())
         }

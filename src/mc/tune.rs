@@ -532,7 +532,13 @@ pub struct TuneOptions {
     pub out: PathBuf,
     pub threads: Option<usize>,
     pub force: bool,
+    /// Keep the complete files of an interrupted `tune` (their sweeps checked) and continue
+    /// its partial file, as `run --resume` does.
+    pub resume: bool,
     pub progress: bool,
+    /// Set by Ctrl-C / SIGTERM: the runs in flight stop, the partial file keeps the complete
+    /// batches (exit 130), and `--resume` continues.
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     pub command: String,
 }
 
@@ -707,14 +713,15 @@ pub fn tune(plan: &Plan, opts: &TuneOptions) -> Result<Record, TuneError> {
         let run_opts = |out: PathBuf, what: &str| Options {
             threads: opts.threads,
             force: opts.force,
+            resume: opts.resume,
             progress: opts.progress,
+            stop: opts.stop.clone(),
             ..Options::new(out, format!("{} ({what}, arm {})", opts.command, arm.name))
         };
         let (w, c) = (Instant::now(), cpu_seconds());
-        let sum = engine::run(&arm.tuning, &run_opts(tfile.clone(), "tuning"))?;
+        tuning_rows += run_or_keep(&arm.tuning, &run_opts(tfile.clone(), "tuning"))?;
         timing.tuning_wall_s += w.elapsed().as_secs_f64();
         timing.tuning_cpu_s += cpu_seconds() - c;
-        tuning_rows += sum.rows;
         let table = Table::read(&tfile)?;
         let laws = choose(plan, &arm.tuning, &table)?;
         let mut eval = evaluation_sweep(plan, arm, &laws)?;
@@ -731,10 +738,9 @@ pub fn tune(plan: &Plan, opts: &TuneOptions) -> Result<Record, TuneError> {
         eval.metadata
             .push((TUNING_KEY.into(), arm_metadata(plan, &rec)));
         let (w, c) = (Instant::now(), cpu_seconds());
-        let sum = engine::run(&eval, &run_opts(efile.clone(), "evaluation"))?;
+        evaluation_rows += run_or_keep(&eval, &run_opts(efile.clone(), "evaluation"))?;
         timing.evaluation_wall_s += w.elapsed().as_secs_f64();
         timing.evaluation_cpu_s += cpu_seconds() - c;
-        evaluation_rows += sum.rows;
         rec.tuning_sweep.clear();
         rec.evaluation_sweep.clear();
         arms.push(rec);
@@ -755,6 +761,28 @@ pub fn tune(plan: &Plan, opts: &TuneOptions) -> Result<Record, TuneError> {
     crate::io::write_text(&opts.out.join("tuning.md"), &tuning_markdown(&record))?;
     write_json(&opts.out.join("timing.json"), &timing)?;
     Ok(record)
+}
+
+/// Runs the sweep `s` into `opts.out`, or with `--resume` keeps its complete file from an
+/// earlier, interrupted `tune` when that file holds this very sweep (same text and seed);
+/// the rows of the file either way.
+fn run_or_keep(s: &crate::sweep::Sweep, opts: &Options) -> Result<usize, TuneError> {
+    if opts.resume && opts.out.exists() {
+        let t = Table::read(&opts.out)?;
+        let same = t.metadata.get(crate::mc::store::keys::SWEEP_TEXT) == Some(&s.text)
+            && t.metadata.get(crate::mc::store::keys::SEED) == Some(&s.seed.to_string());
+        if !same {
+            return Err(EngineError::ResumeMismatch {
+                path: opts.out.clone(),
+                reason:
+                    "holds another sweep or seed than this tune's arm: pass --force to run it again"
+                        .into(),
+            }
+            .into());
+        }
+        return Ok(t.rows);
+    }
+    Ok(engine::run(s, opts)?.rows)
 }
 
 fn file_name(p: &Path) -> String {

@@ -21,8 +21,8 @@ use super::{Acc, RunMetrics, finish};
 use crate::controller::Setting;
 use crate::controller::law::Law;
 use crate::fastmath::Math;
-use crate::plant::Plant;
 use crate::fastmath::MathMode;
+use crate::plant::Plant;
 use crate::problem::Problem;
 use crate::real::F8;
 

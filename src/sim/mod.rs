@@ -25,12 +25,12 @@ use crate::controller::baseline::{self, WithLaw};
 use crate::controller::law::{Law, PaperLaw};
 use crate::controller::reference::{self, Reference, WithReference};
 use crate::controller::switching::{self, Switching, WithSwitching};
-use step::Isa;
 use crate::fastmath::{Exact, Fast, FastGamma15, Math, MathMode};
 use crate::plant::{AnyPlant, DoubleIntegrator, LaneArms, Manipulator, Plant};
 use crate::problem::{PlantParams, Problem};
 use crate::real::LANES;
 use crate::spec::World;
+use step::Isa;
 
 /// How often (in steps) the step loops look at the [`StopFlag`]: often enough that a run of
 /// any size stops within a fraction of a second, rarely enough to cost nothing.
@@ -133,7 +133,14 @@ pub fn simulate_lanes(
             g: &g,
             width: LANES,
         });
-        return dispatch(first, Lanes { ps, ws, arms: Some(arms) });
+        return dispatch(
+            first,
+            Lanes {
+                ps,
+                ws,
+                arms: Some(arms),
+            },
+        );
     }
     dispatch(first, Lanes { ps, ws, arms: None })
 }
@@ -178,7 +185,13 @@ struct Scalar<'a, 'b> {
 impl Kernel for Scalar<'_, '_> {
     type Out = RunMetrics;
     fn fast<L: Law>(self, p: &Problem, law: L) -> RunMetrics {
-        alone_ideal::<_, L, FastGamma15, step::Vector>(p, DoubleIntegrator, law, self.ws, self.trace)
+        alone_ideal::<_, L, FastGamma15, step::Vector>(
+            p,
+            DoubleIntegrator,
+            law,
+            self.ws,
+            self.trace,
+        )
     }
     fn general<L: Law>(self, p: &Problem, law: L) -> RunMetrics {
         let plant = match &p.plant {

@@ -509,7 +509,10 @@ impl Isa for Vector {
                     loop_avx512::<P, L, M, T, W, S, O, E>(ps, c, plant, law, bufs, stop, obs, fx)
                 };
             }
-            assert!(vector_available(), "a Vector copy of the step loop chosen without AVX2");
+            assert!(
+                vector_available(),
+                "a Vector copy of the step loop chosen without AVX2"
+            );
             // SAFETY: the processor has the features the function is compiled for (asserted).
             unsafe { loop_avx2::<P, L, M, T, W, S, O, E>(ps, c, plant, law, bufs, stop, obs, fx) }
         }

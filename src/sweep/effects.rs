@@ -55,6 +55,26 @@ pub fn compile(p: &mut Parser, e: &EffectsSweep) -> Result<EffectsDraw, SpecErro
     };
     let inf = f64::INFINITY;
     let delay = level(p, "effects.delay", &e.delay, (0.0, MAX_DELAY as f64), false)?;
+    // A delay is a whole number of samples: a value given as such must be one (a drawn
+    // delay is rounded to the nearest sample, docs/sweep.md).
+    if let (Some(v), Some(n)) = (&e.delay, &delay) {
+        let given: &[f64] = match n {
+            Num::Fixed(x) => std::slice::from_ref(x),
+            Num::Choice(xs) => xs,
+            Num::Grid(a) => match &p.axes[*a] {
+                super::param::Axis::Num { values, .. } => values,
+                super::param::Axis::Text { .. } => &[],
+            },
+            _ => &[],
+        };
+        if let Some(x) = given.iter().find(|x| x.fract() != 0.0) {
+            return Err(p.err(
+                "effects.delay",
+                v,
+                format!("is a number of samples: {x} is not a whole number"),
+            ));
+        }
+    }
     let text = |p: &mut Parser, key: &str, v: &Option<V>, allowed: &[&str]| match v {
         Some(v) => p.text(key, v, allowed),
         None => Ok(Text::Fixed(allowed[0].to_string())),

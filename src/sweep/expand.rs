@@ -404,6 +404,17 @@ pub fn variants(
                 format!("`{}` must be non-empty and unique", v.label),
             ));
         }
+        // A label is printed in tables, hints and file names: no line breaks, tabs or
+        // terminal escape codes.
+        if let Some(c) = v.label.chars().find(|c| c.is_control()) {
+            return Err(SpecError::new(
+                format!("{entry}.label"),
+                format!(
+                    "{:?} holds the control character {:?}: a label is one line of printable text",
+                    v.label, c
+                ),
+            ));
+        }
         check_one_form(p, &entry, &v.design, &v.gains)?;
         let mut axes: Vec<VariantAxis> = Vec::new();
         table_axes(p, &entry, "law", &v.law, &mut axes)?;

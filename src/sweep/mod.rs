@@ -208,9 +208,29 @@ impl Sweep {
 
     /// Reads and validates a sweep file.
     pub fn load(path: &Path) -> Result<Sweep, InputError> {
-        let text = std::fs::read_to_string(path).map_err(|source| InputError::Read {
+        let bytes = std::fs::read(path).map_err(|source| InputError::Read {
             path: path.to_path_buf(),
             source,
+        })?;
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let at = e.utf8_error().valid_up_to();
+            let bytes = e.as_bytes();
+            let line = bytes[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+            let column = at
+                - bytes[..at]
+                    .iter()
+                    .rposition(|&b| b == b'\n')
+                    .map_or(0, |p| p + 1)
+                + 1;
+            InputError::Parse {
+                path: path.to_path_buf(),
+                line,
+                column,
+                message: format!(
+                    "not UTF-8 text: byte {at} (0x{:02x}) starts no UTF-8 character",
+                    bytes[at]
+                ),
+            }
         })?;
         Self::parse(&text, path)
     }
@@ -321,6 +341,19 @@ impl Sweep {
             Some(e) => Some(effects::compile(&mut p, e)?),
             None => None,
         };
+        // A delay as long as the horizon: no message would ever arrive.
+        if let Some(d) = effects.as_ref().and_then(|e| e.delay.as_ref()) {
+            let steps = crate::spec::whole_steps(s.step, s.horizon).unwrap_or(usize::MAX);
+            let longest = bounds(d, &p.axes).1.round();
+            if longest >= steps as f64 {
+                return Err(SpecError::new(
+                    "effects.delay",
+                    format!(
+                        "{longest} samples is at least the horizon's {steps} steps: no message would arrive before the run ends"
+                    ),
+                ));
+            }
+        }
 
         let mut sweep = Sweep {
             path: PathBuf::new(),
@@ -406,6 +439,17 @@ fn check_top(s: &SweepSpec) -> Result<usize, SpecError> {
             "step",
             format!("must be finite and > 0, got {}", s.step),
         ));
+    }
+    for (key, x) in [("step", s.step), ("horizon", s.horizon)] {
+        if x.abs() > param::MAX_MAGNITUDE || x != 0.0 && x.abs() < f64::MIN_POSITIVE {
+            return Err(SpecError::new(
+                key,
+                format!(
+                    "{x:e} is outside the physical range of a time in seconds ({:e} at most, not subnormal)",
+                    param::MAX_MAGNITUDE
+                ),
+            ));
+        }
     }
     if crate::spec::whole_steps(s.step, s.horizon).is_none() {
         return Err(SpecError::new(
@@ -709,12 +753,7 @@ fn check_run_count(sweep: &Sweep) -> Result<(), SpecError> {
         .axes
         .iter()
         .try_fold(1usize, |acc, a| acc.checked_mul(a.len()));
-    if sweep.replicate_offset.saturating_add(sweep.runs as u64) > u32::MAX as u64 {
-        return Err(SpecError::new(
-            "replicate_offset",
-            "replicate_offset + runs must stay below 2^32",
-        ));
-    }
+    // Too many runs is said of `runs` (a large offset is said of `replicate_offset` below).
     match grid.and_then(|g| sweep.runs.checked_mul(g)) {
         Some(total) if total <= u32::MAX as usize => {}
         _ => {
@@ -727,6 +766,15 @@ fn check_run_count(sweep: &Sweep) -> Result<(), SpecError> {
                 ),
             ));
         }
+    }
+    if sweep.replicate_offset.saturating_add(sweep.runs as u64) > u32::MAX as u64 {
+        return Err(SpecError::new(
+            "replicate_offset",
+            format!(
+                "replicate_offset + runs = {} + {} must stay below 2^32",
+                sweep.replicate_offset, sweep.runs
+            ),
+        ));
     }
     Ok(())
 }

@@ -153,6 +153,26 @@ pub struct Parser<'a> {
     pub axes: Vec<Axis>,
 }
 
+/// The magnitude no numeric sweep value may exceed: positions, velocities, gains, bounds,
+/// noise levels, frequencies, times (s) and counts are all far below it in any physical
+/// study, and below it no product the loop forms (`b_max u_max`, `k x`, `x_spread^2`)
+/// overflows. A value beyond is refused at load with its key path.
+pub const MAX_MAGNITUDE: f64 = 1e9;
+
+/// The largest number of agents a sweep may ask for.
+pub const MAX_AGENTS: f64 = 1e7;
+
+/// The range `[lo, hi]` every value of the numeric sweep key `key` must lie in (its last
+/// path segment decides): the number of agents in `[1, MAX_AGENTS]`; every other key in
+/// `[-MAX_MAGNITUDE, MAX_MAGNITUDE]`, the keys' own checks (positive, within bounds, ...)
+/// coming after. Subnormal values are refused for every key ([`Parser::num`]).
+pub fn physical_range(key: &str) -> (f64, f64) {
+    match key.rsplit('.').next().unwrap_or(key) {
+        "n" => (1.0, MAX_AGENTS),
+        _ => (-MAX_MAGNITUDE, MAX_MAGNITUDE),
+    }
+}
+
 fn as_f64(v: &toml::Value) -> Option<f64> {
     match v {
         toml::Value::Float(x) => Some(*x),
@@ -210,8 +230,37 @@ impl<'a> Parser<'a> {
         }
     }
 
-    /// A numeric value (fixed, grid, or distribution).
+    /// A numeric value (fixed, grid, or distribution), every value it can take inside the
+    /// key's physical range ([`physical_range`]).
     pub fn num(&mut self, key: &str, v: &Spanned<toml::Value>) -> Result<Num, SpecError> {
+        let n = self.num_any(key, v)?;
+        let (lo, hi) = physical_range(key);
+        let values: Vec<f64> = match &n {
+            Num::Fixed(x) => vec![*x],
+            Num::Grid(a) => match &self.axes[*a] {
+                Axis::Num { values, .. } => values.clone(),
+                Axis::Text { .. } => Vec::new(),
+            },
+            Num::Uniform(a, b) | Num::LogUniform(a, b) => vec![*a, *b],
+            Num::Normal { mean, lo, hi, .. } => vec![*mean, *lo, *hi],
+            Num::Choice(xs) => xs.clone(),
+        };
+        for x in values {
+            if x != 0.0 && x.abs() < f64::MIN_POSITIVE {
+                return Err(self.err(key, v, format!("{x:e} is subnormal: no physical quantity of a run is that small (use 0 or a value of at least {:e})", f64::MIN_POSITIVE)));
+            }
+            if !(lo..=hi).contains(&x) {
+                return Err(self.err(
+                    key,
+                    v,
+                    format!("{x:e} is outside the physical range [{lo:e}, {hi:e}] of this key (docs/sweep.md, \"Ranges\")"),
+                ));
+            }
+        }
+        Ok(n)
+    }
+
+    fn num_any(&mut self, key: &str, v: &Spanned<toml::Value>) -> Result<Num, SpecError> {
         let inner = v.get_ref();
         if let Some(x) = as_f64(inner) {
             return if x.is_finite() {

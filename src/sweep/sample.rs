@@ -222,24 +222,49 @@ fn realisations(
 }
 
 /// Maps a realisation drawn in fractions into `[lo, hi]` (`b`: fraction 0..1 → `lo..hi`;
-/// `tau`: -1..1 → `-tau_max..tau_max`, with `lo = -hi`).
+/// `tau`: -1..1 → `-tau_max..tau_max`, with `lo = -hi`), inside the bounds by construction:
+/// the range that validation computes (`Signal::range`, in floating point) lies in
+/// `[lo, hi]`, where the exact arithmetic could land an ulp outside (`mid ± half` for
+/// `b_min = 1, b_max = 1.2`). Levels are clamped; a sine's amplitudes are lowered by an ulp
+/// at a time until its range fits (a few ulps at most).
 fn scale(r: Realisation, is_b: bool, lo: f64, hi: f64) -> Realisation {
     let (mid, half) = ((lo + hi) / 2.0, (hi - lo) / 2.0);
-    let level = |f: f64| if is_b { lo + f * (hi - lo) } else { f * hi };
+    let level = |f: f64| {
+        let v = if is_b { lo + f * (hi - lo) } else { f * hi };
+        v.clamp(lo, hi)
+    };
+    let fitted = |offset: f64, mut terms: Vec<SineTerm>| {
+        // `Signal::range` of the compiled sines: the offset plus or minus the sum of the
+        // amplitudes' magnitudes, summed in term order.
+        let fits = |terms: &[SineTerm]| {
+            let a: f64 = terms.iter().map(|t| t.amplitude.abs()).sum();
+            offset - a >= lo && offset + a <= hi
+        };
+        while !fits(&terms) {
+            for t in terms.iter_mut() {
+                if t.amplitude > 0.0 {
+                    t.amplitude = t.amplitude.next_down();
+                } else if t.amplitude < 0.0 {
+                    t.amplitude = t.amplitude.next_up();
+                }
+            }
+        }
+        Realisation::Sines { offset, terms }
+    };
     match r {
         Realisation::Constant { value } => Realisation::Constant {
             value: level(value),
         },
-        Realisation::Sines { terms, .. } => Realisation::Sines {
-            offset: if is_b { mid } else { 0.0 },
-            terms: terms
+        Realisation::Sines { terms, .. } => fitted(
+            if is_b { mid } else { 0.0 },
+            terms
                 .into_iter()
                 .map(|t| SineTerm {
                     amplitude: t.amplitude * if is_b { half } else { hi },
                     ..t
                 })
                 .collect(),
-        },
+        ),
         Realisation::Switching { times, levels } => Realisation::Switching {
             times,
             levels: levels.into_iter().map(level).collect(),
