@@ -473,8 +473,35 @@ impl Isa for Baseline {
         O: Observer<T>,
         E: Stage<T>,
     {
-        step_loop::<P, L, M, T, W, S, O, E>(ps, c, plant, law, bufs, stop, obs, fx)
+        loop_baseline::<P, L, M, T, W, S, O, E>(ps, c, plant, law, bufs, stop, obs, fx)
     }
+}
+
+/// [`step_loop`] for the baseline instruction set, as a function of its own: each compiled
+/// copy of the loop is one symbol `loop_baseline`, `loop_avx2` or `loop_avx512` (what
+/// `cli/tests/build_budget.rs` counts in the binary).
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn loop_baseline<P, L, M, T, const W: usize, S, O, E>(
+    ps: &[&Problem],
+    c: &S,
+    plant: P,
+    law: L,
+    bufs: &mut Buffers<T>,
+    stop: &StopFlag,
+    obs: &mut O,
+    fx: &mut E,
+) -> [Acc; W]
+where
+    P: Plant,
+    L: Law,
+    M: Math,
+    T: Real,
+    S: Setting<T>,
+    O: Observer<T>,
+    E: Stage<T>,
+{
+    step_loop::<P, L, M, T, W, S, O, E>(ps, c, plant, law, bufs, stop, obs, fx)
 }
 
 impl Isa for Vector {
@@ -517,7 +544,7 @@ impl Isa for Vector {
             unsafe { loop_avx2::<P, L, M, T, W, S, O, E>(ps, c, plant, law, bufs, stop, obs, fx) }
         }
         #[cfg(not(target_arch = "x86_64"))]
-        step_loop::<P, L, M, T, W, S, O, E>(ps, c, plant, law, bufs, stop, obs, fx)
+        loop_baseline::<P, L, M, T, W, S, O, E>(ps, c, plant, law, bufs, stop, obs, fx)
     }
 }
 
