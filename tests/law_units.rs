@@ -179,3 +179,39 @@ fn design_fractions_place_parameters_inside_and_outside() {
     }
     let _ = PerAgent::All(0.0);
 }
+
+// Moved from the library's unit tests (the library has none: `cargo test` then compiles it
+// once, not a second time in test mode).
+mod lists {
+    use consensus_mc::controller::baseline::defaults;
+    use consensus_mc::scenario::{LawSpec, SwitchingSpec};
+
+    /// Each baseline's `kind` in scenarios is its file's name, and its defaults pass its checks.
+    #[test]
+    fn every_baseline_is_named_by_its_file() {
+        assert!(LawSpec::BASELINES.len() >= 5);
+        for (law, name) in defaults().into_iter().zip(LawSpec::BASELINES) {
+            assert_eq!(law.name(), *name);
+            assert!(!law.is_paper());
+            law.check_gains().unwrap();
+        }
+    }
+
+    /// Each term's `kind` in scenarios is its file's name, and the default is the paper's.
+    #[test]
+    fn every_switching_term_is_named_by_its_file() {
+        assert_eq!(SwitchingSpec::default().name(), SwitchingSpec::ALL[0]);
+        assert!(SwitchingSpec::default().is_paper() && SwitchingSpec::default().theorems());
+        for name in SwitchingSpec::ALL {
+            let spec: Result<SwitchingSpec, _> = toml::from_str(&format!("kind = \"{name}\""));
+            match spec {
+                Ok(spec) => {
+                    assert_eq!(spec.name(), *name);
+                    spec.check().unwrap();
+                }
+                // A term with parameters has no defaults: it is named, and asks for them.
+                Err(e) => assert!(e.to_string().contains("missing field"), "{name}: {e}"),
+            }
+        }
+    }
+}

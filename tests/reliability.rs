@@ -1320,3 +1320,38 @@ fn a29_12_effects_that_switch_nothing_on_keep_the_theorem() {
     let on = conditions(Some(serde_json::json!({"p_loss": 0.1})));
     assert_eq!(on.1, serde_json::json!(false));
 }
+
+/// Issue 29.11: with `--max-memory 20000T` a sweep larger than the machine aborted on its
+/// allocation (exit 134) and left its partial file and lock. The estimate is now held against
+/// the machine's memory too, whatever the limit: refused before any work (exit 2), nothing
+/// left behind.
+#[cfg(target_os = "linux")]
+#[test]
+fn a29_11_a_sweep_larger_than_the_machine_is_refused_whatever_the_limit() {
+    let d = tmpdir("a29-memory");
+    let text = std::fs::read_to_string(data("tiny.toml"))
+        .unwrap()
+        .replace("n = { choice = [4, 6] }", "n = 10000000")
+        .replace("extra = 2", "extra = 1000000000");
+    let sweep = d.join("huge.toml");
+    std::fs::write(&sweep, text).unwrap();
+    let out = d.join("huge.arrow");
+    let o = bin()
+        .args([
+            "run",
+            s(&sweep),
+            "--quiet",
+            "--max-memory",
+            "20000T",
+            "--max-agent-steps",
+            "1e30",
+        ])
+        .args(["--out", s(&out)])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", err(&o));
+    assert!(err(&o).contains("this machine's memory"), "{}", err(&o));
+    for p in [out.clone(), partial(&out), side(&out, "lock")] {
+        assert!(!p.exists(), "{}", p.display());
+    }
+}

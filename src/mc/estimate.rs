@@ -122,6 +122,23 @@ impl Estimate {
                 ),
             });
         }
+        // Whatever the limit says, memory the machine does not have cannot be allocated (an
+        // allocation failure would abort the process with its partial file and lock left).
+        if let Some(total) = machine_memory()
+            && !(mem <= total as f64)
+        {
+            return Err(LimitError {
+                what: "memory",
+                estimate: bytes(mem),
+                limit: format!("{} (this machine's memory)", bytes(total as f64)),
+                flag: "fewer --threads or a smaller sweep",
+                hint: format!(
+                    "largest graph {} agents and about {} edges, {threads} threads",
+                    self.n_max,
+                    si(self.edges_max)
+                ),
+            });
+        }
         let steps = self.agent_steps_of(runs);
         if !(steps <= limits.max_agent_steps) {
             return Err(LimitError {
@@ -141,6 +158,20 @@ impl Estimate {
         }
         Ok(())
     }
+}
+
+/// The machine's memory in bytes (`MemTotal` of `/proc/meminfo`; `None` where there is none).
+pub fn machine_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let kib: u64 = text
+        .lines()
+        .find_map(|l| l.strip_prefix("MemTotal:"))?
+        .trim()
+        .strip_suffix("kB")?
+        .trim()
+        .parse()
+        .ok()?;
+    kib.checked_mul(1024)
 }
 
 /// An estimate above a limit.

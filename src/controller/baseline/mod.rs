@@ -101,19 +101,3 @@ pub fn defaults() -> Vec<LawSpec> {
         })
         .collect()
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Each baseline's `kind` in scenarios is its file's name, and its defaults pass its checks.
-    #[test]
-    fn every_baseline_is_named_by_its_file() {
-        assert!(LawSpec::BASELINES.len() >= 5);
-        for (law, name) in defaults().into_iter().zip(LawSpec::BASELINES) {
-            assert_eq!(law.name(), *name);
-            assert!(!law.is_paper());
-            law.check_gains().unwrap();
-        }
-    }
-}

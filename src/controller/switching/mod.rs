@@ -151,26 +151,3 @@ macro_rules! declare {
 }
 
 crate::for_each_switching!(declare);
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Each term's `kind` in scenarios is its file's name, and the default is the paper's.
-    #[test]
-    fn every_switching_term_is_named_by_its_file() {
-        assert_eq!(SwitchingSpec::default().name(), SwitchingSpec::ALL[0]);
-        assert!(SwitchingSpec::default().is_paper() && SwitchingSpec::default().theorems());
-        for name in SwitchingSpec::ALL {
-            let spec: Result<SwitchingSpec, _> = toml::from_str(&format!("kind = \"{name}\""));
-            match spec {
-                Ok(spec) => {
-                    assert_eq!(spec.name(), *name);
-                    spec.check().unwrap();
-                }
-                // A term with parameters has no defaults: it is named, and asks for them.
-                Err(e) => assert!(e.to_string().contains("missing field"), "{name}: {e}"),
-            }
-        }
-    }
-}
