@@ -141,15 +141,16 @@ fn every_flag_and_argument_has_help_text() {
     }
 }
 
+/// `consensus-mc <version> <commit>[-dirty]` (cli/tests/identity.rs checks the commit and
+/// the flag against git).
 #[test]
 fn version_names_the_commit() {
     let v = text(&["--version"]);
     let commit = v
-        .split("commit ")
-        .nth(1)
+        .split_whitespace()
+        .nth(2)
         .unwrap_or_else(|| panic!("{v}"))
-        .trim()
-        .trim_end_matches(')');
+        .trim_end_matches("-dirty");
     assert!(
         commit == "unknown"
             || (commit.len() == 40 && commit.chars().all(|c| c.is_ascii_hexdigit())),

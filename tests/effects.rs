@@ -106,12 +106,22 @@ fn zero_levels_are_the_ideal_loop_bit_for_bit() {
     }
 }
 
+/// An effect that changes the loop takes the run out of every theorem; effects that change
+/// nothing (every level zero: the ideal loop bit for bit) leave its conditions as they are.
 #[test]
 fn effects_are_no_theorem() {
     let (sc, p) = load("thm1_symmetric");
     let c = consensus_mc::conditions::evaluate(&p);
     assert!(c.proven && c.theorem);
     let q = validate(&with_effects(&sc, zero_levels()));
+    let z = consensus_mc::conditions::evaluate(&q);
+    assert!(z.proven && z.theorem);
+    assert!(!z.notes.iter().any(|n| n.contains("no theorem")));
+    let lossy = EffectsSpec {
+        p_loss: Some(0.1),
+        ..zero_levels()
+    };
+    let q = validate(&with_effects(&sc, lossy));
     let c = consensus_mc::conditions::evaluate(&q);
     assert!(!c.proven && !c.theorem);
     assert!(c.notes.iter().any(|n| n.contains("no theorem")));

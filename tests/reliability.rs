@@ -808,55 +808,94 @@ fn a29_1_ordinary_b_bounds_give_simulated_rows() {
     );
 }
 
-/// Issue 29.1: a sweep whose every row has no simulated result says so on stderr and exits 4
-/// (the file is complete); one where only some rows failed says how many and exits 0. Here
-/// `b_min` is drawn so that Assumption 1 (`tau_max < b_min u_max`) can hold (so the sweep
-/// loads) but, at this seed, fails in every run of the first sweep and in some of the second.
+/// Issue 29.1: a sweep whose every row has no simulated result says so on stderr and `run`
+/// exits 4 (the file is complete); one where only some rows failed says how many of each and
+/// exits 0. The load-time checks (`sweep/feasible.rs`) now keep every valid sweep from
+/// drawing invalid scenarios, and the loop cannot overflow under `|u| <= u_max`, so no
+/// shipped input reaches this; the count is checked here on the rows of a real results file
+/// with their outcomes rewritten.
 #[test]
 fn a29_1_a_sweep_of_failed_rows_does_not_end_in_silence() {
+    use arrow_array::{ArrayRef, RecordBatch, StringArray};
+    use engine::{Failed, Summary};
+    use std::sync::Arc;
     let d = tmpdir("a29-failed");
-    for (name, b_min, all) in [("all", "0.1, 0.1951", true), ("some", "0.1, 0.4", false)] {
-        let sweep = tiny_with_limits(
-            &d,
-            &format!("{name}.toml"),
-            &format!(
-                "v_min = -1.0\nv_max = 1.0\nu_max = 2.0\nb_min = {{ uniform = [{b_min}] }}\nb_max = 1.2\ntau_max = 0.39"
-            ),
-        );
-        let out = d.join(format!("{name}.arrow"));
-        let o = bin()
-            .args(["run", s(&sweep), "--quiet", "--out", s(&out)])
-            .output()
-            .unwrap();
-        let t = consensus_mc::analysis::table::Table::read(&out).unwrap();
-        let outcomes = t.str("outcome").unwrap();
-        let failed = outcomes
-            .iter()
-            .filter(|o| o.as_deref() == Some("invalid_scenario"))
-            .count();
-        if all {
-            assert_eq!(failed, outcomes.len(), "{outcomes:?}");
-            assert_eq!(o.status.code(), Some(4), "{}", err(&o));
-            assert!(
-                err(&o).contains(&format!(
-                    "error: {failed} of {failed} rows have no simulated result ({failed} invalid_scenario)"
-                )),
-                "{}",
-                err(&o)
-            );
-        } else {
-            assert!(failed > 0 && failed < outcomes.len(), "{outcomes:?}");
-            assert_eq!(o.status.code(), Some(0), "{}", err(&o));
-            assert!(
-                err(&o).contains(&format!(
-                    "warning: {failed} of {} rows have no simulated result",
-                    outcomes.len()
-                )),
-                "{}",
-                err(&o)
-            );
+    let out = d.join("tiny.arrow");
+    run_cli(&["run", s(&data("tiny.toml")), "--quiet", "--out", s(&out)]);
+    let batches: Vec<RecordBatch> = store::open_file(&out)
+        .unwrap()
+        .map(|b| b.unwrap())
+        .collect();
+    let rows: usize = batches.iter().map(|b| b.num_rows()).sum();
+    let with_outcomes = |pick: &dyn Fn(usize) -> &'static str| {
+        let mut failed = Failed::default();
+        let mut i = 0;
+        for b in &batches {
+            let o: Vec<&str> = (0..b.num_rows())
+                .map(|_| {
+                    i += 1;
+                    pick(i - 1)
+                })
+                .collect();
+            let at = b.schema().index_of("outcome").unwrap();
+            let mut cols = b.columns().to_vec();
+            cols[at] = Arc::new(StringArray::from(o)) as ArrayRef;
+            failed
+                .count(&RecordBatch::try_new(b.schema(), cols).unwrap())
+                .unwrap();
         }
-    }
+        failed
+    };
+    let summary = |failed: Failed| Summary {
+        out: out.clone(),
+        runs: rows / 3,
+        rows,
+        failed,
+        resumed_runs: 0,
+        seconds: 1.0,
+        estimate: String::new(),
+        interrupt_ignored: false,
+        other_build: None,
+        stop: None,
+    };
+    let sweep = Sweep::load(&data("tiny.toml")).unwrap();
+    let opts = engine::Options::new(out.clone(), "test");
+    // As written: every row simulated, nothing said.
+    let none = summary(with_outcomes(&|_| "converged"));
+    assert!(!none.all_failed());
+    assert!(
+        !none
+            .messages(&sweep, &opts)
+            .iter()
+            .any(|m| m.contains("no simulated result"))
+    );
+    // Every row failed: an error line naming each outcome's count.
+    let all = summary(with_outcomes(&|i| {
+        if i % 3 == 0 {
+            "panicked"
+        } else {
+            "invalid_scenario"
+        }
+    }));
+    assert!(all.all_failed());
+    let (p, v) = (rows.div_ceil(3), rows - rows.div_ceil(3));
+    let want = format!(
+        "error: {rows} of {rows} rows have no simulated result ({v} invalid_scenario, {p} panicked)"
+    );
+    assert!(
+        all.messages(&sweep, &opts)
+            .iter()
+            .any(|m| m.starts_with(&want)),
+        "{want}"
+    );
+    // Some rows failed: a warning, and `run` exits 0.
+    let some = summary(with_outcomes(&|i| {
+        if i < 5 { "non_finite" } else { "not_converged" }
+    }));
+    assert!(!some.all_failed());
+    assert!(some.messages(&sweep, &opts).iter().any(
+        |m| m == &format!("warning: 5 of {rows} rows have no simulated result (5 non_finite)")
+    ));
 }
 
 /// A pipe whose reading end is already closed: every write to it fails with EPIPE, as when

@@ -565,6 +565,9 @@ n = 4
 b = {{ kind = "{b_kind}" }}
 tau = {{ kind = "{tau_kind}" }}
 
+[initial]
+x_spread = 1.0
+
 [[variants]]
 label = "tanh"
 reference = "tanh"

@@ -386,11 +386,21 @@ fn an_interrupted_tune_resumes() {
     };
     let mut child = tune(&[]).stderr(Stdio::piped()).spawn().unwrap();
     let partial = out.join("tuning-nominal.arrow.partial");
+    // The partial file starts with its header (the schema and the sweep text); wait until a
+    // batch follows it.
     let start = std::time::Instant::now();
-    while std::fs::metadata(&partial).map_or(0, |m| m.len()) < 5_000 {
-        assert!(start.elapsed().as_secs() < 120, "no partial file");
+    let size = || std::fs::metadata(&partial).map_or(0, |m| m.len());
+    let mut header = 0;
+    while header == 0 || size() <= header {
+        assert!(
+            start.elapsed().as_secs() < 120,
+            "no batch in the partial file"
+        );
         assert!(child.try_wait().unwrap().is_none(), "tune ended early");
-        std::thread::sleep(std::time::Duration::from_millis(20));
+        if header == 0 {
+            header = size();
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
     }
     std::process::Command::new("kill")
         .args(["-TERM", &child.id().to_string()])

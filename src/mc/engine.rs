@@ -212,7 +212,7 @@ impl Failed {
     }
 
     /// Counts the failed rows of a batch of results (its `outcome` column).
-    fn count(&mut self, b: &RecordBatch) -> Result<(), String> {
+    pub fn count(&mut self, b: &RecordBatch) -> Result<(), String> {
         let col = b
             .column_by_name("outcome")
             .and_then(|c| c.as_any().downcast_ref::<arrow_array::StringArray>())

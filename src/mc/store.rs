@@ -485,6 +485,9 @@ where
 /// through is an error naming the column, never a silently changed number.
 #[derive(Debug, Clone, Default)]
 pub struct Digest {
+    /// The columns' names, types and nullability, in order (a flipped byte in a name is a
+    /// damaged file too).
+    fields: Option<crc32fast::Hasher>,
     columns: Vec<crc32fast::Hasher>,
 }
 
@@ -495,7 +498,12 @@ impl Digest {
         use arrow_array::cast::AsArray;
         use arrow_array::types::{Float64Type, UInt32Type, UInt64Type};
         use arrow_schema::DataType;
-        if self.columns.is_empty() {
+        if self.fields.is_none() {
+            let mut h = crc32fast::Hasher::new();
+            for f in b.schema().fields() {
+                h.update(format!("{}:{}:{};", f.name(), f.data_type(), f.is_nullable()).as_bytes());
+            }
+            self.fields = Some(h);
             self.columns = vec![crc32fast::Hasher::new(); b.num_columns()];
         }
         if self.columns.len() != b.num_columns() {
@@ -537,11 +545,12 @@ impl Digest {
         Ok(())
     }
 
-    /// `crc32:` and the columns' CRCs.
+    /// `crc32:` and the CRCs of the fields, then of each column.
     pub fn finish(&self) -> String {
         let crcs: Vec<String> = self
-            .columns
+            .fields
             .iter()
+            .chain(&self.columns)
             .map(|h| format!("{:08x}", h.clone().finalize()))
             .collect();
         format!("crc32:{}", crcs.join(","))
@@ -555,12 +564,19 @@ impl Digest {
         }
         let want: Vec<&str> = recorded.trim_start_matches("crc32:").split(',').collect();
         let have: Vec<&str> = got.trim_start_matches("crc32:").split(',').collect();
-        let column = (0..have.len().max(want.len()))
-            .find(|&i| have.get(i) != want.get(i))
-            .and_then(|i| schema.fields().get(i).map(|f| f.name().clone()))
-            .unwrap_or_else(|| "?".into());
+        let at = (0..have.len().max(want.len())).find(|&i| have.get(i) != want.get(i));
+        let what = match at {
+            Some(0) => "in the columns' names or types".to_string(),
+            Some(i) => schema
+                .fields()
+                .get(i - 1)
+                .map_or("in a column".into(), |f| {
+                    format!("first in column `{}`", f.name())
+                }),
+            None => "in its length".into(),
+        };
         Err(format!(
-            "the data does not match the digest written with it (first in column `{column}`): the file is damaged"
+            "the data does not match the digest written with it ({what}): the file is damaged"
         ))
     }
 }

@@ -271,12 +271,24 @@ fn table_axes(
 
 /// The entry's `law` or `switching` table with the axes' values of one grid point.
 fn substituted(v: &V, what: &str, axes: &[VariantAxis], coords: &[usize]) -> toml::Value {
-    let mut t = v.get_ref().as_table().cloned().unwrap_or_default();
-    for (a, c) in axes.iter().zip(coords) {
-        if let Some(k) = a.key.strip_prefix(&format!("{what}.")) {
-            t.insert(k.to_string(), toml::Value::Float(a.values[*c]));
-        }
-    }
+    let prefix = format!("{what}.");
+    let value_of = |key: &str| {
+        axes.iter()
+            .zip(coords)
+            .find(|(a, _)| a.key.strip_prefix(&prefix) == Some(key))
+            .map(|(a, c)| toml::Value::Float(a.values[*c]))
+    };
+    // The table's entries, each list of an axis replaced by its value at the point: the lists
+    // themselves are never copied (a copy per point made a 20,000-value list take seconds).
+    let t = v
+        .get_ref()
+        .as_table()
+        .map(|t| {
+            t.iter()
+                .map(|(k, x)| (k.clone(), value_of(k).unwrap_or_else(|| x.clone())))
+                .collect()
+        })
+        .unwrap_or_default();
     toml::Value::Table(t)
 }
 
