@@ -926,7 +926,13 @@ fn a29_3_a_closed_stdout_never_changes_the_verdict() {
     run_cli(&["run", s(&data("tiny.toml")), "--quiet", "--out", s(&out)]);
     let reference = d.join("ref.json");
     let o = bin()
-        .args(["check", s(&out), "--write-reference", s(&reference)])
+        .args([
+            "check",
+            s(&out),
+            "--reference",
+            s(&reference),
+            "--write-reference",
+        ])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", err(&o));
@@ -959,10 +965,11 @@ fn a29_4_a_closed_stderr_does_not_panic() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(0));
-    assert_eq!(rows(&out), 30);
+    // 10 runs at each of 2 grid points, 3 variants.
+    assert_eq!(rows(&out), 60);
     let pq = d.join("tiny.parquet");
     let o = bin()
-        .args(["convert", s(&out), "--out", s(&pq)])
+        .args(["convert", s(&out), "--to", "parquet", "--out", s(&pq)])
         .stderr(closed_pipe())
         .output()
         .unwrap();
@@ -1165,7 +1172,7 @@ fn a29_9_merge_never_overwrites_a_shard_nor_mixes_containers() {
     assert!(err(&o).contains("is one of the shards"), "{}", err(&o));
     assert_eq!(std::fs::read(shard(0)).unwrap(), before);
     let pq = d.join("t1.parquet");
-    run_cli(&["convert", s(&shard(1)), "--out", s(&pq)]);
+    run_cli(&["convert", s(&shard(1)), "--to", "parquet", "--out", s(&pq)]);
     let o = bin()
         .args([
             "merge",
@@ -1221,26 +1228,43 @@ fn a29_10_a_flipped_byte_is_an_error_or_harmless() {
         let original = std::fs::read(&out).unwrap();
         let values = |t: &Table| format!("{:?}", t.columns);
         let want = values(&Table::read(&out).unwrap());
-        let flipped = d.join(format!("flipped.{format}"));
-        let (mut errors, mut same) = (0, 0);
-        for i in 0..original.len() {
-            let mut bytes = original.clone();
-            bytes[i] ^= 0x10;
-            std::fs::write(&flipped, &bytes).unwrap();
-            let read = std::panic::catch_unwind(|| Table::read(&flipped));
-            match read {
-                Err(_) => panic!("{format}: reading with byte {i} flipped panicked"),
-                Ok(Err(_)) => errors += 1,
-                Ok(Ok(t)) => {
-                    assert_eq!(
-                        values(&t),
-                        want,
-                        "{format}: byte {i} flipped changed the values"
-                    );
-                    same += 1;
-                }
-            }
-        }
+        // The bytes split among the cores, each flipping its share in a file of its own.
+        let workers = std::thread::available_parallelism().map_or(2, |n| n.get());
+        let (errors, same) = std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..workers)
+                .map(|w| {
+                    let (original, want, d) = (&original, &want, &d);
+                    scope.spawn(move || {
+                        let flipped = d.join(format!("flipped-{w}.{format}"));
+                        let (mut errors, mut same) = (0usize, 0usize);
+                        for i in (w..original.len()).step_by(workers) {
+                            let mut bytes = original.clone();
+                            bytes[i] ^= 0x10;
+                            std::fs::write(&flipped, &bytes).unwrap();
+                            match std::panic::catch_unwind(|| Table::read(&flipped)) {
+                                Err(_) => {
+                                    panic!("{format}: reading with byte {i} flipped panicked")
+                                }
+                                Ok(Err(_)) => errors += 1,
+                                Ok(Ok(t)) => {
+                                    assert_eq!(
+                                        &values(&t),
+                                        want,
+                                        "{format}: byte {i} flipped changed the values"
+                                    );
+                                    same += 1;
+                                }
+                            }
+                        }
+                        (errors, same)
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().unwrap())
+                .fold((0, 0), |(e, s), (e1, s1)| (e + e1, s + s1))
+        });
         assert!(
             errors > 0 && errors + same == original.len(),
             "{format}: {errors} {same}"
@@ -1293,35 +1317,29 @@ fn a29_12_minor_input_messages() {
     );
 
     // Resume with another sweep: the differing line, not the whole texts.
+    let slow = std::fs::read_to_string(data("slow.toml")).unwrap();
+    let seed_line = slow.lines().position(|l| l.starts_with("seed = ")).unwrap() + 1;
+    let seed = slow.lines().nth(seed_line - 1).unwrap().to_string();
     let sweep = d.join("a.toml");
-    std::fs::write(&sweep, data_with_slow_batches(&text)).unwrap();
+    std::fs::write(&sweep, &slow).unwrap();
     let out = d.join("a.arrow");
     let mut child = spawn_run(&sweep, &out, &[]);
-    wait_for(&partial(&out), 5_000, &mut child);
-    kill(&child, "KILL");
+    wait_for(&partial(&out), 20_000, &mut child);
+    kill(&child, "-KILL");
     let _ = child.wait();
-    std::fs::write(
-        &sweep,
-        data_with_slow_batches(&text).replace("seed = 11", "seed = 12"),
-    )
-    .unwrap();
+    std::fs::write(&sweep, slow.replace(&seed, "seed = 12345")).unwrap();
     let o = bin()
         .args(["run", s(&sweep), "--quiet", "--resume", "--out", s(&out)])
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", err(&o));
     assert!(
-        err(&o).contains("line 3: - seed = 11") && err(&o).contains("line 3: + seed = 12"),
+        err(&o).contains(&format!("line {seed_line}: - {seed}"))
+            && err(&o).contains(&format!("line {seed_line}: + seed = 12345")),
         "{}",
         err(&o)
     );
     assert!(err(&o).lines().count() < 10, "{}", err(&o));
-}
-
-/// The tiny sweep with more runs (so that a run can be killed after its first batches).
-fn data_with_slow_batches(text: &str) -> String {
-    text.replace("runs = 10", "runs = 400")
-        .replace("horizon = 4.0", "horizon = 20.0")
 }
 
 /// Issue 29.12: an `effects` object that switches nothing on (`{"world": "held"}`, or every

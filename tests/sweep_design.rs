@@ -567,6 +567,7 @@ tau = {{ kind = "{tau_kind}" }}
 
 [initial]
 x_spread = 1.0
+velocity = "uniform"
 
 [[variants]]
 label = "tanh"

@@ -368,8 +368,9 @@ fn an_interrupted_tune_resumes() {
     let sweep = d.join("tune_test.toml");
     let body = text(TUNING, VARIANTS)
         .replace("runs = 6", "runs = 60")
-        .replace("horizon = 3.0", "horizon = 30.0")
-        .replace("runs = 5\n", "runs = 40\n");
+        .replace("horizon = 3.0", "horizon = 60.0")
+        .replace("runs = 5\n", "runs = 400\n")
+        .replace("seed = 11\n", "seed = 11\nbatch_rows = 64\n");
     std::fs::write(&sweep, body).unwrap();
     let out = d.join("out");
     let tune = |extra: &[&str]| {

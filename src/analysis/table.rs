@@ -55,31 +55,34 @@ pub struct Table {
     pub metadata: BTreeMap<String, String>,
 }
 
-fn push(col: &mut Col, a: &dyn Array) {
+/// Appends the values of `a` to `col`; `None` when `a` is not of the column's type (a damaged
+/// file whose batches disagree with its schema).
+fn push(col: &mut Col, a: &dyn Array) -> Option<()> {
     let any = a.as_any();
     let n = a.len();
     match col {
         Col::F64(v) => {
-            let x = any.downcast_ref::<Float64Array>().expect("type checked");
+            let x = any.downcast_ref::<Float64Array>()?;
             v.extend((0..n).map(|i| (!x.is_null(i)).then(|| x.value(i))));
         }
         Col::U64(v) => {
             if let Some(x) = any.downcast_ref::<UInt64Array>() {
                 v.extend((0..n).map(|i| (!x.is_null(i)).then(|| x.value(i))));
             } else {
-                let x = any.downcast_ref::<UInt32Array>().expect("type checked");
+                let x = any.downcast_ref::<UInt32Array>()?;
                 v.extend((0..n).map(|i| (!x.is_null(i)).then(|| x.value(i) as u64)));
             }
         }
         Col::Bool(v) => {
-            let x = any.downcast_ref::<BooleanArray>().expect("type checked");
+            let x = any.downcast_ref::<BooleanArray>()?;
             v.extend((0..n).map(|i| (!x.is_null(i)).then(|| x.value(i))));
         }
         Col::Str(v) => {
-            let x = any.downcast_ref::<StringArray>().expect("type checked");
+            let x = any.downcast_ref::<StringArray>()?;
             v.extend((0..n).map(|i| (!x.is_null(i)).then(|| x.value(i).to_string())));
         }
     }
+    Some(())
 }
 
 impl Table {
@@ -114,7 +117,15 @@ impl Table {
             })?;
             t.rows += b.num_rows();
             for (name, col) in cols.iter_mut() {
-                push(col, b.column_by_name(name).expect("same schema").as_ref());
+                b.column_by_name(name)
+                    .and_then(|c| push(col, c.as_ref()))
+                    .ok_or_else(|| TableError::Argument {
+                        path: path.to_path_buf(),
+                        arg: name.clone(),
+                        reason:
+                            "a batch's column disagrees with the file's schema: the file is damaged"
+                                .into(),
+                    })?;
             }
         }
         t.columns = cols.into_iter().collect();

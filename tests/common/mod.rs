@@ -83,6 +83,18 @@ pub fn bin_path() -> PathBuf {
                  (it builds the binary too), or set CONSENSUS_MC_TEST_BIN",
                 bin.display()
             );
+            // `cargo test --test NAME` builds no binary: one older than the library it links
+            // would be tested in its place.
+            let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+            let lib = bin.with_file_name("libconsensus_mc.rlib");
+            if let (Some(b), Some(l)) = (modified(&bin), modified(&lib)) {
+                assert!(
+                    b >= l,
+                    "{} is older than the library: `cargo build --release` (or `cargo test` \
+                     without --test) first",
+                    bin.display()
+                );
+            }
             bin
         })
 }
