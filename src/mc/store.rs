@@ -509,38 +509,45 @@ impl Digest {
         if self.columns.len() != b.num_columns() {
             return Err("batches with different numbers of columns".into());
         }
+        // Each column's rows as one byte string per batch (one CRC update per column).
+        let mut buf: Vec<u8> = Vec::new();
         for (h, (c, f)) in self
             .columns
             .iter_mut()
             .zip(b.columns().iter().zip(b.schema().fields()))
         {
-            for i in 0..c.len() {
-                let valid = c.is_valid(i);
-                h.update(&[valid as u8]);
-                if !valid {
-                    continue;
-                }
-                match c.data_type() {
-                    DataType::Float64 => {
-                        h.update(&c.as_primitive::<Float64Type>().value(i).to_le_bytes())
+            buf.clear();
+            let rows = 0..c.len();
+            macro_rules! each {
+                ($values:expr, |$buf:ident, $v:ident| $push:expr) => {{
+                    let values = $values;
+                    for i in rows {
+                        let valid = c.is_valid(i);
+                        buf.push(valid as u8);
+                        if valid {
+                            let ($buf, $v) = (&mut buf, values.value(i));
+                            $push;
+                        }
                     }
-                    DataType::UInt64 => {
-                        h.update(&c.as_primitive::<UInt64Type>().value(i).to_le_bytes())
-                    }
-                    DataType::UInt32 => {
-                        h.update(&c.as_primitive::<UInt32Type>().value(i).to_le_bytes())
-                    }
-                    DataType::Boolean => h.update(&[c.as_boolean().value(i) as u8]),
-                    DataType::Utf8 => {
-                        let v = c.as_string::<i32>().value(i);
-                        h.update(&(v.len() as u32).to_le_bytes());
-                        h.update(v.as_bytes());
-                    }
-                    other => {
-                        return Err(format!("column `{}` of type {other}: no digest", f.name()));
-                    }
+                }};
+            }
+            match c.data_type() {
+                DataType::Float64 => each!(c.as_primitive::<Float64Type>(), |b, v| b
+                    .extend_from_slice(&v.to_le_bytes())),
+                DataType::UInt64 => each!(c.as_primitive::<UInt64Type>(), |b, v| b
+                    .extend_from_slice(&v.to_le_bytes())),
+                DataType::UInt32 => each!(c.as_primitive::<UInt32Type>(), |b, v| b
+                    .extend_from_slice(&v.to_le_bytes())),
+                DataType::Boolean => each!(c.as_boolean(), |b, v| b.push(v as u8)),
+                DataType::Utf8 => each!(c.as_string::<i32>(), |b, v| {
+                    b.extend_from_slice(&(v.len() as u32).to_le_bytes());
+                    b.extend_from_slice(v.as_bytes())
+                }),
+                other => {
+                    return Err(format!("column `{}` of type {other}: no digest", f.name()));
                 }
             }
+            h.update(&buf);
         }
         Ok(())
     }
