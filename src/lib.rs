@@ -25,24 +25,16 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod analysis;
-pub mod build_info;
 pub mod cli;
-pub mod conditions;
-pub mod controller;
-pub mod design;
-pub mod error;
-pub mod fastmath;
-pub mod graph;
-pub mod io;
-pub mod json;
 pub mod mc;
-pub mod plant;
 pub mod plot;
-pub mod problem;
-pub mod real;
 pub mod reproduce;
-pub mod scenario;
-pub mod sim;
-pub mod spec;
 pub mod sweep;
-pub mod uncertainty;
+
+// The simulator and everything below it are the crate `consensus-mc-core` (`core/`), where
+// every copy of the step loop is compiled; re-exported here under their own names.
+pub use consensus_mc_core::{
+    build_info, conditions, controller, design, error, fastmath, graph, io, json, plant, problem,
+    real, scenario, sim, spec, uncertainty,
+};
+pub use consensus_mc_core::{for_each_baseline, for_each_reference, for_each_switching, note};

@@ -1,4 +1,5 @@
-//! The module graph of `src/` has no import cycles: every file is a module, and module `a`
+//! The module graph of `core/src/` and `src/` (one tree: the `consensus-mc` crate re-exports
+//! the core's modules under their own names) has no import cycles: every file is a module, and module `a`
 //! depends on module `b` when `a`'s code (comments and its `#[cfg(test)]` part left out)
 //! names a path `crate::b::...` or imports `super::b`. Edges between a module and its own
 //! ancestors or descendants (a `mod.rs` and the files it declares) are not counted: Rust
@@ -9,6 +10,21 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
 type Module = Vec<String>;
+
+/// The modules of both crates, by their paths in `consensus_mc`.
+fn all_modules() -> BTreeMap<Module, String> {
+    let mut out = modules(&core_src());
+    out.extend(modules(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/src"
+    ))));
+    out
+}
+
+/// The core crate's sources, where the lists' files live.
+fn core_src() -> std::path::PathBuf {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/core/src")).to_path_buf()
+}
 
 fn modules(root: &Path) -> BTreeMap<Module, String> {
     let mut out = BTreeMap::new();
@@ -185,7 +201,7 @@ fn name(m: &Module) -> String {
 
 #[test]
 fn the_module_graph_has_no_cycles() {
-    let mods = modules(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/src")));
+    let mods = all_modules();
     assert!(mods.len() > 40, "{} modules found", mods.len());
     let g = edges(&mods);
     // The reading sees the imports it should: the problem reads the shared vocabulary, the
@@ -250,8 +266,8 @@ fn implements(root: &Path, folder: &str, file: &str, trait_: &str, ty: &str) {
 
 /// No module outside `controller/<folder>/` and `spec` names `<enum_>::<ty>` for a type of
 /// `types`: a list entry's facts belong in its file.
-fn named_only_in(root: &Path, folder: &str, enum_: &str, types: &[String]) {
-    for (m, text) in &modules(root) {
+fn named_only_in(folder: &str, enum_: &str, types: &[String]) {
+    for (m, text) in &all_modules() {
         if m.starts_with(&["controller".to_string(), folder.to_string()]) || m == &["spec"] {
             continue;
         }
@@ -270,7 +286,7 @@ fn named_only_in(root: &Path, folder: &str, enum_: &str, types: &[String]) {
 fn a_reference_is_one_file_and_one_entry_in_the_list() {
     use consensus_mc::controller::reference::facts;
     use consensus_mc::scenario::ReferenceKind;
-    let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/src"));
+    let root = &core_src();
     assert!(ReferenceKind::ALL.len() >= 4);
     for &kind in ReferenceKind::ALL {
         let ty = format!("{kind:?}");
@@ -289,7 +305,7 @@ fn a_reference_is_one_file_and_one_entry_in_the_list() {
         .filter(|&&k| k != ReferenceKind::Tanh)
         .map(|k| format!("{k:?}"))
         .collect();
-    named_only_in(root, "reference", "ReferenceKind", &types);
+    named_only_in("reference", "ReferenceKind", &types);
 }
 
 /// The example of ARCHITECTURE.md ("A new reference velocity"): a softsign reference written
@@ -348,7 +364,7 @@ fn a_new_reference_is_written_as_architecture_md_shows() {
 #[test]
 fn a_baseline_is_one_file_and_one_entry_in_the_list() {
     use consensus_mc::controller::baseline::defaults;
-    let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/src"));
+    let root = &core_src();
     let laws = defaults();
     assert!(laws.len() >= 5);
     let mut types = Vec::new();
@@ -364,7 +380,7 @@ fn a_baseline_is_one_file_and_one_entry_in_the_list() {
         );
         types.push(ty);
     }
-    named_only_in(root, "baseline", "LawSpec", &types);
+    named_only_in("baseline", "LawSpec", &types);
 }
 
 /// The example of ARCHITECTURE.md ("A new baseline law"): a smoothly saturated PD law written
@@ -434,7 +450,7 @@ fn a_new_baseline_is_written_as_architecture_md_shows() {
 #[test]
 fn a_switching_term_is_one_file_and_one_entry_in_the_list() {
     use consensus_mc::spec::SwitchingSpec;
-    let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/src"));
+    let root = &core_src();
     assert!(SwitchingSpec::ALL.len() >= 3);
     assert_eq!(SwitchingSpec::default().name(), "sign");
     let mut types = Vec::new();
@@ -466,7 +482,7 @@ fn a_switching_term_is_one_file_and_one_entry_in_the_list() {
             )
         );
     }
-    named_only_in(root, "switching", "SwitchingSpec", &types);
+    named_only_in("switching", "SwitchingSpec", &types);
 }
 
 /// The example of ARCHITECTURE.md ("A new switching term"): a smooth sign written against the

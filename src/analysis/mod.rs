@@ -10,4 +10,4 @@ pub mod robustness;
 pub mod stats;
 pub mod summary;
 pub mod table;
-pub mod text;
+pub use consensus_mc_core::text;

@@ -148,7 +148,7 @@ pub struct Spectrum {
 /// Computes the [`Spectrum`] of `L` (dense, `O(sum of block sizes cubed)`).
 ///
 /// ```
-/// use consensus_mc::graph::{families::directed_ring, spectra::spectrum};
+/// use consensus_mc_core::graph::{families::directed_ring, spectra::spectrum};
 /// // A directed ring's eigenvalues are w (1 - exp(2 pi i k / n)).
 /// let s = spectrum(&directed_ring(6, 2.0).unwrap()).unwrap();
 /// assert_eq!(s.zero_eigenvalues, 1);
@@ -257,7 +257,7 @@ pub struct LeftNullVector {
 /// it; the residual is then measured on the whole graph.
 ///
 /// ```
-/// use consensus_mc::graph::{Digraph, spectra::left_null_vector};
+/// use consensus_mc_core::graph::{Digraph, spectra::left_null_vector};
 /// // 0 <-> 1 with a_01 = 1 (0 hears 1), a_10 = 3: omega = (3/4, 1/4).
 /// let g = Digraph::from_edges(2, &[(1, 0, 1.0), (0, 1, 3.0)], "g").unwrap();
 /// let w = left_null_vector(&g).unwrap();

@@ -75,7 +75,7 @@ impl GraphFacts {
 /// computed when `g.n() <= spectrum_limit` ([`spectra::DEFAULT_SPECTRUM_LIMIT`] is 500).
 ///
 /// ```
-/// use consensus_mc::graph::{facts::facts, families::directed_ring};
+/// use consensus_mc_core::graph::{facts::facts, families::directed_ring};
 /// let f = facts(&directed_ring(4, 1.0).unwrap(), 500);
 /// assert!(f.strongly_connected && f.thm1_2_3_cor1 && f.spectra_computed);
 /// assert!((f.algebraic_connectivity.unwrap() - 1.0).abs() < 1e-12); // 1 - cos(2 pi / 4)

@@ -467,8 +467,8 @@ fn add_extra<R: Rng + ?Sized>(
 /// `extra` edges among all other ordered pairs. `n >= 1` (one agent: no edge).
 ///
 /// ```
-/// use consensus_mc::graph::families::{strongly_connected, Extra, Weights};
-/// use consensus_mc::graph::structure::connectivity;
+/// use consensus_mc_core::graph::families::{strongly_connected, Extra, Weights};
+/// use consensus_mc_core::graph::structure::connectivity;
 /// use rand::SeedableRng;
 /// let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
 /// let g = strongly_connected(20, Extra::Count(15), &Weights::UNIT, &mut rng).unwrap();

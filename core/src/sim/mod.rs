@@ -82,8 +82,9 @@ impl Workspace {
 /// Simulates `p` and returns its metrics; with `trace`, also records the decimated time series.
 ///
 /// ```
-/// use consensus_mc::{scenario, sim};
-/// let text = std::fs::read_to_string("sweeps/scenarios/thm1_symmetric.json").unwrap();
+/// use consensus_mc_core::{scenario, sim};
+/// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../sweeps/scenarios/thm1_symmetric.json");
+/// let text = std::fs::read_to_string(path).unwrap();
 /// let sc = scenario::parse(&text, "thm1_symmetric.json".as_ref()).unwrap();
 /// let p = scenario::validate(&sc).unwrap();
 /// let m = sim::simulate(&p, &mut sim::Workspace::new(), None);

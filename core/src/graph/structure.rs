@@ -86,7 +86,7 @@ impl Condensed {
 /// Computes [`Connectivity`] from petgraph's SCC condensation.
 ///
 /// ```
-/// use consensus_mc::graph::{Digraph, structure::connectivity};
+/// use consensus_mc_core::graph::{Digraph, structure::connectivity};
 /// // 0 -> 1 -> 2: agent 0 reaches everyone, nobody reaches 0.
 /// let g = Digraph::from_edges(3, &[(0, 1, 1.0), (1, 2, 1.0)], "g").unwrap();
 /// let c = connectivity(&g);
@@ -163,7 +163,7 @@ pub fn block_triangular_ordering(g: &Digraph) -> PerronOrdering {
 /// first. `None` when there is no spanning tree (several source components).
 ///
 /// ```
-/// use consensus_mc::graph::{Digraph, structure::perron_ordering};
+/// use consensus_mc_core::graph::{Digraph, structure::perron_ordering};
 /// // 2 <-> 1 is the root component, 0 hears 1.
 /// let g = Digraph::from_edges(3, &[(1, 2, 1.0), (2, 1, 1.0), (1, 0, 1.0)], "g").unwrap();
 /// let p = perron_ordering(&g).unwrap();

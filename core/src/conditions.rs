@@ -407,7 +407,7 @@ pub fn render(c: &Conditions) -> String {
     );
     // Each inequality as it reads, with the agent's index in place of `i` and its two
     // sides evaluated: `k_3 < (b_min alpha_3 - tau_max)/(v_max - v_min)   0.5 < 0.61`.
-    use crate::analysis::text::{Align::*, table};
+    use crate::text::{Align::*, table};
     let rows: Vec<Vec<String>> = c
         .inequalities
         .iter()

@@ -11,7 +11,7 @@
 //! #[derive(serde::Serialize)]
 //! struct Bound { t: f64, worst: Option<f64>, none: Option<f64> }
 //! let b = Bound { t: f64::INFINITY, worst: Some(f64::NAN), none: None };
-//! let s = consensus_mc::json::to_string_pretty(&b).unwrap();
+//! let s = consensus_mc_core::json::to_string_pretty(&b).unwrap();
 //! assert!(s.contains("\"t\": \"inf\""));
 //! assert!(s.contains("\"worst\": \"nan\""));
 //! assert!(s.contains("\"none\": null"));

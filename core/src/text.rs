@@ -12,7 +12,7 @@ pub enum Align {
 /// spaces; trailing spaces trimmed.
 ///
 /// ```
-/// use consensus_mc::analysis::text::{Align, table};
+/// use consensus_mc_core::text::{Align, table};
 /// let t = table(
 ///     &[("variant", Align::Left), ("runs", Align::Right)],
 ///     &[vec!["a_very_long_variant_label".into(), "12".into()], vec!["b".into(), "3".into()]],

@@ -35,7 +35,7 @@ pub struct Limits {
 /// `LawSpec::Type` (`kind = "file"` in scenarios and sweeps, and the `law` column) whose fields
 /// are the gains as a scenario writes them (with their defaults), and the type
 /// `controller::baseline::Type` with the same fields, implemented in
-/// `src/controller/baseline/file.rs`: the file that holds the law, the measurements it uses
+/// `core/src/controller/baseline/file.rs`: the file that holds the law, the measurements it uses
 /// and its checks beyond finite positive gains. Adding a baseline is that file and one entry
 /// here (ARCHITECTURE.md).
 #[macro_export]
@@ -175,7 +175,7 @@ impl LawSpec {
 
 /// The one list of reference velocities. Each entry `Type file` is a variant of
 /// [`ReferenceKind`] (named `file` in scenarios, sweeps and the `reference` column) and the
-/// type `controller::reference::Type` of `src/controller/reference/file.rs`, the file that
+/// type `controller::reference::Type` of `core/src/controller/reference/file.rs`, the file that
 /// holds everything about it: its law, the result that covers it and the conditions that
 /// result asks for. Adding a reference is that file and one entry here (ARCHITECTURE.md).
 #[macro_export]
@@ -223,7 +223,7 @@ for_each_reference!(reference_kind);
 /// entry `Type file` or `Type file { parameters }` is a variant of [`SwitchingSpec`]
 /// (`kind = "file"` in scenarios and sweeps, and the `switching` column) with the parameters
 /// as a scenario writes them, and the struct `controller::switching::Type` with the same
-/// fields, implemented in `src/controller/switching/file.rs`: the file that holds the term,
+/// fields, implemented in `core/src/controller/switching/file.rs`: the file that holds the term,
 /// whether the theorems cover it, its layer width and its checks beyond finite positive
 /// parameters. Adding a switching term is that file and one entry here (ARCHITECTURE.md).
 /// The first entry is the default: the paper's.
