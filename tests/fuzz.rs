@@ -3,8 +3,12 @@
 //! removed or added, a list emptied, a table made a scalar), drawn from a fixed seed
 //! (ChaCha8), so every run of the test sees the same cases.
 //!
-//! In process, 12,000 sweep and 12,000 scenario cases: parsing never panics, and an invalid
-//! input gives an error that names the file and a key path or a line. Through the command
+//! In process, 12,000 sweep and 12,000 scenario cases, the replacement values including
+//! extreme finite ones (±1e308, 1.7e308, 2^64, subnormals): parsing never panics, and an
+//! invalid input gives an error that names the file and a key path or a line; of the first
+//! 4,000 sweep cases, each one accepted has its first two runs drawn, validated and simulated
+//! (500 steps): no `invalid_scenario`, `panicked` or `non_finite` run that its own checks
+//! could have refused. Through the command
 //! line, 150 invalid sweeps (`run`) and 150 invalid scenarios (`simulate`): exit 2, the file
 //! named, and no output file (nor partial, lock or temporary) left behind.
 
@@ -161,6 +165,14 @@ fn value(rng: &mut ChaCha8Rng) -> Tree {
         7.0,
         1.5,
         3.0,
+        // Extreme finite values (issue 29): near the largest double, 2^64, subnormals.
+        1e308,
+        -1e308,
+        1.7e308,
+        18446744073709551616.0,
+        5e-324,
+        -5e-324,
+        2.2e-308,
     ];
     match rng.random_range(0..12) {
         0..=3 => Tree::Num(nums[rng.random_range(0..nums.len())]),
@@ -271,6 +283,9 @@ fn sweep_cases(n: usize) -> Vec<(String, Result<(), String>)> {
                 // A valid sweep: its estimate must not panic either.
                 let e = consensus_mc::mc::engine::estimate(&s);
                 assert!(e.runs >= 1, "case {i}");
+                if i < DRAWN {
+                    accepted_sweep_draws_valid_runs(i, &s, &mutated);
+                }
                 Ok(())
             }
             Ok(Err(e)) => {
@@ -284,6 +299,46 @@ fn sweep_cases(n: usize) -> Vec<(String, Result<(), String>)> {
         out.push((mutated, res));
     }
     out
+}
+
+/// How many of the mutated sweeps, when accepted, also have their first two runs drawn and
+/// checked ([`accepted_sweep_draws_valid_runs`]).
+const DRAWN: usize = 4_000;
+
+/// The accepted sweeps whose runs were drawn.
+static DRAWN_RUNS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// An accepted sweep's first two runs: every variant's scenario is drawn and validates (no
+/// `invalid_scenario` row its own checks could have refused at load), and simulated over at
+/// most 500 steps, it is neither non-finite nor a panic.
+fn accepted_sweep_draws_valid_runs(i: usize, s: &Sweep, text: &str) {
+    DRAWN_RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let labels: Vec<String> = s.variants.iter().map(|v| v.label.clone()).collect();
+    for run in 0..s.total_runs().min(2) {
+        for label in &labels {
+            let drawn = catch_unwind(AssertUnwindSafe(|| s.scenario_of(run, Some(label))));
+            let sc = match drawn {
+                Err(_) => panic!("case {i}: drawing run {run} of `{label}` panicked:\n{text}"),
+                Ok(Err(e)) => {
+                    panic!("case {i}: run {run} of `{label}` cannot be drawn: {e}\n{text}")
+                }
+                Ok(Ok(sc)) => sc,
+            };
+            let mut p = scenario::validate(&sc).unwrap_or_else(|e| {
+                panic!("case {i}: run {run} of `{label}` is an invalid scenario: {e}\n{text}")
+            });
+            p.steps = p.steps.min(500);
+            let m = catch_unwind(AssertUnwindSafe(|| {
+                consensus_mc::sim::simulate(&p, &mut consensus_mc::sim::Workspace::new(), None)
+            }))
+            .unwrap_or_else(|_| panic!("case {i}: run {run} of `{label}` panicked\n{text}"));
+            assert_ne!(
+                m.outcome,
+                consensus_mc::sim::Outcome::NonFinite,
+                "case {i}: run {run} of `{label}`\n{text}"
+            );
+        }
+    }
 }
 
 fn scenario_cases(n: usize) -> Vec<(String, Result<(), String>)> {
@@ -334,6 +389,12 @@ fn sweep_parser_never_panics_and_locates_errors() {
     assert!(
         invalid > IN_PROCESS / 2,
         "the mutations mostly break the sweep"
+    );
+    let drawn = DRAWN_RUNS.load(std::sync::atomic::Ordering::Relaxed);
+    eprintln!("{drawn} accepted sweeps had their first runs drawn, validated and simulated");
+    assert!(
+        drawn > 200,
+        "{drawn}: the draw check must see accepted sweeps"
     );
 }
 

@@ -417,7 +417,7 @@ fn bad_variant_grids_and_templates_are_refused() {
     );
     assert_err(
         &sweep_text("", "", &BL.replace("[0.01, 0.1]", "[0.01, -0.1]")),
-        &["switching.phi", "must be finite and > 0"],
+        &["switching.phi", "must be finite, > 0"],
     );
     assert_err(
         &sweep_text("", "", &BL.replace("[0.01, 0.1]", "[]")),

@@ -335,6 +335,12 @@ impl Information {
 /// The number of sampling periods `step` in `horizon` when `horizon` is a positive whole
 /// multiple of `step` (to 1e-9 relative), `None` otherwise: the one rule sweeps and scenarios
 /// check their `step` and `horizon` by (`step` itself is checked finite and > 0 first).
+/// The magnitude no number of a scenario or sweep may exceed (a gain, a bound, a level, a
+/// time in seconds): every physical study is far below it, and below it no product the loop
+/// forms (`b_max u_max`, a gain times an error squared, `x_spread^2`) overflows. A value
+/// beyond is refused with its key.
+pub const MAX_MAGNITUDE: f64 = 1e9;
+
 pub fn whole_steps(step: f64, horizon: f64) -> Option<usize> {
     let k = (horizon / step).round();
     (horizon.is_finite()

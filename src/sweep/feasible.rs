@@ -273,8 +273,17 @@ type FractionCheck<'a> = (&'a str, &'a Option<Num>, &'a Option<V>, f64, f64, &'a
 fn design(c: &Ctx, spec: &SweepSpec, s: &Sweep) -> Result<(), SpecError> {
     let axes = c.axes;
     let mut all = vec![("design".to_string(), &s.design, &spec.design)];
-    for (i, (v, vs)) in s.variants.iter().zip(&spec.variants).enumerate() {
-        all.push((format!("variants[{i}].design"), &v.design, &vs.design));
+    // Every variant, those expanded from an entry's lists too (each at its own grid point),
+    // named by the entry it comes from (its template is the variant's `base` label).
+    for v in &s.variants {
+        if let Some((i, vs)) = spec
+            .variants
+            .iter()
+            .enumerate()
+            .find(|(_, vs)| vs.label == v.base)
+        {
+            all.push((format!("variants[{i}].design"), &v.design, &vs.design));
+        }
     }
     for (key, d, ds) in all {
         let checks: [FractionCheck; 3] = [

@@ -153,11 +153,9 @@ pub struct Parser<'a> {
     pub axes: Vec<Axis>,
 }
 
-/// The magnitude no numeric sweep value may exceed: positions, velocities, gains, bounds,
-/// noise levels, frequencies, times (s) and counts are all far below it in any physical
-/// study, and below it no product the loop forms (`b_max u_max`, `k x`, `x_spread^2`)
-/// overflows. A value beyond is refused at load with its key path.
-pub const MAX_MAGNITUDE: f64 = 1e9;
+/// The magnitude no numeric sweep value may exceed ([`crate::spec::MAX_MAGNITUDE`]), refused
+/// at load with its key path.
+pub use crate::spec::MAX_MAGNITUDE;
 
 /// The largest number of agents a sweep may ask for.
 pub const MAX_AGENTS: f64 = 1e7;

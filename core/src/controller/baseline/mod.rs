@@ -73,8 +73,14 @@ macro_rules! declare {
             /// that. On failure, the gain's name and the reason.
             pub fn check_gains(&self) -> Result<(), (&'static str, String)> {
                 for (g, v) in self.gains() {
-                    if !(v.is_finite() && v > 0.0) {
-                        return Err((g, format!("must be finite and > 0, got {v}")));
+                    if !(v.is_finite() && v > 0.0 && v <= crate::spec::MAX_MAGNITUDE) {
+                        return Err((
+                            g,
+                            format!(
+                                "must be finite, > 0 and at most {:e}, got {v}",
+                                crate::spec::MAX_MAGNITUDE
+                            ),
+                        ));
                     }
                 }
                 match *self {

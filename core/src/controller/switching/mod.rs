@@ -136,8 +136,14 @@ macro_rules! declare {
             /// beyond that. On failure, the parameter's name and the reason.
             pub fn check(&self) -> Result<(), (&'static str, String)> {
                 for (name, v) in self.parameters() {
-                    if !(v.is_finite() && v > 0.0) {
-                        return Err((name, format!("must be finite and > 0, got {v}")));
+                    if !(v.is_finite() && v > 0.0 && v <= crate::spec::MAX_MAGNITUDE) {
+                        return Err((
+                            name,
+                            format!(
+                                "must be finite, > 0 and at most {:e}, got {v}",
+                                crate::spec::MAX_MAGNITUDE
+                            ),
+                        ));
                     }
                 }
                 match *self {
