@@ -9,7 +9,7 @@
 //! | 1 | a check failed (a condition, a replay mismatch, a regression check) |
 //! | 2 | bad input: a file, key, field or argument that cannot be used; output refused |
 //! | 3 | an I/O or environment error (cannot write, disk full, no threads) |
-//! | 4 | `run`: the file is complete, but no row holds a simulated result (every one `invalid_scenario`, `non_finite` or `panicked`) |
+//! | 4 | `run`, `tune`: the files are complete, but no row holds a simulated result (every one `invalid_scenario`, `non_finite` or `panicked`) |
 //! | 130 | interrupted (Ctrl-C, SIGTERM) |
 
 use std::io::Write;
@@ -809,6 +809,18 @@ fn tune(a: TuneArgs) -> anyhow::Result<Done> {
             r.tuning_rows,
             r.evaluation_rows
         );
+        let rows = r.tuning_rows + r.evaluation_rows;
+        if r.failed_rows > 0 {
+            let all = r.failed_rows == rows;
+            crate::note!(
+                "{}: {} of {rows} rows have no simulated result (invalid_scenario, non_finite or panicked; the `message` column says why)",
+                if all { "error" } else { "warning" },
+                r.failed_rows
+            );
+            if all {
+                return Ok(Done::AllFailed);
+            }
+        }
     }
     if let Some(dir) = &a.report {
         tune::write_report(&out, dir, &a.baseline).map_err(tune::TuneError::into_inner)?;

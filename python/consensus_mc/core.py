@@ -92,11 +92,16 @@ def _decode(md):
 
 def metadata(path):
     """The file metadata as a dict, without the `consensus_mc.` prefix: `sweep_text`,
-    `sweep_name`, `seed`, `runs_total`, `version`, `commit`, `command` (and `shard`)."""
+    `sweep_name`, `seed`, `runs_total`, `version`, `commit`, `dirty`, `rustc`, `command` (and
+    `shard`), and `digest`, the CRC-32 of the data's columns that the engine checks on every
+    read (in an Arrow IPC file's footer, among a Parquet file's key-value pairs)."""
     if container(path) == "parquet":
         return _decode(pq.read_metadata(path).metadata)
     with pa.memory_map(str(path)) as src:
-        return _decode(ipc.open_file(src).schema.metadata)
+        f = ipc.open_file(src)
+        out = _decode(f.schema.metadata)
+        out.update(_decode(f.metadata or {}))
+        return out
 
 
 def read(path):

@@ -471,6 +471,11 @@ pub struct Record {
     /// Candidate-runs simulated for tuning and for the evaluation (all arms).
     pub tuning_rows: usize,
     pub evaluation_rows: usize,
+    /// Rows of the tuning and evaluation files with no simulated result (`invalid_scenario`,
+    /// `non_finite`, `panicked`): `tune` says how many, and exits 4 when that is every row.
+    /// (Absent in records written before it: 0.)
+    #[serde(default)]
+    pub failed_rows: usize,
     pub arms: Vec<ArmRecord>,
 }
 
@@ -707,7 +712,7 @@ pub fn tune(plan: &Plan, opts: &TuneOptions) -> Result<Record, TuneError> {
         threads: opts.threads,
         ..Timing::default()
     };
-    let (mut tuning_rows, mut evaluation_rows) = (0, 0);
+    let (mut tuning_rows, mut evaluation_rows, mut failed_rows) = (0, 0, 0);
     for arm in &plan.arms {
         let tfile = opts.out.join(format!("tuning-{}.arrow", arm.name));
         let run_opts = |out: PathBuf, what: &str| Options {
@@ -719,7 +724,8 @@ pub fn tune(plan: &Plan, opts: &TuneOptions) -> Result<Record, TuneError> {
             ..Options::new(out, format!("{} ({what}, arm {})", opts.command, arm.name))
         };
         let (w, c) = (Instant::now(), cpu_seconds());
-        tuning_rows += run_or_keep(&arm.tuning, &run_opts(tfile.clone(), "tuning"))?;
+        let (rows, failed) = run_or_keep(&arm.tuning, &run_opts(tfile.clone(), "tuning"))?;
+        (tuning_rows, failed_rows) = (tuning_rows + rows, failed_rows + failed);
         timing.tuning_wall_s += w.elapsed().as_secs_f64();
         timing.tuning_cpu_s += cpu_seconds() - c;
         let table = Table::read(&tfile)?;
@@ -738,7 +744,8 @@ pub fn tune(plan: &Plan, opts: &TuneOptions) -> Result<Record, TuneError> {
         eval.metadata
             .push((TUNING_KEY.into(), arm_metadata(plan, &rec)));
         let (w, c) = (Instant::now(), cpu_seconds());
-        evaluation_rows += run_or_keep(&eval, &run_opts(efile.clone(), "evaluation"))?;
+        let (rows, failed) = run_or_keep(&eval, &run_opts(efile.clone(), "evaluation"))?;
+        (evaluation_rows, failed_rows) = (evaluation_rows + rows, failed_rows + failed);
         timing.evaluation_wall_s += w.elapsed().as_secs_f64();
         timing.evaluation_cpu_s += cpu_seconds() - c;
         rec.tuning_sweep.clear();
@@ -755,6 +762,7 @@ pub fn tune(plan: &Plan, opts: &TuneOptions) -> Result<Record, TuneError> {
         replicate_offset: plan.replicate_offset,
         tuning_rows,
         evaluation_rows,
+        failed_rows,
         arms,
     };
     write_json(&opts.out.join("tuning.json"), &record)?;
@@ -766,7 +774,7 @@ pub fn tune(plan: &Plan, opts: &TuneOptions) -> Result<Record, TuneError> {
 /// Runs the sweep `s` into `opts.out`, or with `--resume` keeps its complete file from an
 /// earlier, interrupted `tune` when that file holds this very sweep (same text and seed);
 /// the rows of the file either way.
-fn run_or_keep(s: &crate::sweep::Sweep, opts: &Options) -> Result<usize, TuneError> {
+fn run_or_keep(s: &crate::sweep::Sweep, opts: &Options) -> Result<(usize, usize), TuneError> {
     if opts.resume && opts.out.exists() {
         let t = Table::read(&opts.out)?;
         let same = t.metadata.get(crate::mc::store::keys::SWEEP_TEXT) == Some(&s.text)
@@ -780,9 +788,20 @@ fn run_or_keep(s: &crate::sweep::Sweep, opts: &Options) -> Result<usize, TuneErr
             }
             .into());
         }
-        return Ok(t.rows);
+        let failed = t
+            .str("outcome")?
+            .iter()
+            .filter(|o| {
+                matches!(
+                    o.as_deref(),
+                    Some("invalid_scenario" | "non_finite" | "panicked")
+                )
+            })
+            .count();
+        return Ok((t.rows, failed));
     }
-    Ok(engine::run(s, opts)?.rows)
+    let sum = engine::run(s, opts)?;
+    Ok((sum.rows, sum.failed.total()))
 }
 
 fn file_name(p: &Path) -> String {
