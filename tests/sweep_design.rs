@@ -591,3 +591,37 @@ reference = "tanh"
     }
     assert_eq!(checked, 64 * 3 * 4 * 3);
 }
+
+/// Issue 29.8: expanding a variant's list was quadratic (each grid point copied the whole
+/// list): 20,000 `phi` values took 7.6 s, 200,000 more than 20 s. Now the list is read once
+/// per point without a copy (0.13 s and 1.1 s through `validate`, docs/reliability.md). Here
+/// 100,000 values expand into as many variants, each with its own value; were the expansion
+/// quadratic again this test would take minutes, not a second.
+#[test]
+fn a_long_variant_list_expands_into_one_variant_per_value() {
+    let n = 100_000;
+    let phis: Vec<String> = (0..n)
+        .map(|k| format!("{:.9}", 0.001 + k as f64 * 1e-8))
+        .collect();
+    let text = sweep_text(
+        "",
+        "",
+        &format!(
+            "[[variants]]\nlabel = \"bl\"\nreference = \"tanh\"\nswitching = {{ kind = \"boundary_layer\", phi = [{}] }}\n",
+            phis.join(", ")
+        ),
+    );
+    let s = Sweep::parse(&text, Path::new("long.toml")).unwrap();
+    assert_eq!(s.variants.len(), n);
+    for k in [0, 1, n / 2, n - 1] {
+        let v = &s.variants[k];
+        assert_eq!(
+            v.point,
+            vec![("switching.phi".to_string(), phis[k].parse().unwrap())]
+        );
+        assert_eq!(
+            v.label,
+            format!("bl[phi={}]", phis[k].parse::<f64>().unwrap())
+        );
+    }
+}
