@@ -376,3 +376,34 @@ fn conditions_read_as_inequalities_of_each_agent() {
     assert_eq!(eval[1], ">", "{line}");
     assert_eq!(eval[2], "1.000000", "{line}");
 }
+
+/// Issue 33 (CLI): the `next:` hint quotes a label a shell would expand (`[...]` is a glob in
+/// zsh), and `compare` with an unknown baseline lists the file's variants (exit 2).
+#[test]
+fn hints_are_shell_words_and_unknown_baselines_list_the_labels() {
+    use consensus_mc::mc::engine::shell_word;
+    assert_eq!(shell_word("tanh_sign"), "tanh_sign");
+    assert_eq!(shell_word("tanh_bl[phi=0.001]"), "'tanh_bl[phi=0.001]'");
+    assert_eq!(shell_word("it's"), "'it'\\''s'");
+    assert_eq!(shell_word(""), "''");
+    let d = tmpdir("cli-hints");
+    let text = std::fs::read_to_string(data("tiny.toml"))
+        .unwrap()
+        .replace("label = \"tanh\"", "label = \"tanh[a=1]\"");
+    let sweep = d.join("hint.toml");
+    std::fs::write(&sweep, text).unwrap();
+    let arrow = d.join("hint.arrow");
+    let o = run_cli(&["run", s(&sweep), "--out", s(&arrow)]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("--baseline 'tanh[a=1]'"), "{e}");
+    let o = bin()
+        .args(["compare", s(&arrow), "--baseline", "nope"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("--baseline nope") && e.contains("tanh[a=1], rho_layer, filtered_k_random"),
+        "{e}"
+    );
+}

@@ -106,10 +106,13 @@ pub fn compare(t: &Table, baseline: &str) -> Result<Vec<Comparison>, TableError>
         );
     }
     let Some(base) = by.get(baseline) else {
-        return Err(TableError::Column {
+        return Err(TableError::Argument {
             path: t.path.clone(),
-            column: format!("variant = {baseline}"),
-            ty: "a variant label",
+            arg: format!("--baseline {baseline}"),
+            reason: format!(
+                "no variant has this label; the file's variants: {}",
+                order.join(", ")
+            ),
         });
     };
     let mut out = Vec::new();

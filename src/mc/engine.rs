@@ -178,6 +178,17 @@ impl From<LockError> for EngineError {
     }
 }
 
+/// `w` as one word of a POSIX shell command: as it is when it holds only letters, digits and
+/// `_-./,:=@%+`; otherwise in single quotes (a label `tanh_bl[phi=0.001]` is a glob in zsh).
+pub fn shell_word(w: &str) -> String {
+    let plain = |c: char| c.is_ascii_alphanumeric() || "_-./,:=@%+".contains(c);
+    if !w.is_empty() && w.chars().all(plain) {
+        w.to_string()
+    } else {
+        format!("'{}'", w.replace('\'', "'\\''"))
+    }
+}
+
 /// What a finished `run` did.
 #[derive(Debug, Clone)]
 pub struct Summary {
@@ -324,9 +335,10 @@ impl Summary {
                     .out
                     .file_stem()
                     .map_or("results".into(), |x| x.to_string_lossy().to_string());
+                let (o, stem) = (shell_word(&o.to_string()), shell_word(&stem));
                 format!(
                     "next: `consensus-mc summarize {o}`, `consensus-mc compare {o} --baseline {}`, `consensus-mc report {o} --out results/studies/{stem}`",
-                    s.variants[0].label
+                    shell_word(&s.variants[0].label)
                 )
             });
         }
