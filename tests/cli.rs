@@ -407,3 +407,30 @@ fn hints_are_shell_words_and_unknown_baselines_list_the_labels() {
         "{e}"
     );
 }
+
+/// Issue 33 (CLI): a bootstrap interval from fewer than 10 pairs (one pair printed
+/// `[-10.708, -10.708]`) comes with a warning naming the comparison and the count.
+#[test]
+fn compare_warns_on_intervals_from_few_pairs() {
+    let d = tmpdir("cli-fewpairs");
+    let text = std::fs::read_to_string(data("tiny.toml")).unwrap();
+    for (runs, warned) in [(3, true), (10, false)] {
+        let sweep = d.join(format!("few{runs}.toml"));
+        std::fs::write(
+            &sweep,
+            text.replace("runs = 10", &format!("runs = {runs}"))
+                .replace("horizon = 4.0", "horizon = 30.0"),
+        )
+        .unwrap();
+        let arrow = d.join(format!("few{runs}.arrow"));
+        run_cli(&["run", s(&sweep), "--quiet", "--out", s(&arrow)]);
+        let o = run_cli(&["compare", s(&arrow), "--baseline", "tanh"]);
+        let out = String::from_utf8_lossy(&o.stdout);
+        // dRMST keeps every pair: 2 grid points x `runs`.
+        let pairs = 2 * runs;
+        let line = format!(
+            "warning: rho_layer vs tanh: the dRMST intervals rest on {pairs} pairs (fewer than 10)"
+        );
+        assert_eq!(out.contains(&line), warned, "{out}");
+    }
+}

@@ -12,6 +12,10 @@ use super::stats::{Obs, Rmst, bootstrap_ci, median, paired_censored};
 use super::summary::{consensus_observations, restriction_time};
 use super::table::{Table, TableError};
 
+/// Fewer pairs than this behind a bootstrap interval and `compare` warns (the interval is
+/// then little more than the pairs themselves).
+pub const MIN_PAIRS: usize = 10;
+
 /// Seed of the bootstrap, fixed so that reports are reproducible.
 pub const BOOTSTRAP_SEED: u64 = 0x00C0_FFEE;
 /// Bootstrap resamples.
@@ -277,6 +281,23 @@ pub fn render(cs: &[Comparison]) -> String {
         })
         .collect();
     let mut s = table(&header, &rows);
+    // A percentile bootstrap from a handful of pairs only repeats them (one pair gives
+    // `[x, x]`): said, not hidden.
+    for c in cs {
+        for (what, n, shown) in [
+            ("dRMST", c.censored_pairs, c.rmst_diff_ci.is_some()),
+            ("dt and ratio", c.both_converged, c.time_diff_ci.is_some()),
+        ] {
+            if shown && n < MIN_PAIRS {
+                s.push_str(&format!(
+                    "warning: {} vs {}: the {what} intervals rest on {n} pair{} (fewer than {MIN_PAIRS}): a bootstrap from so few pairs is no confidence interval\n",
+                    c.variant,
+                    c.baseline,
+                    if n == 1 { "" } else { "s" }
+                ));
+            }
+        }
+    }
     s.push_str(
         "dRMST: restricted mean consensus time (up to the horizon, every pair kept; a run that did not converge counts as the horizon), variant minus baseline, s, with a paired bootstrap 95 % interval; first: v/b/tie: pairs where the variant / the baseline converged first / neither; sign p: exact two-sided sign test; dt, ratio, v faster: over the pairs where both converged (medians, bootstrap 95 % intervals); d violations: rate of v_excess > h a_max, variant minus baseline; d chattering, d energy: medians of the paired differences.\n",
     );
