@@ -147,8 +147,8 @@ fn page(
          of the simulated runs), Brookmeyer–Crowley intervals (log-log transform of the \
          Greenwood variance) for the Kaplan–Meier median; the restricted mean (RMST, the mean of \
          min(consensus time, horizon)) is given ± one standard error; the median over the \
-         converged runs alone is conditional on converging. v > bound counts any excess, slide/T \
-         is the largest sliding time over the fixed-time bound.\n\n",
+         converged runs alone is conditional on converging. v > bound counts any excess, \
+         sliding/bound is the largest sliding time over the fixed-time bound.\n\n",
     ));
     s.push_str(&summary_markdown(summary));
     match (baseline, comparison) {
@@ -259,7 +259,7 @@ pub fn summary_markdown(s: &[GroupSummary]) -> String {
         .iter()
         .all(|g| g.group.starts_with("variant=") && !g.group.contains(", "));
     let mut out = format!(
-        "| {} | runs | consensus (95 % CI) | KM median ct (s) (95 % CI) | KM quartiles (s) | RMST ± SE (s) | median ct of converged (s) | v > allow. (95 % CI) | v > bound | max v excess | max u excess | chattering median (1/s) | switches median (1/s) | slide/T max | conditions hold | t10 KM median / RMST ± SE (s) | t100 KM median / RMST ± SE (s) | IAE mean ± SE | control energy median | outcomes |\n",
+        "| {} | runs | consensus (95 % CI) | KM median ct (s) (95 % CI) | KM quartiles (s) | RMST ± SE (s) | median ct of converged (s) | v > allow. (95 % CI) | v > bound | max v excess | max u excess | chattering median (1/s) | switches median (1/s) | sliding/bound max | conditions hold | t10 KM median / RMST ± SE (s) | t100 KM median / RMST ± SE (s) | IAE mean ± SE | control energy median | outcomes |\n",
         if by_variant { "variant" } else { "group" }
     );
     out.push_str(&format!("|---{}|---|\n", "|---:".repeat(18)));
