@@ -228,15 +228,18 @@ impl Failed {
             .column_by_name("outcome")
             .and_then(|c| c.as_any().downcast_ref::<arrow_array::StringArray>())
             .ok_or("no outcome column of strings")?;
-        for o in col.iter() {
-            match o {
-                Some("invalid_scenario") => self.invalid_scenario += 1,
-                Some("non_finite") => self.non_finite += 1,
-                Some("panicked") => self.panicked += 1,
-                _ => {}
-            }
-        }
+        col.iter().for_each(|o| self.add(o));
         Ok(())
+    }
+
+    /// Counts one row's `outcome` if it is a failed one.
+    pub fn add(&mut self, outcome: Option<&str>) {
+        match outcome {
+            Some("invalid_scenario") => self.invalid_scenario += 1,
+            Some("non_finite") => self.non_finite += 1,
+            Some("panicked") => self.panicked += 1,
+            _ => {}
+        }
     }
 
     /// `3 invalid_scenario, 1 panicked` (the outcomes that occur).

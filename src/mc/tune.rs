@@ -788,17 +788,11 @@ fn run_or_keep(s: &crate::sweep::Sweep, opts: &Options) -> Result<(usize, usize)
             }
             .into());
         }
-        let failed = t
-            .str("outcome")?
+        let mut failed = engine::Failed::default();
+        t.str("outcome")?
             .iter()
-            .filter(|o| {
-                matches!(
-                    o.as_deref(),
-                    Some("invalid_scenario" | "non_finite" | "panicked")
-                )
-            })
-            .count();
-        return Ok((t.rows, failed));
+            .for_each(|o| failed.add(o.as_deref()));
+        return Ok((t.rows, failed.total()));
     }
     let sum = engine::run(s, opts)?;
     Ok((sum.rows, sum.failed.total()))

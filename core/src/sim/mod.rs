@@ -195,10 +195,7 @@ impl Kernel for Scalar<'_, '_> {
         )
     }
     fn general<L: Law>(self, p: &Problem, law: L) -> RunMetrics {
-        let plant = match &p.plant {
-            PlantParams::DoubleIntegrator => AnyPlant::DoubleIntegrator,
-            PlantParams::Manipulator { phi, g } => AnyPlant::Manipulator(Manipulator { phi, g }),
-        };
+        let plant = any_plant(p);
         match p.math {
             MathMode::Fast => run::<_, L, Fast>(p, plant, law, self.ws, self.trace),
             MathMode::Exact => run::<_, L, Exact>(p, plant, law, self.ws, self.trace),
@@ -219,12 +216,17 @@ impl Kernel for Lanes<'_, '_, '_> {
         lanes::run_lanes_ideal::<_, L, FastGamma15>(self.ps, DoubleIntegrator, law, self.ws)
     }
     fn general<L: Law>(self, p: &Problem, law: L) -> Self::Out {
-        let plant = self.arms.unwrap_or(match &p.plant {
-            PlantParams::DoubleIntegrator => AnyPlant::DoubleIntegrator,
-            PlantParams::Manipulator { phi, g } => AnyPlant::Manipulator(Manipulator { phi, g }),
-        });
+        let plant = self.arms.unwrap_or_else(|| any_plant(p));
         // `lanes::eligible`: fast math.
         lanes::run_lanes::<_, L, Fast>(self.ps, plant, law, self.ws)
+    }
+}
+
+/// The run's plant as the general copies take it.
+fn any_plant(p: &Problem) -> AnyPlant<'_> {
+    match &p.plant {
+        PlantParams::DoubleIntegrator => AnyPlant::DoubleIntegrator,
+        PlantParams::Manipulator { phi, g } => AnyPlant::Manipulator(Manipulator { phi, g }),
     }
 }
 
