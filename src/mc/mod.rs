@@ -1,6 +1,7 @@
 //! The Monte-Carlo engine: sweep → runs in parallel → rows in run order → Arrow batches →
 //! a partial stream → the final file (see `ARCHITECTURE.md`).
 
+pub mod cmaes;
 pub mod convert;
 pub mod engine;
 pub mod ensemble;

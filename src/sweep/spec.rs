@@ -91,6 +91,23 @@ pub struct TuningSpec {
     /// Default true.
     #[serde(default)]
     pub velocity_bound: Option<bool>,
+    /// How candidates are found: `"grid"` (the lists of each `[[variants]]` entry; the
+    /// default) or `"cmaes"` (a seeded CMA-ES over the `{ tune = [lo, hi] }` ranges of each
+    /// entry, `docs/comparison.md`, *The search*).
+    #[serde(default)]
+    pub method: Option<String>,
+    /// `cmaes`: evaluations per law (the same budget for every law), a multiple of
+    /// `population`. Default 48.
+    #[serde(default)]
+    pub evaluations: Option<usize>,
+    /// `cmaes`: samples per generation (at least 4). Default 8.
+    #[serde(default)]
+    pub population: Option<usize>,
+    /// `cmaes`: the tunings of every law, each with its own search and its own evaluation:
+    /// `"free"` (no constraint) and `"bound"` (every law, the baselines included, ranked first
+    /// by its velocity violations on the tuning set). Default both.
+    #[serde(default)]
+    pub constraints: Option<Vec<String>>,
     /// The arms: each replaces `[limits]` keys and `[uncertainty]` for its tuning and its
     /// evaluation; every arm shares the seed, so the graphs and initial states.
     pub arms: Vec<ArmSpec>,

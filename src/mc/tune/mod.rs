@@ -40,6 +40,9 @@ use crate::analysis::table::{Table, TableError};
 use crate::error::{InputError, OutputError};
 use crate::scenario::LawSpec;
 use crate::sweep::spec::{ArmSpec, TuningSpec};
+
+pub mod search;
+use search::{Cma, Constraint};
 use crate::sweep::{SpecError, Sweep};
 
 /// Metadata key of the tuning record in an evaluation file.
@@ -200,8 +203,26 @@ pub struct Plan {
     pub objective: Vec<Term>,
     pub velocity_bound: bool,
     pub arms: Vec<Arm>,
-    /// The `[[variants]]` entries as written (one law each).
+    /// `Some` for `tuning.method = "cmaes"` (its settings and ranges); `None`: the grid of
+    /// each entry's lists.
+    pub search: Option<Cma>,
+    /// The `[[variants]]` entries as written (one law each; a range replaced by its centre).
     entries: Vec<toml::Table>,
+    arm_specs: Vec<ArmSpec>,
+}
+
+impl Plan {
+    /// The entries' labels (one law each).
+    fn labels(&self) -> Vec<String> {
+        self.entries
+            .iter()
+            .map(|e| e.get("label").and_then(|l| l.as_str()).unwrap_or("").to_string())
+            .collect()
+    }
+
+    fn spec_of_arm(&self, i: usize) -> &ArmSpec {
+        &self.arm_specs[i]
+    }
 }
 
 fn in_file(path: &Path) -> impl Fn(SpecError) -> InputError + '_ {
@@ -219,8 +240,28 @@ pub fn plan(path: &Path) -> Result<Plan, InputError> {
 
 /// [`plan`] of sweep text (`path` for messages).
 pub fn plan_text(text: &str, path: &Path) -> Result<Plan, InputError> {
-    let sweep = Sweep::parse(text, path)?;
     let err = in_file(path);
+    // `{ tune = [lo, hi] }` ranges are replaced by their centres before the sweep is read.
+    let mut raw: toml::Table = match text.parse() {
+        Ok(t) => t,
+        // The sweep's reader reports a TOML error with its line.
+        Err(e) => {
+            let e: toml::de::Error = e;
+            return Err(Sweep::parse(text, path)
+                .err()
+                .unwrap_or_else(|| err(spec_err("", e.message().to_string()))));
+        }
+    };
+    let ranges = search::extract_ranges(&mut raw).map_err(&err)?;
+    let has_ranges = ranges.iter().any(|r| !r.is_empty());
+    let rewritten;
+    let text = if has_ranges {
+        rewritten = toml::to_string(&raw).map_err(|e| err(spec_err("variants", e.to_string())))?;
+        rewritten.as_str()
+    } else {
+        text
+    };
+    let sweep = Sweep::parse(text, path)?;
     let Some(t) = sweep.tuning.clone() else {
         return Err(err(spec_err(
             "tuning",
@@ -253,6 +294,38 @@ pub fn plan_text(text: &str, path: &Path) -> Result<Plan, InputError> {
             )));
         }
     }
+    let search = match t.method.as_deref() {
+        None | Some("grid") => {
+            if has_ranges {
+                return Err(err(spec_err(
+                    "tuning.method",
+                    "a { tune = [lo, hi] } range is searched by CMA-ES: set tuning.method = \"cmaes\" (the grid method takes lists)",
+                )));
+            }
+            None
+        }
+        Some("cmaes") => {
+            if let Some(v) = sweep.variants.iter().find(|v| !v.point.is_empty()) {
+                return Err(err(spec_err(
+                    "variants",
+                    format!("`{}`: a list is a grid of candidates, which `cmaes` does not take: give its key a range {{ tune = [lo, hi] }} or one value", v.base),
+                )));
+            }
+            if t.velocity_bound.is_some() {
+                return Err(err(spec_err(
+                    "tuning.velocity_bound",
+                    "`cmaes` tunes every law under the constraints of tuning.constraints (\"free\", \"bound\"), for every law alike: leave velocity_bound out",
+                )));
+            }
+            Some(search::settings(&t, ranges).map_err(&err)?)
+        }
+        Some(m) => {
+            return Err(err(spec_err(
+                "tuning.method",
+                format!("`{m}`: expected \"grid\" (each entry's lists) or \"cmaes\" (its ranges)"),
+            )));
+        }
+    };
     let offset = t.replicate_offset.unwrap_or(DEFAULT_REPLICATE_OFFSET);
     let mut arms = Vec::new();
     for (i, a) in t.arms.iter().enumerate() {
@@ -275,7 +348,18 @@ pub fn plan_text(text: &str, path: &Path) -> Result<Plan, InputError> {
             table,
         });
     }
+    if let Some(cma) = &search {
+        let labels: Vec<String> = entries
+            .iter()
+            .map(|e| e.get("label").and_then(|l| l.as_str()).unwrap_or("").to_string())
+            .collect();
+        for a in &arms {
+            search::check_proven_region(a, cma, &labels).map_err(&err)?;
+        }
+    }
     Ok(Plan {
+        search,
+        arm_specs: t.arms.clone(),
         path: path.to_path_buf(),
         name: sweep.name.clone(),
         seed: sweep.seed,
@@ -442,12 +526,24 @@ pub struct LawTuning {
     /// Set when no candidate was admissible (the best of all is taken and the note says so).
     pub note: Option<String>,
     pub candidates: Vec<Candidate>,
+    /// `cmaes`: the ranges searched (empty for the grid).
+    #[serde(default)]
+    pub ranges: Vec<search::Range>,
+    /// `cmaes`: the chosen values within 1 % of a range's end (`design.k upper`).
+    #[serde(default)]
+    pub edges: Vec<String>,
 }
 
 /// One arm's record.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ArmRecord {
+    /// The arm's name, with `-free` or `-bound` under `cmaes` (one record per constraint).
     pub name: String,
+    /// The `[[tuning.arms]]` name and, under `cmaes`, the constraint (absent before them).
+    #[serde(default)]
+    pub arm: String,
+    #[serde(default)]
+    pub constraint: Option<String>,
     pub description: String,
     pub tuning_file: String,
     pub evaluation_file: String,
@@ -460,6 +556,14 @@ pub struct ArmRecord {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Record {
     pub sweep: String,
+    /// `grid` or `cmaes` (absent in records written before it: grid).
+    #[serde(default = "grid")]
+    pub method: String,
+    /// `cmaes`: evaluations per law and samples per generation.
+    #[serde(default)]
+    pub evaluations_per_law: usize,
+    #[serde(default)]
+    pub population: usize,
     pub seed: u64,
     pub objective: Vec<String>,
     pub velocity_bound: bool,
@@ -477,6 +581,10 @@ pub struct Record {
     #[serde(default)]
     pub failed_rows: usize,
     pub arms: Vec<ArmRecord>,
+}
+
+fn grid() -> String {
+    "grid".into()
 }
 
 /// Wall and CPU seconds of each phase (`OUT/timing.json`; not part of any results file,
@@ -585,8 +693,9 @@ fn better(obj: &[Term], a: &Candidate, b: &Candidate) -> std::cmp::Ordering {
     Ordering::Equal
 }
 
-/// Scores every candidate of a tuning table and chooses one per law (ties: the first
-/// candidate in the sweep's order).
+/// Scores every candidate of a tuning table and chooses one per law (ties on the objective:
+/// `min iae_mean`, then `min t100_rmst`; a complete tie: the first candidate in the sweep's
+/// order).
 pub fn choose(plan: &Plan, tuning: &Sweep, t: &Table) -> Result<Vec<LawTuning>, TableError> {
     let groups = summarize(t, &["variant".to_string()])?;
     let by_label: BTreeMap<&str, &GroupSummary> = groups
@@ -625,13 +734,16 @@ pub fn choose(plan: &Plan, tuning: &Sweep, t: &Table) -> Result<Vec<LawTuning>, 
                 chosen_point: vec![],
                 note: None,
                 candidates: vec![c],
+                ranges: vec![],
+                edges: vec![],
             }),
         }
     }
     for l in &mut laws {
         let mut order: Vec<usize> = (0..l.candidates.len()).collect();
         // Stable: ties keep the sweep's order.
-        order.sort_by(|&a, &b| better(&plan.objective, &l.candidates[a], &l.candidates[b]));
+        let terms = search::terms(&plan.objective, None);
+        order.sort_by(|&a, &b| better(&terms, &l.candidates[a], &l.candidates[b]));
         for (r, &i) in order.iter().enumerate() {
             l.candidates[i].rank = r + 1;
         }
@@ -662,11 +774,16 @@ fn chosen_entry(entry: &toml::Table, point: &[(String, f64)]) -> toml::Table {
 }
 
 /// The evaluation sweep of one arm with each law at its chosen gains.
-fn evaluation_sweep(plan: &Plan, arm: &Arm, laws: &[LawTuning]) -> Result<Sweep, InputError> {
+fn evaluation_sweep(
+    plan: &Plan,
+    arm: &Arm,
+    name: &str,
+    laws: &[LawTuning],
+) -> Result<Sweep, InputError> {
     let mut t = arm.table.clone();
     t.insert(
         "name".into(),
-        toml::Value::String(format!("{}-{}", plan.name, arm.name)),
+        toml::Value::String(format!("{}-{name}", plan.name)),
     );
     let variants: Vec<toml::Value> = plan
         .entries
@@ -712,9 +829,12 @@ pub fn tune(plan: &Plan, opts: &TuneOptions) -> Result<Record, TuneError> {
         threads: opts.threads,
         ..Timing::default()
     };
-    let (mut tuning_rows, mut evaluation_rows, mut failed_rows) = (0, 0, 0);
-    for arm in &plan.arms {
-        let tfile = opts.out.join(format!("tuning-{}.arrow", arm.name));
+    let mut rows = Rows::default();
+    let constraints: Vec<Option<Constraint>> = match &plan.search {
+        Some(c) => c.constraints.iter().copied().map(Some).collect(),
+        None => vec![None],
+    };
+    for (ai, arm) in plan.arms.iter().enumerate() {
         let run_opts = |out: PathBuf, what: &str| Options {
             threads: opts.threads,
             force: opts.force,
@@ -723,52 +843,83 @@ pub fn tune(plan: &Plan, opts: &TuneOptions) -> Result<Record, TuneError> {
             stop: opts.stop.clone(),
             ..Options::new(out, format!("{} ({what}, arm {})", opts.command, arm.name))
         };
-        let (w, c) = (Instant::now(), cpu_seconds());
-        let (rows, failed) = run_or_keep(&arm.tuning, &run_opts(tfile.clone(), "tuning"))?;
-        (tuning_rows, failed_rows) = (tuning_rows + rows, failed_rows + failed);
-        timing.tuning_wall_s += w.elapsed().as_secs_f64();
-        timing.tuning_cpu_s += cpu_seconds() - c;
-        let table = Table::read(&tfile)?;
-        let laws = choose(plan, &arm.tuning, &table)?;
-        let mut eval = evaluation_sweep(plan, arm, &laws)?;
-        let efile = opts.out.join(format!("{}.arrow", arm.name));
-        let mut rec = ArmRecord {
-            name: arm.name.clone(),
-            description: arm.description.clone(),
-            tuning_file: file_name(&tfile),
-            evaluation_file: file_name(&efile),
-            tuning_sweep: arm.tuning.text.clone(),
-            evaluation_sweep: eval.text.clone(),
-            laws,
-        };
-        eval.metadata
-            .push((TUNING_KEY.into(), arm_metadata(plan, &rec)));
-        let (w, c) = (Instant::now(), cpu_seconds());
-        let (rows, failed) = run_or_keep(&eval, &run_opts(efile.clone(), "evaluation"))?;
-        (evaluation_rows, failed_rows) = (evaluation_rows + rows, failed_rows + failed);
-        timing.evaluation_wall_s += w.elapsed().as_secs_f64();
-        timing.evaluation_cpu_s += cpu_seconds() - c;
-        rec.tuning_sweep.clear();
-        rec.evaluation_sweep.clear();
-        arms.push(rec);
+        for &c in &constraints {
+            let (w, cpu) = (Instant::now(), cpu_seconds());
+            let (laws, tuning_file) = match (&plan.search, c) {
+                (Some(cma), Some(c)) => {
+                    let s = search::search_arm(plan, cma, arm, ai, c, opts, &run_opts)?;
+                    rows.tuning += s.rows;
+                    rows.failed += s.failed;
+                    (s.laws, s.files.join(", "))
+                }
+                _ => {
+                    let tfile = opts.out.join(format!("tuning-{}.arrow", arm.name));
+                    let (r, f) = run_or_keep(&arm.tuning, &run_opts(tfile.clone(), "tuning"))?;
+                    rows.tuning += r;
+                    rows.failed += f;
+                    let table = Table::read(&tfile)?;
+                    (choose(plan, &arm.tuning, &table)?, file_name(&tfile))
+                }
+            };
+            timing.tuning_wall_s += w.elapsed().as_secs_f64();
+            timing.tuning_cpu_s += cpu_seconds() - cpu;
+            let name = match c {
+                Some(c) => format!("{}-{}", arm.name, c.name()),
+                None => arm.name.clone(),
+            };
+            let mut eval = evaluation_sweep(plan, arm, &name, &laws)?;
+            let efile = opts.out.join(format!("{name}.arrow"));
+            let mut rec = ArmRecord {
+                name: name.clone(),
+                arm: arm.name.clone(),
+                constraint: c.map(|c| c.name().to_string()),
+                description: arm.description.clone(),
+                tuning_file,
+                evaluation_file: file_name(&efile),
+                tuning_sweep: arm.tuning.text.clone(),
+                evaluation_sweep: eval.text.clone(),
+                laws,
+            };
+            eval.metadata
+                .push((TUNING_KEY.into(), arm_metadata(plan, &rec)));
+            let (w, cpu) = (Instant::now(), cpu_seconds());
+            let (r, f) = run_or_keep(&eval, &run_opts(efile.clone(), "evaluation"))?;
+            rows.evaluation += r;
+            rows.failed += f;
+            timing.evaluation_wall_s += w.elapsed().as_secs_f64();
+            timing.evaluation_cpu_s += cpu_seconds() - cpu;
+            rec.tuning_sweep.clear();
+            rec.evaluation_sweep.clear();
+            arms.push(rec);
+        }
     }
     let record = Record {
         sweep: plan.name.clone(),
+        method: if plan.search.is_some() { "cmaes" } else { "grid" }.into(),
+        evaluations_per_law: plan.search.as_ref().map_or(0, |c| c.evaluations),
+        population: plan.search.as_ref().map_or(0, |c| c.population),
         seed: plan.seed,
         objective: plan.objective.iter().map(Term::text).collect(),
         velocity_bound: plan.velocity_bound,
         tuning_runs: plan.tuning_runs,
         evaluation_runs: plan.runs,
         replicate_offset: plan.replicate_offset,
-        tuning_rows,
-        evaluation_rows,
-        failed_rows,
+        tuning_rows: rows.tuning,
+        evaluation_rows: rows.evaluation,
+        failed_rows: rows.failed,
         arms,
     };
     write_json(&opts.out.join("tuning.json"), &record)?;
     crate::io::write_text(&opts.out.join("tuning.md"), &tuning_markdown(&record))?;
     write_json(&opts.out.join("timing.json"), &timing)?;
     Ok(record)
+}
+
+#[derive(Default)]
+struct Rows {
+    tuning: usize,
+    evaluation: usize,
+    failed: usize,
 }
 
 /// Runs the sweep `s` into `opts.out`, or with `--resume` keeps its complete file from an
@@ -831,7 +982,7 @@ fn point_text(p: &[(String, f64)]) -> String {
         return "(fixed)".into();
     }
     p.iter()
-        .map(|(k, v)| format!("{k} = {v}"))
+        .map(|(k, v)| format!("{k} = {}", value_text(*v)))
         .collect::<Vec<_>>()
         .join(", ")
 }
@@ -846,27 +997,75 @@ fn stat_cell(x: Option<f64>) -> String {
 
 /// The chosen gains per arm and law, and every candidate's scores, as Markdown.
 pub(crate) fn tuning_markdown(r: &Record) -> String {
-    let mut s = format!(
-        "Objective (compared in order): {}; {}. Tuning set: {} runs per arm (replicates {} – {}); evaluation: {} runs per arm (replicates 0 – {}), so no scenario is in both. Rows simulated: {} for tuning, {} for the evaluation.\n\n",
-        r.objective
-            .iter()
-            .map(|o| format!("`{o}`"))
-            .collect::<Vec<_>>()
-            .join(", "),
-        if r.velocity_bound {
-            "candidates of a law that claims the velocity bound (tanh, filtered, rho references) are admissible only with no violation beyond the allowance on the tuning set"
-        } else {
-            "no velocity constraint"
-        },
-        r.tuning_runs,
-        r.replicate_offset,
-        r.replicate_offset + r.tuning_runs as u64 - 1,
-        r.evaluation_runs,
-        r.evaluation_runs.saturating_sub(1),
-        r.tuning_rows,
-        r.evaluation_rows,
-    );
-    s.push_str("### Chosen gains\n\n| law | candidates | admissible |");
+    let cmaes = r.method == "cmaes";
+    let objective = r
+        .objective
+        .iter()
+        .map(|o| format!("`{o}`"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let mut s = if cmaes {
+        format!(
+            "Search: CMA-ES (Hansen & Ostermeier 2001; the default constants of Hansen's tutorial, arXiv:1604.00772) over each law's ranges, from their centre with step size 0.3 of the range (a log range in ln), {} samples per generation, {} evaluations for every law, seeded from the sweep's seed. Ranking (compared in order): under `bound` the velocity violation rate first (every law: a candidate is admissible with no run beyond the allowance `h a_max`), then {objective}, then {} (ties never broken by order unless every one of these is equal). The chosen gains are the best candidate evaluated. Tuning set: {} runs per arm (replicates {} – {}); evaluation: {} runs per arm (replicates 0 – {}), so no scenario is in both. Rows simulated: {} for tuning, {} for the evaluation.\n\n",
+            r.population,
+            r.evaluations_per_law,
+            search::TIE_BREAK
+                .iter()
+                .map(|t| format!("`min {t}`"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            r.tuning_runs,
+            r.replicate_offset,
+            r.replicate_offset + r.tuning_runs as u64 - 1,
+            r.evaluation_runs,
+            r.evaluation_runs.saturating_sub(1),
+            r.tuning_rows,
+            r.evaluation_rows,
+        )
+    } else {
+        format!(
+            "Objective (compared in order): {objective}, then {}; {}. Tuning set: {} runs per arm (replicates {} – {}); evaluation: {} runs per arm (replicates 0 – {}), so no scenario is in both. Rows simulated: {} for tuning, {} for the evaluation.\n\n",
+            search::TIE_BREAK
+                .iter()
+                .map(|t| format!("`min {t}`"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            if r.velocity_bound {
+                "candidates of a law that claims the velocity bound (tanh, filtered, rho references) are admissible only with no violation beyond the allowance on the tuning set"
+            } else {
+                "no velocity constraint"
+            },
+            r.tuning_runs,
+            r.replicate_offset,
+            r.replicate_offset + r.tuning_runs as u64 - 1,
+            r.evaluation_runs,
+            r.evaluation_runs.saturating_sub(1),
+            r.tuning_rows,
+            r.evaluation_rows,
+        )
+    };
+    s.push_str(&chosen_table(r));
+    if cmaes {
+        s.push_str(&ranges_table(r));
+    }
+    for a in &r.arms {
+        s.push_str(&candidates_table(r, a, if cmaes { Some(5) } else { None }));
+    }
+    s
+}
+
+fn value_text(v: f64) -> String {
+    if v == 0.0 || (1e-3..1e4).contains(&v.abs()) {
+        let t = format!("{v:.4}");
+        let t = t.trim_end_matches('0').trim_end_matches('.');
+        t.to_string()
+    } else {
+        format!("{v:.3e}")
+    }
+}
+
+fn chosen_table(r: &Record) -> String {
+    let mut s = String::from("### Chosen gains\n\n| law | candidates | admissible |");
     for a in &r.arms {
         s.push_str(&format!(" {} |", cell(&a.name)));
     }
@@ -896,47 +1095,84 @@ pub(crate) fn tuning_markdown(r: &Record) -> String {
             ));
             for a in &r.arms {
                 let lt = &a.laws[i];
+                let edges = if lt.edges.is_empty() {
+                    String::new()
+                } else {
+                    format!(" (on the edge: {})", lt.edges.join(", "))
+                };
+                let none = if lt.note.is_some() && !lt.candidates.is_empty() {
+                    " (none admissible)"
+                } else {
+                    ""
+                };
                 s.push_str(&format!(
-                    " {}{} |",
+                    " {}{none}{edges} |",
                     cell(&point_text(&lt.chosen_point)),
-                    if lt.note.is_some() {
-                        " (none admissible)"
-                    } else {
-                        ""
-                    }
                 ));
             }
             s.push('\n');
         }
     }
     s.push_str("\nadmissible: per arm, in the order of the columns.\n");
-    for a in &r.arms {
-        s.push_str(&format!(
-            "\n### Candidates, arm `{}`\n\nOn the tuning set ({} runs); rank 1 is chosen. rmst, t10_rmst, t100_rmst in s (restricted to the horizon), violation rate of the simulated runs.\n\n| law | candidate | rank | admissible | consensus rate | rmst | km_median | t10_rmst | t100_rmst | iae_mean | violation rate | max v excess | chattering median | energy median |\n|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
-            cell(&a.name),
-            r.tuning_runs
-        ));
-        for l in &a.laws {
-            for c in &l.candidates {
-                let st = |n: &str| c.stats.get(n).copied().flatten();
+    s
+}
+
+fn ranges_table(r: &Record) -> String {
+    let mut s = String::from(
+        "\n### Ranges searched\n\n\"On the edge\" above: the chosen value lies within 1 % of the range's width (in ln for a log range) of an end, so the optimum may lie beyond the range.\n\n| law | key | range | scale |\n|---|---|---|---|\n",
+    );
+    if let Some(first) = r.arms.first() {
+        for l in &first.laws {
+            for g in &l.ranges {
                 s.push_str(&format!(
-                    "| `{}` | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+                    "| `{}` | `{}` | {} – {} | {} |\n",
                     cell(&l.law),
-                    cell(&point_text(&c.point)),
-                    c.rank,
-                    if c.admissible { "yes" } else { "no" },
-                    st("consensus_rate").map(pct).unwrap_or_else(|| "–".into()),
-                    num(st("rmst"), 2),
-                    stat_cell(st("km_median")),
-                    num(st("t10_rmst"), 2),
-                    num(st("t100_rmst"), 2),
-                    stat_cell(st("iae_mean")),
-                    st("violation_rate").map(pct).unwrap_or_else(|| "–".into()),
-                    stat_cell(st("max_v_excess")),
-                    stat_cell(st("chattering_median")),
-                    stat_cell(st("energy_median")),
+                    cell(&g.key),
+                    value_text(g.lo),
+                    value_text(g.hi),
+                    if g.log { "log" } else { "linear" }
                 ));
             }
+        }
+    }
+    s
+}
+
+fn candidates_table(r: &Record, a: &ArmRecord, top: Option<usize>) -> String {
+    let which = match top {
+        Some(k) => format!("the {k} best of each law's candidates (every candidate is in `tuning.json`)"),
+        None => "every candidate".into(),
+    };
+    let mut s = format!(
+        "\n### Candidates, arm `{}`\n\nOn the tuning set ({} runs), {which}; rank 1 is chosen. rmst, t10_rmst, t100_rmst in s (restricted to the horizon), violation rate of the simulated runs.\n\n| law | candidate | rank | admissible | consensus rate | rmst | km_median | t10_rmst | t100_rmst | iae_mean | violation rate | max v excess | chattering median | energy median |\n|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        cell(&a.name),
+        r.tuning_runs
+    );
+    for l in &a.laws {
+        let mut cs: Vec<&Candidate> = l.candidates.iter().collect();
+        if let Some(k) = top {
+            cs.sort_by_key(|c| c.rank);
+            cs.truncate(k);
+        }
+        for c in cs {
+            let st = |n: &str| c.stats.get(n).copied().flatten();
+            s.push_str(&format!(
+                "| `{}` | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+                cell(&l.law),
+                cell(&point_text(&c.point)),
+                c.rank,
+                if c.admissible { "yes" } else { "no" },
+                st("consensus_rate").map(pct).unwrap_or_else(|| "–".into()),
+                num(st("rmst"), 2),
+                stat_cell(st("km_median")),
+                num(st("t10_rmst"), 2),
+                num(st("t100_rmst"), 2),
+                stat_cell(st("iae_mean")),
+                st("violation_rate").map(pct).unwrap_or_else(|| "–".into()),
+                stat_cell(st("max_v_excess")),
+                stat_cell(st("chattering_median")),
+                stat_cell(st("energy_median")),
+            ));
         }
     }
     s
@@ -1001,6 +1237,49 @@ pub(crate) fn arm_markdown(s: &[GroupSummary]) -> String {
     out
 }
 
+/// Under `cmaes`, every law tuned free and under the bound, side by side on each arm's
+/// evaluation runs (the same scenarios; two evaluation files).
+fn bound_cost_markdown(record: &Record, reports: &[ArmReport]) -> String {
+    let mut s = String::from(
+        "## What the velocity bound costs\n\nEach law tuned twice on the same tuning set with the same budget: `free` (no constraint) and `bound` (ranked first by its velocity violations, for every law), then each evaluated at its chosen gains on the same held-out runs. The two rows of a law differ only in the constraint of the search. Rates with Wilson 95 % intervals, RMST ± SE.\n\n| arm | law | tuning | chosen gains | consensus (95 % CI) | RMST ± SE (s) | v > allow. (95 % CI) |\n|---|---|---|---|---:|---:|---:|\n",
+    );
+    let mut arms: Vec<&str> = Vec::new();
+    for a in &record.arms {
+        if !arms.contains(&a.arm.as_str()) {
+            arms.push(&a.arm);
+        }
+    }
+    for arm in arms {
+        let Some(first) = record.arms.iter().find(|a| a.arm == arm) else {
+            continue;
+        };
+        for (i, l) in first.laws.iter().enumerate() {
+            for (a, rep) in record.arms.iter().zip(reports).filter(|(a, _)| a.arm == arm) {
+                let g = rep
+                    .summary
+                    .iter()
+                    .find(|g| g.group.strip_prefix("variant=") == Some(l.law.as_str()));
+                let lt = &a.laws[i];
+                s.push_str(&format!(
+                    "| `{}` | `{}` | {} | {} | {} | {} | {} |\n",
+                    cell(arm),
+                    cell(&l.law),
+                    a.constraint.as_deref().unwrap_or("–"),
+                    cell(&point_text(&lt.chosen_point)),
+                    g.map(|g| rate_ci(&g.consensus)).unwrap_or_else(|| "–".into()),
+                    g.and_then(|g| g.consensus_time_km.rmst)
+                        .map(|r| format!("{:.2} ± {:.2}", r.estimate, r.se))
+                        .unwrap_or_else(|| "–".into()),
+                    g.map(|g| rate_ci(&g.v_beyond_allowance))
+                        .unwrap_or_else(|| "–".into()),
+                ));
+            }
+        }
+    }
+    s.push('\n');
+    s
+}
+
 /// What [`write_report`] computed, per arm (for tests and the command's message).
 #[derive(Debug, Clone)]
 pub struct ArmReport {
@@ -1050,6 +1329,9 @@ pub fn write_report(out: &Path, dir: &Path, baseline: &str) -> Result<Vec<ArmRep
             comparison,
         });
     }
+    if record.method == "cmaes" {
+        sections.push_str(&bound_cost_markdown(&record, &reports));
+    }
     page.push_str("| | |\n|---|---|\n");
     page.push_str(&format!("| sweep | `{}` |\n| seed | `{}` |\n| commit | `{}` |\n| arms | {} |\n| evaluation | {} runs per arm, replicates 0 – {} |\n| tuning | {} runs per arm, replicates {} – {} |\n| objective | {} |\n| rows simulated | {} tuning + {} evaluation |\n",
         cell(&record.sweep),
@@ -1076,7 +1358,7 @@ pub fn write_report(out: &Path, dir: &Path, baseline: &str) -> Result<Vec<ArmRep
         ));
     }
     page.push_str(
-        "\nHow to read it: every law's gains were chosen per arm by the same protocol (its candidates, the same tuning runs, the same objective; `docs/comparison.md`), then every law ran at its chosen gains on the held-out evaluation runs, which share their graphs, initial states and drawn gains across arms. Consensus time, t10 and t100 are right-censored at the horizon (Kaplan–Meier median with its Brookmeyer–Crowley 95 % interval, restricted mean ± SE); rates carry Wilson 95 % intervals; IAE is a mean ± SE; the paired table keeps every pair (ΔRMST with a paired bootstrap 95 % interval, sign test on who converged first; paired differences of the consensus and violation rates with Newcombe's 95 % interval and the exact McNemar test; every p-value also Holm-adjusted over the laws of the arm). Definitions: `docs/statistics.md`.\n\n## Tuning\n\n",
+        "\nHow to read it: every law's gains were chosen per arm by the same protocol (its candidates or its search with the same budget, the same tuning runs, the same ranking; `docs/comparison.md`), then every law ran at its chosen gains on the held-out evaluation runs, which share their graphs, initial states and drawn gains across arms. Consensus time, t10 and t100 are right-censored at the horizon (Kaplan–Meier median with its Brookmeyer–Crowley 95 % interval, restricted mean ± SE); rates carry Wilson 95 % intervals; IAE is a mean ± SE; the paired table keeps every pair (ΔRMST with a paired bootstrap 95 % interval, sign test on who converged first; paired differences of the consensus and violation rates with Newcombe's 95 % interval and the exact McNemar test; every p-value also Holm-adjusted over the laws of the arm). Definitions: `docs/statistics.md`.\n\n## Tuning\n\n",
     );
     page.push_str(&tuning_markdown(&record));
     page.push('\n');
