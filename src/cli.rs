@@ -868,7 +868,17 @@ fn check_out_dir(out: &std::path::Path, force: bool) -> anyhow::Result<()> {
 }
 
 fn validate(a: ValidateArgs) -> anyhow::Result<Done> {
-    let s = sweep::Sweep::load(&a.sweep)?;
+    let s = match sweep::Sweep::load(&a.sweep) {
+        Ok(s) => s,
+        // A sweep searched by `tune` (ranges): its plan checked, its budget said.
+        Err(e) => match mc::tune::plan(&a.sweep) {
+            Ok(p) if p.search.is_some() => {
+                out(&mc::tune::plan_summary(&p))?;
+                return Ok(Done::Ok);
+            }
+            _ => return Err(e.into()),
+        },
+    };
     let threads = a
         .threads
         .map_or_else(mc::engine::default_threads, usize::from);

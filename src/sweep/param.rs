@@ -333,6 +333,11 @@ impl<'a> Parser<'a> {
                         Some(Some(xs)) if !xs.is_empty() && xs.iter().all(|x| x.is_finite()) => Ok(Num::Choice(xs)),
                         _ => Err(self.err(key, v, "`choice` takes a non-empty list of finite numbers")),
                     },
+                    "tune" => Err(self.err(
+                        key,
+                        v,
+                        "a { tune = [lo, hi] } range is searched by `consensus-mc tune` (with tuning.method = \"cmaes\"); `run` takes a value, a list or a distribution (uniform, log_uniform, normal, choice)",
+                    )),
                     other => Err(self.err(
                         key,
                         v,

@@ -373,6 +373,31 @@ pub fn plan_text(text: &str, path: &Path) -> Result<Plan, InputError> {
     })
 }
 
+/// What `validate` says of a plan searched by CMA-ES: arms, laws, budget, rows.
+pub fn plan_summary(p: &Plan) -> String {
+    let Some(c) = &p.search else {
+        return String::new();
+    };
+    let searched = c.ranges.iter().filter(|r| !r.is_empty()).count();
+    let laws = c.ranges.len();
+    let tunings = p.arms.len() * c.constraints.len();
+    let tuning_rows = tunings * searched * c.evaluations * p.tuning_runs;
+    let eval_rows = tunings * laws * p.runs;
+    format!(
+        "sweep `{}` (tune, CMA-ES): {} arms x {} constraints ({}), {laws} laws ({searched} searched), {} evaluations per law ({} generations of {}), {} tuning runs, {} evaluation runs\nrows: {tuning_rows} tuning + {eval_rows} evaluation = {}\nplan checked: ranges, the proven region of the laws that claim the velocity bound, every arm's start point\n",
+        p.name,
+        p.arms.len(),
+        c.constraints.len(),
+        c.constraints.iter().map(|c| c.name()).collect::<Vec<_>>().join(", "),
+        c.evaluations,
+        c.generations(),
+        c.population,
+        p.tuning_runs,
+        p.runs,
+        tuning_rows + eval_rows
+    )
+}
+
 fn check_tuning(t: &TuningSpec, s: &Sweep) -> Result<(), SpecError> {
     if t.runs == 0 {
         return Err(spec_err(
