@@ -64,6 +64,9 @@ enum Command {
     Compare(CompareArgs),
     /// Check a results file against a reference summary (exit 1 if anything got worse).
     Check(CheckArgs),
+    /// Recompute a study's claims (every number its report quotes) from its results files
+    /// (docs/claims.md); exit 1 if one does not hold or is not quoted as recomputed.
+    Claims(ClaimsArgs),
     /// Write a Markdown report with SVG figures of a results file into a folder.
     Report(ReportArgs),
     /// Write the robustness study's report (docs/effects.md): one results file per effect,
@@ -298,6 +301,25 @@ struct SummarizeArgs {
 }
 
 #[derive(Args)]
+struct ClaimsArgs {
+    /// The claims file (e.g. results/studies/comparison/claims.toml).
+    file: PathBuf,
+    /// The results folder (default: the claims file's `results`, relative to it).
+    #[arg(long)]
+    results: Option<PathBuf>,
+    /// Recompute and print every value, but do not fail on a condition or a quote (the
+    /// quick version of a study: its numbers are not the study's).
+    #[arg(long)]
+    resolve_only: bool,
+    /// Also write the recomputed claims as Markdown here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// JSON instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
 struct CompareArgs {
     /// Results file (Arrow IPC or Parquet).
     file: PathBuf,
@@ -502,6 +524,7 @@ pub fn main_with(build: Build, registry: crate::extension::Registry) -> ExitCode
         Command::Summarize(a) => summarize(a),
         Command::Compare(a) => compare(a),
         Command::Check(a) => check(a),
+        Command::Claims(a) => claims(a),
         Command::Report(a) => report(a),
         Command::Robustness(a) => robustness(a),
         Command::Convert(a) => convert(a),
@@ -842,6 +865,24 @@ fn check(a: CheckArgs) -> anyhow::Result<Done> {
     let c = analysis::check::check(&t, &analysis::check::Reference::load(&a.reference)?)?;
     out(&analysis::check::render(&c))?;
     Ok(if c.passed() {
+        Done::Ok
+    } else {
+        Done::CheckFailed
+    })
+}
+
+fn claims(a: ClaimsArgs) -> anyhow::Result<Done> {
+    let c = analysis::claims::check(&a.file, a.results.as_deref())?;
+    let md = analysis::claims::render_markdown(&c);
+    if let Some(o) = &a.out {
+        crate::io::write_text(o, &md)?;
+    }
+    if a.json {
+        json(&c)?;
+    } else {
+        out(&md)?;
+    }
+    Ok(if a.resolve_only || c.passed() {
         Done::Ok
     } else {
         Done::CheckFailed

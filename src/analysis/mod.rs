@@ -2,6 +2,7 @@
 
 pub mod chart;
 pub mod check;
+pub mod claims;
 pub mod compare;
 pub mod error;
 pub mod figures;
