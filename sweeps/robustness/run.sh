@@ -3,7 +3,7 @@
 # results/studies/robustness/. About 7 minutes on 2 cores (results/perf/effects.md).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-bin=./target/release/consensus-mc
+bin="${CONSENSUS_MC:-./target/release/consensus-mc}"
 files=()
 for s in delay loss noise_velocity noise_position noise_received quantisation rate_limit actuator_lag world; do
   "$bin" run "sweeps/robustness/$s.toml" --out "results/robustness/$s.arrow" --force --quiet
