@@ -47,8 +47,8 @@ struct Spec {
     /// Decimals of `{name}` (default 3).
     #[serde(default)]
     digits: Option<usize>,
-    /// Clauses `a OP b` joined by `and`; `a`, `b` value names or numbers; OP one of `<`,
-    /// `<=`, `>`, `>=`, `==`, `!=`.
+    /// Clauses `a OP b` joined by `and` and `or` (`and` binds tighter); `a`, `b` value names
+    /// or numbers; OP one of `<`, `<=`, `>`, `>=`, `==`, `!=`.
     holds: String,
     /// Files (relative to the claims file's folder) that quote the rendered statement.
     #[serde(default)]
@@ -266,7 +266,16 @@ fn operand(s: &str, values: &BTreeMap<String, f64>) -> Result<f64, String> {
         .map_err(|_| format!("`{s}` is neither a value's name ({}) nor a number", values.keys().cloned().collect::<Vec<_>>().join(", ")))
 }
 
+/// `or` of `and`s of clauses (`and` binds tighter).
 fn holds(expr: &str, values: &BTreeMap<String, f64>) -> Result<bool, String> {
+    let mut any = false;
+    for group in expr.split(" or ") {
+        any |= holds_all(group, values)?;
+    }
+    Ok(any)
+}
+
+fn holds_all(expr: &str, values: &BTreeMap<String, f64>) -> Result<bool, String> {
     let mut all = true;
     for clause in expr.split(" and ") {
         let ops = ["<=", ">=", "==", "!=", "<", ">"];
@@ -379,6 +388,8 @@ mod tests {
         assert_eq!(holds("hi < 0 and d > -0.1", &v), Ok(false));
         assert_eq!(holds("d <= hi and d != 0 and d == -0.2", &v), Ok(true));
         assert_eq!(holds("hi >= 0", &v), Ok(false));
+        assert_eq!(holds("hi >= 0 or d < 0", &v), Ok(true));
+        assert_eq!(holds("hi >= 0 or d < 0 and d > 0", &v), Ok(false));
         assert!(holds("hi ~ 0", &v).is_err());
         assert!(holds("x < 0", &v).unwrap_err().contains("neither"));
     }
