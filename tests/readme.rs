@@ -44,6 +44,10 @@ pub const SKIP: &[(&str, &str)] = &[
         "the whole robustness study (about 7 minutes); tests/effects.rs runs `robustness` on a small sweep",
     ),
     (
+        "bash results/studies/rebuild.sh",
+        "a whole study (minutes to an hour); tests/claims.rs checks the committed comparison's claims, and docs/commands.md runs its quick version",
+    ),
+    (
         "bash benches/",
         "benchmarks; the peers' needs numpy, numba and jax",
     ),
