@@ -64,6 +64,9 @@ enum Command {
     Compare(CompareArgs),
     /// Check a results file against a reference summary (exit 1 if anything got worse).
     Check(CheckArgs),
+    /// Search a scenario's free parameters for a counterexample to the theorem that covers
+    /// it (docs/falsify.md); exit 1 if one is found.
+    Falsify(FalsifyArgs),
     /// Recompute a study's claims (every number its report quotes) from its results files
     /// (docs/claims.md); exit 1 if one does not hold or is not quoted as recomputed.
     Claims(ClaimsArgs),
@@ -301,6 +304,18 @@ struct SummarizeArgs {
 }
 
 #[derive(Args)]
+struct FalsifyArgs {
+    /// The falsification file (TOML: scenario, objective, seed, budget, [free] ranges).
+    file: PathBuf,
+    /// Output folder: falsify.json, worst.json (a scenario), README.md.
+    #[arg(long)]
+    out: PathBuf,
+    /// Worker threads (default: all cores). The result does not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+#[derive(Args)]
 struct ClaimsArgs {
     /// The claims file (e.g. results/studies/comparison/claims.toml).
     file: PathBuf,
@@ -525,6 +540,7 @@ pub fn main_with(build: Build, registry: crate::extension::Registry) -> ExitCode
         Command::Compare(a) => compare(a),
         Command::Check(a) => check(a),
         Command::Claims(a) => claims(a),
+        Command::Falsify(a) => falsify(a),
         Command::Report(a) => report(a),
         Command::Robustness(a) => robustness(a),
         Command::Convert(a) => convert(a),
@@ -868,6 +884,25 @@ fn check(a: CheckArgs) -> anyhow::Result<Done> {
         Done::Ok
     } else {
         Done::CheckFailed
+    })
+}
+
+fn falsify(a: FalsifyArgs) -> anyhow::Result<Done> {
+    let r = mc::falsify::falsify(&a.file, &a.out, a.threads)?;
+    crate::note!(
+        "{}: {} candidates, {}",
+        mc::falsify::describe(&a.out).display(),
+        r.evaluations.len(),
+        if r.counterexample {
+            "a counterexample found"
+        } else {
+            "no counterexample found"
+        }
+    );
+    Ok(if r.counterexample {
+        Done::CheckFailed
+    } else {
+        Done::Ok
     })
 }
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Rebuilds one committed study at the checked-out commit, with one command:
-#   bash results/studies/rebuild.sh comparison        (or default, connectivity, theorems_scale, robustness)
+#   bash results/studies/rebuild.sh comparison        (or default, connectivity, theorems_scale, robustness, falsifier)
 # It builds the binary, runs the study's sweep(s) into results/<study>/ (not committed), writes
 # its report into results/studies/<study>/ (the report names the commit of the binary that ran
 # the sweeps), and, for a study with a claims file, copies the results the claims read into
@@ -8,7 +8,7 @@
 # Threads: all cores (the results do not depend on it). Set CONSENSUS_MC to use another binary.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-study="${1:?usage: rebuild.sh comparison|default|connectivity|theorems_scale|robustness}"
+study="${1:?usage: rebuild.sh comparison|default|connectivity|theorems_scale|robustness|falsifier}"
 if [[ -z "${CONSENSUS_MC:-}" ]]; then
   cargo build --release --quiet
   CONSENSUS_MC=./target/release/consensus-mc
@@ -32,8 +32,15 @@ case "$study" in
   robustness)
     CONSENSUS_MC="$CONSENSUS_MC" bash sweeps/robustness/run.sh
     ;;
+  falsifier)
+    # Exit 1 from falsify means a counterexample was found: reported, not an error here.
+    for f in sweeps/falsify/*_v_excess.toml sweeps/falsify/*_sliding.toml; do
+      n="$(basename "$f" .toml)"
+      cmc falsify "$f" --out "results/studies/falsifier/$n" || [[ $? == 1 ]]
+    done
+    ;;
   *)
-    echo "unknown study \`$study\`: comparison, default, connectivity, theorems_scale, robustness" >&2
+    echo "unknown study \`$study\`: comparison, default, connectivity, theorems_scale, robustness, falsifier" >&2
     exit 2
     ;;
 esac

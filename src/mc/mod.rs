@@ -5,6 +5,7 @@ pub mod cmaes;
 pub mod convert;
 pub mod engine;
 pub mod ensemble;
+pub mod falsify;
 pub mod estimate;
 pub mod lock;
 pub mod plan;
