@@ -157,7 +157,7 @@ holds = "d <= hi"
     let bad = holds.replace("variant = \"tanh_sign\" }", "variant = \"tanh\" }");
     let (code, _, err) = claims(&dir, &bad, &[]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("no variant `tanh`"), "{err}");
+    assert!(err.contains("no group `variant=tanh`"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -55,10 +55,17 @@ struct Spec {
     quoted_in: Vec<String>,
 }
 
+/// A group of `summarize --by BY`: `variant = V` (the group `variant=V` of the default
+/// grouping), or `by` and the group's label as `summarize` prints it.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct Variant {
-    variant: String,
+    #[serde(default)]
+    variant: Option<String>,
+    #[serde(default)]
+    by: Option<String>,
+    #[serde(default)]
+    group: Option<String>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -178,7 +185,7 @@ pub fn check(path: &Path, results: Option<&Path>) -> Result<Checked, InputError>
 /// A results file's summaries and comparisons as JSON objects, computed once.
 struct Objects {
     table: Table,
-    summary: Option<Vec<serde_json::Value>>,
+    summary: BTreeMap<String, Vec<serde_json::Value>>,
     compare: BTreeMap<String, Vec<serde_json::Value>>,
 }
 
@@ -190,7 +197,7 @@ impl Objects {
         })?;
         Ok(Self {
             table,
-            summary: None,
+            summary: BTreeMap::new(),
             compare: BTreeMap::new(),
         })
     }
@@ -199,16 +206,44 @@ impl Objects {
         let other = |e: crate::analysis::table::TableError| bad(path, key, e.to_string());
         match (&c.summary, &c.compare) {
             (Some(s), None) => {
-                if self.summary.is_none() {
-                    let g = summarize(&self.table, &["variant".to_string()]).map_err(other)?;
-                    self.summary = Some(g.iter().map(to_value).collect());
+                let by = s.by.clone().unwrap_or_else(|| "variant".into());
+                let want = match (&s.group, &s.variant) {
+                    (Some(g), _) => g.clone(),
+                    (None, Some(v)) if by == "variant" => format!("variant={v}"),
+                    _ => {
+                        return Err(bad(
+                            path,
+                            &format!("{key}.summary"),
+                            "give variant = V (the default grouping) or by = \"COLUMNS\" with group = \"LABEL\"",
+                        ));
+                    }
+                };
+                if !self.summary.contains_key(&by) {
+                    let cols: Vec<String> = by.split(',').map(|c| c.trim().to_string()).collect();
+                    let g = summarize(&self.table, &cols).map_err(other)?;
+                    self.summary
+                        .insert(by.clone(), g.iter().map(to_value).collect());
                 }
-                let want = format!("variant={}", s.variant);
-                self.summary
-                    .as_ref()
-                    .and_then(|g| g.iter().find(|g| g["group"] == want.as_str()))
+                let groups = &self.summary[&by];
+                groups
+                    .iter()
+                    .find(|g| g["group"] == want.as_str())
                     .cloned()
-                    .ok_or_else(|| bad(path, &format!("{key}.summary.variant"), format!("no variant `{}` in {}", s.variant, c.file)))
+                    .ok_or_else(|| {
+                        bad(
+                            path,
+                            &format!("{key}.summary"),
+                            format!(
+                                "no group `{want}` in {} by {by} (groups: {})",
+                                c.file,
+                                groups
+                                    .iter()
+                                    .filter_map(|g| g["group"].as_str())
+                                    .collect::<Vec<_>>()
+                                    .join("; ")
+                            ),
+                        )
+                    })
             }
             (None, Some(p)) => {
                 if !self.compare.contains_key(&p.baseline) {
