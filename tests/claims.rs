@@ -162,14 +162,16 @@ holds = "d <= hi"
 }
 
 #[test]
-fn the_committed_comparison_claims_hold_on_the_committed_results() {
+fn the_committed_studies_claims_hold_on_the_committed_results() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let f = root.join("results/studies/comparison/claims.toml");
-    let o = bin().arg("claims").arg(&f).output().unwrap();
-    assert!(
-        o.status.success(),
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    for study in ["comparison", "theorems_edge"] {
+        let f = root.join(format!("results/studies/{study}/claims.toml"));
+        let o = bin().arg("claims").arg(&f).output().unwrap();
+        assert!(
+            o.status.success(),
+            "{study}: {}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
 }

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Rebuilds one committed study at the checked-out commit, with one command:
-#   bash results/studies/rebuild.sh comparison        (or default, connectivity, theorems_scale, robustness, falsifier)
+#   bash results/studies/rebuild.sh comparison        (or default, connectivity, theorems_scale, theorems_edge, robustness, falsifier)
 # It builds the binary, runs the study's sweep(s) into results/<study>/ (not committed), writes
 # its report into results/studies/<study>/ (the report names the commit of the binary that ran
 # the sweeps), and, for a study with a claims file, copies the results the claims read into
@@ -8,7 +8,7 @@
 # Threads: all cores (the results do not depend on it). Set CONSENSUS_MC to use another binary.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-study="${1:?usage: rebuild.sh comparison|default|connectivity|theorems_scale|robustness|falsifier}"
+study="${1:?usage: rebuild.sh comparison|default|connectivity|theorems_scale|robustness|theorems_edge|falsifier}"
 if [[ -z "${CONSENSUS_MC:-}" ]]; then
   cargo build --release --quiet
   CONSENSUS_MC=./target/release/consensus-mc
@@ -29,6 +29,11 @@ case "$study" in
     rm -rf "results/studies/$study"
     mv "results/studies/$study.new" "results/studies/$study"
     ;;
+  theorems_edge)
+    mkdir -p results/studies/theorems_edge/data
+    cmc run sweeps/theorems_edge.toml --out results/studies/theorems_edge/data/theorems_edge.arrow --force --quiet
+    cmc report results/studies/theorems_edge/data/theorems_edge.arrow --out results/studies/theorems_edge --force
+    ;;
   robustness)
     CONSENSUS_MC="$CONSENSUS_MC" bash sweeps/robustness/run.sh
     ;;
@@ -40,7 +45,7 @@ case "$study" in
     done
     ;;
   *)
-    echo "unknown study \`$study\`: comparison, default, connectivity, theorems_scale, robustness, falsifier" >&2
+    echo "unknown study \`$study\`: comparison, default, connectivity, theorems_scale, robustness, theorems_edge, falsifier" >&2
     exit 2
     ;;
 esac
