@@ -80,6 +80,10 @@ enum Command {
     /// Tune every law's gains per arm on a tuning set of its own ([tuning] of the sweep), then
     /// evaluate the chosen gains on held-out runs; optionally write the comparison report.
     Tune(TuneArgs),
+    /// Variance-based sensitivity ([sensitivity] of the sweep): Sobol' first-order and total
+    /// indices of the restricted consensus time and peak |v| to the named factors, with
+    /// bootstrap intervals, from a Saltelli design run through the engine.
+    Sensitivity(SensitivityArgs),
     /// Reproduce the paper's simulation study (7 manipulators, symmetric and asymmetric bounds).
     Reproduce(ReproduceArgs),
     /// Print a shell completion script: `consensus-mc completions bash > ~/.local/share/bash-completion/completions/consensus-mc`.
@@ -400,6 +404,32 @@ struct TuneArgs {
 }
 
 #[derive(Args)]
+struct SensitivityArgs {
+    /// The sweep file with a [sensitivity] section (e.g. sweeps/sensitivity.toml).
+    sweep: PathBuf,
+    /// Results folder: design.arrow (every run), sensitivity.json, sensitivity.md
+    /// (default results/<name>-sensitivity/).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads, 1 to 1024 (default: all cores). The results do not depend on it.
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
+    threads: Option<u16>,
+    /// Overwrite an existing design.arrow.
+    #[arg(long)]
+    force: bool,
+    /// Keep a complete design.arrow of this very design (or continue its partial file) and
+    /// compute the indices again.
+    #[arg(long, conflicts_with = "force")]
+    resume: bool,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+    /// Print sensitivity.json to stdout instead of the Markdown tables.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
 struct ReproduceArgs {
     /// Output folder (one subfolder per study scenario).
     #[arg(long, default_value = "results/paper")]
@@ -508,6 +538,7 @@ pub fn main_with(build: Build, registry: crate::extension::Registry) -> ExitCode
         Command::Schema => out(&mc::row::schema_markdown()).map(|()| Done::Ok),
         Command::Laws => out(&laws_text()).map(|()| Done::Ok),
         Command::Tune(a) => tune(a),
+        Command::Sensitivity(a) => sensitivity(a),
         Command::Reproduce(a) => reproduce_cmd(a),
         Command::Validate(a) => validate(a),
         Command::Completions(a) => {
@@ -957,6 +988,47 @@ fn tune(a: TuneArgs) -> anyhow::Result<Done> {
     if let Some(dir) = &a.report {
         tune::write_report(&out, dir, &a.baseline).map_err(tune::TuneError::into_inner)?;
         crate::note!("{}: comparison report", dir.join("README.md").display());
+    }
+    Ok(Done::Ok)
+}
+
+fn sensitivity(a: SensitivityArgs) -> anyhow::Result<Done> {
+    use mc::sensitivity as sens;
+    let plan = sens::plan(&a.sweep)?;
+    let out_dir = a
+        .out
+        .unwrap_or_else(|| PathBuf::from(format!("results/{}-sensitivity", plan.name)));
+    let opts = sens::SensitivityOptions {
+        out: out_dir.clone(),
+        threads: a.threads.map(usize::from),
+        force: a.force,
+        resume: a.resume,
+        progress: !a.quiet,
+        stop: Some(mc::engine::stop_on_ctrl_c()),
+        command: format!("consensus-mc sensitivity {}", a.sweep.display()),
+    };
+    let r = sens::sensitivity(&plan, &opts).map_err(sens::SensitivityError::into_inner)?;
+    if a.json {
+        out(&format!(
+            "{}\n",
+            crate::json::to_string_pretty(&r).context("JSON of the indices")?
+        ))?;
+    } else {
+        out(&sens::markdown(&r))?;
+    }
+    crate::note!(
+        "{}: {} factors, {} design points x {} replicates, {} runs per variant; design.arrow, sensitivity.json, sensitivity.md",
+        out_dir.display(),
+        r.factors.len(),
+        r.design_points,
+        r.replicates,
+        r.runs_total
+    );
+    if r.outputs.iter().all(|o| o.base_rows_dropped == o.base_rows) {
+        crate::note!(
+            "error: no base row has a value at all its design points (the `outcome` column of design.arrow says why)"
+        );
+        return Ok(Done::AllFailed);
     }
     Ok(Done::Ok)
 }

@@ -7,6 +7,7 @@ pub mod error;
 pub mod figures;
 pub mod report;
 pub mod robustness;
+pub mod sensitivity;
 pub mod sketch;
 pub mod stats;
 pub mod summary;

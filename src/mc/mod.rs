@@ -11,6 +11,7 @@ pub mod provenance;
 pub mod replay;
 pub mod row;
 pub mod run;
+pub mod sensitivity;
 pub mod stopping;
 pub mod store;
 pub mod tune;

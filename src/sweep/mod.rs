@@ -200,6 +200,11 @@ pub struct Sweep {
     pub metadata: Vec<(String, String)>,
     /// The raw `[tuning]` section, if any (used by `consensus-mc tune` only).
     pub tuning: Option<spec::TuningSpec>,
+    /// The raw `[sensitivity]` section, if any (used by `consensus-mc sensitivity` only).
+    pub sensitivity: Option<spec::SensitivitySpec>,
+    /// `grid = "zip"`: the lists are read side by side (grid point g takes the g-th value of
+    /// each), instead of their product.
+    pub zip: bool,
 }
 
 impl Sweep {
@@ -259,8 +264,12 @@ impl Sweep {
             .map_err(|e| e.in_file(path))
     }
 
-    /// Number of grid points (product of the grid axes' lengths; 1 without axes).
+    /// Number of grid points (product of the grid axes' lengths, or their common length with
+    /// `grid = "zip"`; 1 without axes).
     pub fn grid_points(&self) -> usize {
+        if self.zip {
+            return self.axes.first().map_or(1, |a| a.len());
+        }
         self.axes.iter().map(|a| a.len()).product()
     }
 
@@ -306,6 +315,9 @@ impl Sweep {
 
     /// Grid coordinates of grid point `g` (the first axis varies slowest).
     pub fn coords(&self, g: usize) -> Vec<usize> {
+        if self.zip {
+            return vec![g; self.axes.len()];
+        }
         let mut c = vec![0; self.axes.len()];
         let mut rest = g;
         for (a, axis) in self.axes.iter().enumerate().rev() {
@@ -392,7 +404,10 @@ impl Sweep {
             replicate_offset: s.replicate_offset.unwrap_or(0),
             metadata: Vec::new(),
             tuning: s.tuning.clone(),
+            sensitivity: s.sensitivity.clone(),
+            zip: s.grid == spec::GridMode::Zip,
         };
+        check_zip(&sweep)?;
         if let Some(table) = &s.stopping {
             let st = stopping::parse(&Parser::new(text), table, sweep.grid_points())?;
             sweep.runs = st.max_runs;
@@ -778,13 +793,36 @@ fn design_and_variants(
     Ok((design, gains, variants))
 }
 
+/// `grid = "zip"` reads the lists side by side, so they must have one length.
+fn check_zip(sweep: &Sweep) -> Result<(), SpecError> {
+    let Some(first) = sweep.axes.first().filter(|_| sweep.zip) else {
+        return Ok(());
+    };
+    match sweep.axes.iter().find(|a| a.len() != first.len()) {
+        Some(a) => Err(SpecError::new(
+            a.key(),
+            format!(
+                "grid = \"zip\" reads the lists side by side, so every list must have the length of `{}` ({}), not {}",
+                first.key(),
+                first.len(),
+                a.len()
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
 /// `runs x grid points` and `replicate_offset + runs` must not wrap around (2^62 x 4 would
 /// be 0).
 fn check_run_count(sweep: &Sweep) -> Result<(), SpecError> {
-    let grid = sweep
-        .axes
-        .iter()
-        .try_fold(1usize, |acc, a| acc.checked_mul(a.len()));
+    let grid = if sweep.zip {
+        Some(sweep.grid_points())
+    } else {
+        sweep
+            .axes
+            .iter()
+            .try_fold(1usize, |acc, a| acc.checked_mul(a.len()))
+    };
     // Too many runs is said of `runs` (a large offset is said of `replicate_offset` below).
     match grid.and_then(|g| sweep.runs.checked_mul(g)) {
         Some(total) if total <= u32::MAX as usize => {}

@@ -70,6 +70,46 @@ pub struct SweepSpec {
     /// [`crate::mc::tune`] and `docs/comparison.md`.
     #[serde(default)]
     pub tuning: Option<TuningSpec>,
+    /// How the list-valued keys make grid points: `"product"` (default: every combination)
+    /// or `"zip"` (the lists, all of one length L, are read side by side: grid point g takes
+    /// the g-th value of every list, L grid points). `consensus-mc sensitivity` writes its
+    /// design as a zipped sweep.
+    #[serde(default)]
+    pub grid: GridMode,
+    /// The variance-based sensitivity study of `consensus-mc sensitivity` (ignored by
+    /// `run`): see [`crate::mc::sensitivity`] and `docs/sensitivity.md`.
+    #[serde(default)]
+    pub sensitivity: Option<SensitivitySpec>,
+}
+
+/// `grid`: how list-valued keys outside `[[variants]]` combine into grid points.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GridMode {
+    /// Every combination of the lists' values (the first list varying slowest).
+    #[default]
+    Product,
+    /// The lists side by side: grid point g takes the g-th value of every list.
+    Zip,
+}
+
+/// `[sensitivity]`: the factors, their ranges and the Saltelli design of
+/// `consensus-mc sensitivity` (`docs/sensitivity.md`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensitivitySpec {
+    /// N, the base samples: the design has N (d + 2) points for d factors. At least 2.
+    pub samples: usize,
+    /// Seed of the Sobol' sequence's scrambling and of the bootstrap (default: the sweep's
+    /// `seed`).
+    #[serde(default)]
+    pub seed: Option<u64>,
+    /// Bootstrap resamples of the N base rows for the 95 % intervals (default 1000).
+    #[serde(default)]
+    pub bootstrap: Option<usize>,
+    /// The factors: a sweep key path (`"design.k"`, `"graph.p"`, `"graph.n"`, ...) and its
+    /// range, `{ uniform = [lo, hi] }`.
+    pub factors: toml::Table,
 }
 
 /// `[tuning]`: how `consensus-mc tune` chooses every law's gains before evaluating them.
