@@ -9,7 +9,7 @@
 //! | 1 | a check failed (a condition, a replay mismatch, a regression check) |
 //! | 2 | bad input: a file, key, field or argument that cannot be used; output refused |
 //! | 3 | an I/O or environment error (cannot write, disk full, no threads) |
-//! | 4 | `run`, `tune`: the files are complete, but no row holds a simulated result (every one `invalid_scenario`, `non_finite` or `panicked`) |
+//! | 4 | `run`, `tune`, `sensitivity`: the files are complete, but no row holds a simulated result (every one `invalid_scenario`, `non_finite` or `panicked`) |
 //! | 130 | interrupted (Ctrl-C, SIGTERM) |
 
 use std::io::Write;
