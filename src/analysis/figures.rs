@@ -1092,14 +1092,19 @@ pub fn boundary_layer(t: &Table, dir: &Path) -> Result<Option<Figure>, ReportErr
 }
 
 /// The consensus tolerance `eps` of the table's sweep (`[tolerances] consensus` in the sweep
-/// text of its metadata), the default 1e-2 if the sweep does not set it.
+/// text of its metadata; the smallest value of a list), the default 1e-2 if the sweep does
+/// not set it.
 pub(crate) fn consensus_tolerance(t: &Table) -> f64 {
+    let num = |c: &toml::Value| c.as_float().or(c.as_integer().map(|i| i as f64));
     t.metadata
         .get(crate::mc::store::keys::SWEEP_TEXT)
         .and_then(|s| s.parse::<toml::Table>().ok())
         .and_then(|v| {
             let c = v.get("tolerances")?.get("consensus")?;
-            c.as_float().or(c.as_integer().map(|i| i as f64))
+            match c.as_array() {
+                Some(xs) => xs.iter().filter_map(num).reduce(f64::min),
+                None => num(c),
+            }
         })
         .unwrap_or(crate::scenario::Tolerances::default().consensus)
 }

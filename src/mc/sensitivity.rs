@@ -30,15 +30,14 @@ use crate::sweep::{SpecError, Sweep};
 pub const SENSITIVITY_KEY: &str = "consensus_mc.sensitivity";
 /// Default bootstrap resamples.
 pub const DEFAULT_BOOTSTRAP: usize = 1000;
-/// Keys that hold one value for the whole sweep (the engine runs one `h`, `T` and tolerance
-/// per sweep), so they cannot be factors.
-const SWEEP_WIDE: [&str; 10] = [
+/// Keys that hold one value for the whole sweep (the engine runs one `h` and `T` per sweep),
+/// so they cannot be factors.
+const SWEEP_WIDE: [&str; 9] = [
     "name",
     "seed",
     "runs",
     "step",
     "horizon",
-    "tolerances.consensus",
     "tolerances.sliding",
     "batch_rows",
     "spectrum_limit",
@@ -248,7 +247,7 @@ fn factors(t: &toml::Table) -> Result<Vec<Factor>, SpecError> {
             return Err(spec_err(
                 &at,
                 format!(
-                    "`{key}` holds one value for the whole sweep (the engine runs one step, horizon and tolerance per sweep), so it cannot vary between runs: run one sensitivity study per value instead"
+                    "`{key}` holds one value for the whole sweep (the sweep format has one step and one horizon per sweep), so it cannot vary between runs: run one sensitivity study per value instead"
                 ),
             ));
         }

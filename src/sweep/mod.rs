@@ -166,7 +166,8 @@ pub struct Sweep {
     pub runs: usize,
     pub step: f64,
     pub horizon: f64,
-    pub consensus_tol: Option<f64>,
+    /// `tolerances.consensus`: fixed or a grid axis (never drawn).
+    pub consensus_tol: Option<Num>,
     pub sliding_tol: Option<f64>,
     pub spectrum_limit: usize,
     pub lyapunov: bool,
@@ -369,6 +370,7 @@ impl Sweep {
             }
         }
 
+        let consensus_tol = consensus_tolerance(&mut p, s.tolerances.consensus.as_ref())?;
         let mut sweep = Sweep {
             path: PathBuf::new(),
             text: text.to_string(),
@@ -377,7 +379,7 @@ impl Sweep {
             runs,
             step: s.step,
             horizon: s.horizon,
-            consensus_tol: s.tolerances.consensus,
+            consensus_tol,
             sliding_tol: s.tolerances.sliding,
             spectrum_limit: s
                 .spectrum_limit
@@ -478,18 +480,13 @@ fn check_top(s: &SweepSpec) -> Result<usize, SpecError> {
             ),
         ));
     }
-    for (key, t) in [
-        ("tolerances.consensus", s.tolerances.consensus),
-        ("tolerances.sliding", s.tolerances.sliding),
-    ] {
-        if let Some(t) = t
-            && !(t.is_finite() && t > 0.0)
-        {
-            return Err(SpecError::new(
-                key,
-                format!("must be finite and > 0, got {t}"),
-            ));
-        }
+    if let Some(t) = s.tolerances.sliding
+        && !(t.is_finite() && t > 0.0)
+    {
+        return Err(SpecError::new(
+            "tolerances.sliding",
+            format!("must be finite and > 0, got {t}"),
+        ));
     }
 
     Ok(runs)
@@ -791,6 +788,29 @@ fn design_and_variants(
     expand::check_gains(p, &variants, &gains, &spans, limits, manipulator)?;
 
     Ok((design, gains, variants))
+}
+
+/// `tolerances.consensus`: a fixed value or a list (a grid axis, read after every other key,
+/// so that it is the last axis), each value finite and > 0. A distribution is refused: no
+/// random stream is set aside for it.
+fn consensus_tolerance(p: &mut Parser<'_>, v: Option<&spec::V>) -> Result<Option<Num>, SpecError> {
+    let Some(v) = v else {
+        return Ok(None);
+    };
+    let key = "tolerances.consensus";
+    let n = p.num(key, v)?;
+    if !matches!(n, Num::Fixed(_) | Num::Grid(_)) {
+        return Err(p.err(
+            key,
+            v,
+            "takes a fixed value or a list (a grid axis), not a distribution: no random stream is set aside for it",
+        ));
+    }
+    let lo = bounds(&n, &p.axes).0;
+    if lo <= 0.0 {
+        return Err(p.err(key, v, format!("must be finite and > 0, got {lo}")));
+    }
+    Ok(Some(n))
 }
 
 /// `grid = "zip"` reads the lists side by side, so they must have one length.

@@ -447,7 +447,7 @@ pub fn draw(s: &Sweep, run: usize) -> Result<Drawn, String> {
         step: s.step,
         horizon: s.horizon,
         tolerances: Tolerances {
-            consensus: s.consensus_tol.unwrap_or(Tolerances::default().consensus),
+            consensus: consensus_tolerance(s, grid_point),
             sliding: s.sliding_tol,
         },
         math: s.math,
@@ -474,6 +474,20 @@ pub fn draw(s: &Sweep, run: usize) -> Result<Drawn, String> {
         gains,
         base,
     })
+}
+
+/// `eps` of the runs of grid point `g`: the sweep's fixed value or its grid value (never
+/// drawn: nothing is read from a random stream), the default 1e-2 without one.
+pub fn consensus_tolerance(s: &Sweep, g: usize) -> f64 {
+    match &s.consensus_tol {
+        None => Tolerances::default().consensus,
+        Some(Num::Fixed(x)) => *x,
+        Some(Num::Grid(a)) => match &s.axes[*a] {
+            super::param::Axis::Num { values, .. } => values[s.coords(g)[*a]],
+            super::param::Axis::Text { .. } => Tolerances::default().consensus,
+        },
+        Some(_) => unreachable!("a drawn tolerance is refused at load"),
+    }
 }
 
 /// The scenario of variant `v` on a drawn run, and the design fractions it uses (those of

@@ -157,8 +157,9 @@ pub struct ArmSpec {
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TolSpec {
-    /// `eps` of `consensus_time` (default 1e-2).
-    pub consensus: Option<f64>,
+    /// `eps` of `consensus_time` (default 1e-2): a fixed value or a list (a grid axis, after
+    /// every other axis); not drawn.
+    pub consensus: Option<V>,
     /// `delta` of `sliding_time` (default `max(2 h a_max, layer width)`).
     pub sliding: Option<f64>,
 }
