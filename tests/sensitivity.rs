@@ -320,6 +320,47 @@ fn bad_sensitivity_input_names_the_file_key_and_reason() {
 }
 
 #[test]
+fn a_list_of_consensus_tolerances_is_a_grid_axis_and_a_drawn_one_is_refused() {
+    let base = std::fs::read_to_string(root().join("sweeps/sensitivity_quick.toml")).unwrap();
+    let start = base.find("[sensitivity]").unwrap();
+    let end = base.find("[plant]").unwrap();
+    let plain = format!("{}{}", &base[..start], &base[end..]);
+    let with = |eps: &str| {
+        plain.replace(
+            "[plant]",
+            &format!("[tolerances]\nconsensus = {eps}\n\n[plant]"),
+        )
+    };
+    let s =
+        consensus_mc::sweep::Sweep::parse(&with("[0.001, 0.1]"), Path::new("eps.toml")).unwrap();
+    assert_eq!(s.grid_points(), 2);
+    let eps: Vec<f64> = (0..s.total_runs())
+        .map(|r| s.scenario_of(r, None).unwrap().tolerances.consensus)
+        .collect();
+    assert_eq!(eps, vec![0.001, 0.1]);
+    // A fixed value is every run's; none gives the default.
+    let s = consensus_mc::sweep::Sweep::parse(&with("0.02"), Path::new("eps.toml")).unwrap();
+    assert_eq!(s.scenario_of(0, None).unwrap().tolerances.consensus, 0.02);
+    let s = consensus_mc::sweep::Sweep::parse(&plain, Path::new("eps.toml")).unwrap();
+    assert_eq!(s.scenario_of(0, None).unwrap().tolerances.consensus, 1e-2);
+    for (eps, reason) in [
+        ("{ uniform = [0.001, 0.1] }", "not a distribution"),
+        ("[0.01, 0.0]", "> 0"),
+        ("-1.0", "> 0"),
+    ] {
+        let msg = consensus_mc::sweep::Sweep::parse(&with(eps), Path::new("eps.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("eps.toml")
+                && msg.contains("tolerances.consensus")
+                && msg.contains(reason),
+            "{eps}: {msg}"
+        );
+    }
+}
+
+#[test]
 fn a_zipped_grid_reads_the_lists_side_by_side() {
     let base = std::fs::read_to_string(root().join("sweeps/sensitivity_quick.toml")).unwrap();
     let start = base.find("[sensitivity]").unwrap();

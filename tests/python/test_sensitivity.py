@@ -6,8 +6,8 @@
 Runs the quick study (sweeps/sensitivity_quick.toml) into a temporary folder, then checks
 
 - the design in design.arrow: grid point g of A, B and A_B^(i) carries the factor values the
-  design says (the realised `frac_k`, `graph_p`, `n` columns): A_B^(i) equals A but for
-  factor i, which equals B's;
+  design says (the realised `frac_k`, `graph_p`, `n` columns; no column holds eps): A_B^(i)
+  equals A but for factor i, which equals B's;
 - the evaluations in sensitivity.json: recomputed here from the rows of design.arrow (the
   restricted consensus time min(t, T), the censored runs counted as T; peak |v|), each the mean
   over the point's replicates;
@@ -28,7 +28,8 @@ from scipy.stats import sobol_indices
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 BIN = os.path.abspath(os.environ.get("CONSENSUS_MC_BIN") or os.path.join(ROOT, "target", "release", "consensus-mc"))
 SWEEP = os.path.join(ROOT, "sweeps", "sensitivity_quick.toml")
-# The column of design.arrow holding each factor's realised value.
+# The column of design.arrow holding each factor's realised value (no row records eps:
+# tolerances.consensus is checked through the indices only).
 COLUMN = {"design.k": "frac_k", "graph.p": "graph_p", "graph.n": "n"}
 
 passed = failed = 0
@@ -93,12 +94,16 @@ def main():
     first = [r for r in rows if r["replicate"] == 0 and r["variant"] == rows[0]["variant"]]
     value = {(r["grid_point"]): r for r in first}
     for i, f in enumerate(rec["factors"]):
-        col = COLUMN[f["key"]]
+        col = COLUMN.get(f["key"])
+        if col is None:
+            continue
         for j in range(n):
             a, b = value[j], value[n + j]
             ab = value[(2 + i) * n + j]
             for k, g in enumerate(rec["factors"]):
-                c = COLUMN[g["key"]]
+                c = COLUMN.get(g["key"])
+                if c is None:
+                    continue
                 want = b[c] if k == i else a[c]
                 check(f"A_B^({i}) row {j} {g['key']}", close(ab[c], want, 1e-9), f"{ab[c]} vs {want}")
             check(f"{f['key']} in range", f["lo"] - 1e-12 <= a[col] <= f["hi"] + 1e-12, a[col])
