@@ -88,6 +88,9 @@ fn a_constant_output_has_null_indices_and_the_design_has_its_structure() {
         (s.first, s.total, s.variance),
         (vec![0.0; 2], vec![0.0; 2], 0.0)
     );
+    // No base row at all: no index (NaN), not a null one.
+    let s = indices(&e.subset(&[]));
+    assert!(s.first.iter().chain(&s.total).all(|x| x.is_nan()) && s.variance.is_nan());
     let (a, b) = sobol_matrices(8, 2, 9);
     let rows = saltelli_rows(&a, &b);
     assert_eq!(rows.len(), 8 * 4);
@@ -280,6 +283,15 @@ fn bad_sensitivity_input_names_the_file_key_and_reason() {
             "{section}: {msg}"
         );
     }
+    // A key path may be written unquoted (nested tables): the same factors, in the same
+    // (alphabetical) order.
+    let quoted = "[sensitivity]\nsamples = 8\n[sensitivity.factors]\n\"graph.p\" = { uniform = [0.2, 0.6] }\n\"design.k\" = { uniform = [0.3, 1.0] }";
+    let bare = "[sensitivity]\nsamples = 8\n[sensitivity.factors]\ngraph.p = { uniform = [0.2, 0.6] }\ndesign.k = { uniform = [0.3, 1.0] }";
+    let plan = |t: &str| sensitivity::plan_text(&with_section(t), Path::new("q.toml")).unwrap();
+    let (q, b) = (plan(quoted), plan(bare));
+    assert_eq!(q.factors, b.factors);
+    assert_eq!(q.factors[0].key, "design.k");
+    assert_eq!(q.points, b.points);
     let msg = plan_error(&with_section(""));
     assert!(
         msg.contains("sensitivity: ") && msg.contains("[sensitivity] section"),

@@ -12,7 +12,7 @@
 //! - `S_i = mean_j( f_B[j] (f_AB[i][j] - f_A[j]) ) / V`;
 //! - `ST_i = mean_j( (f_A[j] - f_AB[i][j])^2 ) / (2 V)`;
 //! - a null variance gives null indices (SciPy's convention, so that a constant output reads
-//!   as "no factor matters", not as NaN).
+//!   as "no factor matters", not as NaN); no base row at all gives NaN.
 //!
 //! [`bootstrap`] resamples the `N` base rows (each row's `f_A`, `f_B` and every `f_AB[i]`
 //! together) with a seeded ChaCha8 generator and takes the percentile 95 % interval.
@@ -90,6 +90,14 @@ impl Evaluations {
 /// ```
 pub fn indices(e: &Evaluations) -> Indices {
     let n = e.rows();
+    if n == 0 {
+        let nan = vec![f64::NAN; e.f_ab.len()];
+        return Indices {
+            first: nan.clone(),
+            total: nan,
+            variance: f64::NAN,
+        };
+    }
     let centre = mean(e.f_a.iter().chain(&e.f_b).copied());
     let a: Vec<f64> = e.f_a.iter().map(|x| x - centre).collect();
     let b: Vec<f64> = e.f_b.iter().map(|x| x - centre).collect();

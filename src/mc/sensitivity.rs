@@ -229,8 +229,38 @@ fn check_base(s: &Sweep) -> Result<(), SpecError> {
     Ok(())
 }
 
-/// Reads `[sensitivity.factors]`: `"key.path" = { uniform = [lo, hi] }`.
-fn factors(t: &toml::Table) -> Result<Vec<Factor>, SpecError> {
+/// The factors' entries with their key paths: `"graph.p" = {...}` as written, or the same
+/// key written as nested tables (`graph.p = {...}` unquoted, `[sensitivity.factors.graph]`).
+fn flatten(t: &toml::Table, prefix: &str, out: &mut Vec<(String, toml::Value)>) {
+    for (k, v) in t {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        // A table of tables is a level of the key path; anything else (a distribution such
+        // as `{ uniform = [lo, hi] }`, or a wrong value) is a factor's entry.
+        let distribution = ["uniform", "log_uniform", "normal", "choice"];
+        match v.as_table() {
+            Some(inner)
+                if !inner.is_empty()
+                    && inner
+                        .iter()
+                        .all(|(k, x)| x.is_table() && !distribution.contains(&k.as_str())) =>
+            {
+                flatten(inner, &key, out)
+            }
+            _ => out.push((key, v.clone())),
+        }
+    }
+}
+
+/// Reads `[sensitivity.factors]`: `"key.path" = { uniform = [lo, hi] }` (or the key path
+/// unquoted), in the alphabetical order of the key paths.
+fn factors(table: &toml::Table) -> Result<Vec<Factor>, SpecError> {
+    let mut t = Vec::new();
+    flatten(table, "", &mut t);
+    t.sort_by(|a, b| a.0.cmp(&b.0));
     if t.is_empty() || t.len() > 128 {
         return Err(spec_err(
             "sensitivity.factors",
@@ -241,7 +271,7 @@ fn factors(t: &toml::Table) -> Result<Vec<Factor>, SpecError> {
         ));
     }
     let mut out = Vec::new();
-    for (key, v) in t {
+    for (key, v) in &t {
         let at = format!("sensitivity.factors.\"{key}\"");
         if SWEEP_WIDE.contains(&key.as_str()) {
             return Err(spec_err(
