@@ -131,7 +131,7 @@ def main():
             check(f"{name} {fi['factor']} S1 interval ordered", lo <= hi, (lo, hi))
         print(f"{name}: S1 {np.round(s1, 4)}, ST {np.round(st, 4)} (scipy {__import__('scipy').__version__})")
     check("both outputs", {o["output"] for o in rec["outputs"]} == {"restricted_consensus_time", "peak_abs_v"})
-    print(f"sensitivity against scipy: {passed} passed, {failed} failed")
+    print(f"sensitivity: {passed} passed, {failed} failed")
     return 1 if failed else 0
 
 
