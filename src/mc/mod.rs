@@ -13,6 +13,7 @@ pub mod provenance;
 pub mod replay;
 pub mod row;
 pub mod run;
+pub mod sensitivity;
 pub mod stopping;
 pub mod store;
 pub mod tune;

@@ -166,7 +166,8 @@ pub struct Sweep {
     pub runs: usize,
     pub step: f64,
     pub horizon: f64,
-    pub consensus_tol: Option<f64>,
+    /// `tolerances.consensus`: fixed or a grid axis (never drawn).
+    pub consensus_tol: Option<Num>,
     pub sliding_tol: Option<f64>,
     pub spectrum_limit: usize,
     pub lyapunov: bool,
@@ -200,6 +201,11 @@ pub struct Sweep {
     pub metadata: Vec<(String, String)>,
     /// The raw `[tuning]` section, if any (used by `consensus-mc tune` only).
     pub tuning: Option<spec::TuningSpec>,
+    /// The raw `[sensitivity]` section, if any (used by `consensus-mc sensitivity` only).
+    pub sensitivity: Option<spec::SensitivitySpec>,
+    /// `grid = "zip"`: the lists are read side by side (grid point g takes the g-th value of
+    /// each), instead of their product.
+    pub zip: bool,
 }
 
 impl Sweep {
@@ -259,8 +265,12 @@ impl Sweep {
             .map_err(|e| e.in_file(path))
     }
 
-    /// Number of grid points (product of the grid axes' lengths; 1 without axes).
+    /// Number of grid points (product of the grid axes' lengths, or their common length with
+    /// `grid = "zip"`; 1 without axes).
     pub fn grid_points(&self) -> usize {
+        if self.zip {
+            return self.axes.first().map_or(1, |a| a.len());
+        }
         self.axes.iter().map(|a| a.len()).product()
     }
 
@@ -306,6 +316,9 @@ impl Sweep {
 
     /// Grid coordinates of grid point `g` (the first axis varies slowest).
     pub fn coords(&self, g: usize) -> Vec<usize> {
+        if self.zip {
+            return vec![g; self.axes.len()];
+        }
         let mut c = vec![0; self.axes.len()];
         let mut rest = g;
         for (a, axis) in self.axes.iter().enumerate().rev() {
@@ -357,6 +370,7 @@ impl Sweep {
             }
         }
 
+        let consensus_tol = consensus_tolerance(&mut p, s.tolerances.consensus.as_ref())?;
         let mut sweep = Sweep {
             path: PathBuf::new(),
             text: text.to_string(),
@@ -365,7 +379,7 @@ impl Sweep {
             runs,
             step: s.step,
             horizon: s.horizon,
-            consensus_tol: s.tolerances.consensus,
+            consensus_tol,
             sliding_tol: s.tolerances.sliding,
             spectrum_limit: s
                 .spectrum_limit
@@ -392,7 +406,10 @@ impl Sweep {
             replicate_offset: s.replicate_offset.unwrap_or(0),
             metadata: Vec::new(),
             tuning: s.tuning.clone(),
+            sensitivity: s.sensitivity.clone(),
+            zip: s.grid == spec::GridMode::Zip,
         };
+        check_zip(&sweep)?;
         if let Some(table) = &s.stopping {
             let st = stopping::parse(&Parser::new(text), table, sweep.grid_points())?;
             sweep.runs = st.max_runs;
@@ -463,18 +480,13 @@ fn check_top(s: &SweepSpec) -> Result<usize, SpecError> {
             ),
         ));
     }
-    for (key, t) in [
-        ("tolerances.consensus", s.tolerances.consensus),
-        ("tolerances.sliding", s.tolerances.sliding),
-    ] {
-        if let Some(t) = t
-            && !(t.is_finite() && t > 0.0)
-        {
-            return Err(SpecError::new(
-                key,
-                format!("must be finite and > 0, got {t}"),
-            ));
-        }
+    if let Some(t) = s.tolerances.sliding
+        && !(t.is_finite() && t > 0.0)
+    {
+        return Err(SpecError::new(
+            "tolerances.sliding",
+            format!("must be finite and > 0, got {t}"),
+        ));
     }
 
     Ok(runs)
@@ -778,13 +790,59 @@ fn design_and_variants(
     Ok((design, gains, variants))
 }
 
+/// `tolerances.consensus`: a fixed value or a list (a grid axis, read after every other key,
+/// so that it is the last axis), each value finite and > 0. A distribution is refused: no
+/// random stream is set aside for it.
+fn consensus_tolerance(p: &mut Parser<'_>, v: Option<&spec::V>) -> Result<Option<Num>, SpecError> {
+    let Some(v) = v else {
+        return Ok(None);
+    };
+    let key = "tolerances.consensus";
+    let n = p.num(key, v)?;
+    if !matches!(n, Num::Fixed(_) | Num::Grid(_)) {
+        return Err(p.err(
+            key,
+            v,
+            "takes a fixed value or a list (a grid axis), not a distribution: no random stream is set aside for it",
+        ));
+    }
+    let lo = bounds(&n, &p.axes).0;
+    if lo <= 0.0 {
+        return Err(p.err(key, v, format!("must be finite and > 0, got {lo}")));
+    }
+    Ok(Some(n))
+}
+
+/// `grid = "zip"` reads the lists side by side, so they must have one length.
+fn check_zip(sweep: &Sweep) -> Result<(), SpecError> {
+    let Some(first) = sweep.axes.first().filter(|_| sweep.zip) else {
+        return Ok(());
+    };
+    match sweep.axes.iter().find(|a| a.len() != first.len()) {
+        Some(a) => Err(SpecError::new(
+            a.key(),
+            format!(
+                "grid = \"zip\" reads the lists side by side, so every list must have the length of `{}` ({}), not {}",
+                first.key(),
+                first.len(),
+                a.len()
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
 /// `runs x grid points` and `replicate_offset + runs` must not wrap around (2^62 x 4 would
 /// be 0).
 fn check_run_count(sweep: &Sweep) -> Result<(), SpecError> {
-    let grid = sweep
-        .axes
-        .iter()
-        .try_fold(1usize, |acc, a| acc.checked_mul(a.len()));
+    let grid = if sweep.zip {
+        Some(sweep.grid_points())
+    } else {
+        sweep
+            .axes
+            .iter()
+            .try_fold(1usize, |acc, a| acc.checked_mul(a.len()))
+    };
     // Too many runs is said of `runs` (a large offset is said of `replicate_offset` below).
     match grid.and_then(|g| sweep.runs.checked_mul(g)) {
         Some(total) if total <= u32::MAX as usize => {}
