@@ -70,12 +70,7 @@ fn json(args: &[&str]) -> serde_json::Value {
 fn claims(dir: &Path, body: &str, extra: &[&str]) -> (i32, String, String) {
     let f = dir.join("claims.toml");
     std::fs::write(&f, format!("study = \"t\"\nresults = \"data\"\n{body}")).unwrap();
-    let o = bin()
-        .arg("claims")
-        .arg(&f)
-        .args(extra)
-        .output()
-        .unwrap();
+    let o = bin().arg("claims").arg(&f).args(extra).output().unwrap();
     (
         o.status.code().unwrap(),
         String::from_utf8_lossy(&o.stdout).into_owned(),
@@ -95,7 +90,9 @@ fn claims_are_recomputed_from_the_data_and_can_fail() {
         .iter()
         .find(|g| g["group"] == "variant=tanh_sign")
         .unwrap();
-    let rmst = tanh["consensus_time_km"]["rmst"]["estimate"].as_f64().unwrap();
+    let rmst = tanh["consensus_time_km"]["rmst"]["estimate"]
+        .as_f64()
+        .unwrap();
     let cmp = json(&["compare", file, "--baseline", "tanh_sign", "--json"]);
     let pd = &cmp.as_array().unwrap()[0];
     let d = pd["rmst_diff"].as_f64().unwrap();
@@ -132,7 +129,10 @@ holds = "d <= hi"
     assert_eq!(v["claims"][1]["values"]["d"].as_f64(), Some(d));
     assert_eq!(v["claims"][1]["values"]["hi"].as_f64(), Some(hi));
     let rendered = v["claims"][1]["rendered"].as_str().unwrap();
-    assert!(rendered.contains(&format!("{:.3}", d).replace('-', "−")), "{rendered}");
+    assert!(
+        rendered.contains(&format!("{:.3}", d).replace('-', "−")),
+        "{rendered}"
+    );
 
     // The same claim with its condition reversed fails ...
     let fails = holds.replace("holds = \"d <= hi\"", "holds = \"d > hi\"");
@@ -143,16 +143,26 @@ holds = "d <= hi"
     assert_eq!(claims(&dir, &fails, &["--resolve-only"]).0, 0);
 
     // A quote with another number fails.
-    std::fs::write(dir.join("quote.md"), format!("tanh_sign RMST {:.4} s", rmst + 0.01)).unwrap();
+    std::fs::write(
+        dir.join("quote.md"),
+        format!("tanh_sign RMST {:.4} s", rmst + 0.01),
+    )
+    .unwrap();
     let (code, out, _) = claims(&dir, &holds, &[]);
     assert_eq!(code, 1, "{out}");
     assert!(out.contains("**missing in** quote.md"), "{out}");
 
     // A path that gives no number names the claim and its key.
-    let bad = holds.replace("\"consensus_time_km.rmst.estimate\"", "\"consensus_time_km.nope\"");
+    let bad = holds.replace(
+        "\"consensus_time_km.rmst.estimate\"",
+        "\"consensus_time_km.nope\"",
+    );
     let (code, _, err) = claims(&dir, &bad, &[]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("claims[0].values.r") && err.contains("`rmst`"), "{err}");
+    assert!(
+        err.contains("claims[0].values.r") && err.contains("`rmst`"),
+        "{err}"
+    );
     // An unknown variant too.
     let bad = holds.replace("variant = \"tanh_sign\" }", "variant = \"tanh\" }");
     let (code, _, err) = claims(&dir, &bad, &[]);

@@ -22,10 +22,20 @@ fn scenario(dir: &Path) {
     });
     v["initial"]["x"] = serde_json::json!([-20.0, 15.0, -5.0, 25.0, 8.0, -12.0]);
     v["horizon"] = serde_json::json!(10.0);
-    std::fs::write(dir.join("s.json"), serde_json::to_string_pretty(&v).unwrap()).unwrap();
+    std::fs::write(
+        dir.join("s.json"),
+        serde_json::to_string_pretty(&v).unwrap(),
+    )
+    .unwrap();
 }
 
-fn spec(dir: &Path, name: &str, m_hi: f64, require: bool, evaluations: usize) -> std::path::PathBuf {
+fn spec(
+    dir: &Path,
+    name: &str,
+    m_hi: f64,
+    require: bool,
+    evaluations: usize,
+) -> std::path::PathBuf {
     let f = dir.join(name);
     std::fs::write(
         &f,
@@ -53,15 +63,28 @@ fn the_search_finds_a_violation_outside_the_hypotheses_and_none_inside() {
     let dir = tmpdir("falsify");
     scenario(&dir);
     // m up to 1.5 Delta, hypotheses not required: m > Delta lets the reference leave the bounds.
-    let outside = falsify::falsify(&spec(&dir, "out.toml", 1.5, false, 64), &dir.join("o"), Some(2)).unwrap();
+    let outside = falsify::falsify(
+        &spec(&dir, "out.toml", 1.5, false, 64),
+        &dir.join("o"),
+        Some(2),
+    )
+    .unwrap();
     let w = &outside.evaluations[outside.worst];
     assert!(w.objective.unwrap() > 0.05, "{:?}", w);
     assert!(!w.inside, "the violation is outside the hypotheses");
     assert!(w.point[0] > 1.0, "m = {} beyond Delta = 1", w.point[0]);
-    assert!(!outside.counterexample, "outside the hypotheses it is no counterexample");
+    assert!(
+        !outside.counterexample,
+        "outside the hypotheses it is no counterexample"
+    );
 
     // The same search with m below Delta and the hypotheses required: none.
-    let inside = falsify::falsify(&spec(&dir, "in.toml", 0.999, true, 64), &dir.join("i"), Some(2)).unwrap();
+    let inside = falsify::falsify(
+        &spec(&dir, "in.toml", 0.999, true, 64),
+        &dir.join("i"),
+        Some(2),
+    )
+    .unwrap();
     assert!(!inside.counterexample);
     let w = &inside.evaluations[inside.worst];
     assert!(w.inside && w.objective.unwrap() <= 0.0, "{w:?}");
@@ -86,7 +109,12 @@ fn the_search_finds_a_violation_outside_the_hypotheses_and_none_inside() {
     assert_eq!(m["v_excess"].as_f64(), w.v_excess);
 
     // The same seed, the same record, with one thread; the CLI exits 0 (no counterexample).
-    let again = falsify::falsify(&spec(&dir, "in.toml", 0.999, true, 64), &dir.join("i1"), Some(1)).unwrap();
+    let again = falsify::falsify(
+        &spec(&dir, "in.toml", 0.999, true, 64),
+        &dir.join("i1"),
+        Some(1),
+    )
+    .unwrap();
     assert_eq!(again, inside);
     let st = bin()
         .arg("falsify")
@@ -97,7 +125,8 @@ fn the_search_finds_a_violation_outside_the_hypotheses_and_none_inside() {
         .unwrap();
     assert_eq!(st.status.code(), Some(0));
     let rec: Falsified =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("cli/falsify.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dir.join("cli/falsify.json")).unwrap())
+            .unwrap();
     assert_eq!(rec, inside);
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -109,14 +138,32 @@ fn bad_falsification_files_name_their_key() {
     let good = std::fs::read_to_string(spec(&dir, "g.toml", 0.999, true, 64)).unwrap();
     for (edit, key) in [
         (good.replace("\"v_excess\"", "\"speed\""), "objective"),
-        (good.replace("evaluations = 64", "evaluations = 60"), "evaluations"),
-        (good.replace("population = 8", "population = 2"), "population"),
-        (good.replace("\"initial.v.3\"", "\"initial.w.3\""), "free.\"initial.w.3\""),
-        (good.replace("[0.5, 0.999]", "[0.999, 0.5]"), "free.\"controller.params.explicit.m\""),
+        (
+            good.replace("evaluations = 64", "evaluations = 60"),
+            "evaluations",
+        ),
+        (
+            good.replace("population = 8", "population = 2"),
+            "population",
+        ),
+        (
+            good.replace("\"initial.v.3\"", "\"initial.w.3\""),
+            "free.\"initial.w.3\"",
+        ),
+        (
+            good.replace("[0.5, 0.999]", "[0.999, 0.5]"),
+            "free.\"controller.params.explicit.m\"",
+        ),
     ] {
         let f = dir.join("b.toml");
         std::fs::write(&f, &edit).unwrap();
-        let o = bin().arg("falsify").arg(&f).arg("--out").arg(dir.join("b")).output().unwrap();
+        let o = bin()
+            .arg("falsify")
+            .arg(&f)
+            .arg("--out")
+            .arg(dir.join("b"))
+            .output()
+            .unwrap();
         assert_eq!(o.status.code(), Some(2), "{key}");
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains(key), "{key}: {err}");

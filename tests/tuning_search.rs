@@ -135,7 +135,10 @@ fn every_law_gets_the_same_budget_and_the_best_candidate_is_chosen() {
     assert_eq!(record.evaluation_rows, 2 * 3 * 4);
     for a in &record.arms {
         let bound = a.constraint.as_deref() == Some("bound");
-        assert_eq!(a.name, format!("smooth-{}", a.constraint.as_deref().unwrap()));
+        assert_eq!(
+            a.name,
+            format!("smooth-{}", a.constraint.as_deref().unwrap())
+        );
         // The generation files: every candidate's rows are its stats' rows.
         let files: Vec<&str> = a.tuning_file.split(", ").collect();
         assert_eq!(files.len(), 2, "two generations of four");
@@ -272,7 +275,10 @@ fn bad_ranges_and_settings_name_their_key() {
     let cases: [(&str, String, &str, &str); 8] = [
         (
             TUNING,
-            VARIANTS.replace("[0.5, 50.0], scale = \"log\"", "[0.0, 50.0], scale = \"log\""),
+            VARIANTS.replace(
+                "[0.5, 50.0], scale = \"log\"",
+                "[0.0, 50.0], scale = \"log\"",
+            ),
             "variants[1].law.k_p.tune",
             "lo > 0",
         ),
@@ -314,7 +320,10 @@ fn bad_ranges_and_settings_name_their_key() {
         ),
         (
             TUNING,
-            VARIANTS.replace("k_d = 2.0 }\n\n[[variants]]", "k_d = [1.0, 2.0] }\n\n[[variants]]"),
+            VARIANTS.replace(
+                "k_d = 2.0 }\n\n[[variants]]",
+                "k_d = [1.0, 2.0] }\n\n[[variants]]",
+            ),
             "variants",
             "a list is a grid",
         ),

@@ -134,7 +134,11 @@ pub fn check(path: &Path, results: Option<&Path>) -> Result<Checked, InputError>
     for (i, c) in file.claims.iter().enumerate() {
         let key = format!("claims[{i}]");
         if !seen.insert(c.id.clone()) {
-            return Err(bad(path, &format!("{key}.id"), format!("`{}` is used twice", c.id)));
+            return Err(bad(
+                path,
+                &format!("{key}.id"),
+                format!("`{}` is used twice", c.id),
+            ));
         }
         let o = match objects.entry(c.file.clone()) {
             std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),
@@ -202,7 +206,12 @@ impl Objects {
         })
     }
 
-    fn select(&mut self, c: &Spec, path: &Path, key: &str) -> Result<serde_json::Value, InputError> {
+    fn select(
+        &mut self,
+        c: &Spec,
+        path: &Path,
+        key: &str,
+    ) -> Result<serde_json::Value, InputError> {
         let other = |e: crate::analysis::table::TableError| bad(path, key, e.to_string());
         match (&c.summary, &c.compare) {
             (Some(s), None) => {
@@ -255,9 +264,22 @@ impl Objects {
                     .iter()
                     .find(|x| x["variant"] == p.variant.as_str())
                     .cloned()
-                    .ok_or_else(|| bad(path, &format!("{key}.compare.variant"), format!("no variant `{}` against `{}` in {}", p.variant, p.baseline, c.file)))
+                    .ok_or_else(|| {
+                        bad(
+                            path,
+                            &format!("{key}.compare.variant"),
+                            format!(
+                                "no variant `{}` against `{}` in {}",
+                                p.variant, p.baseline, c.file
+                            ),
+                        )
+                    })
             }
-            _ => Err(bad(path, key, "give exactly one of summary = { variant = ... } and compare = { variant = ..., baseline = ... }")),
+            _ => Err(bad(
+                path,
+                key,
+                "give exactly one of summary = { variant = ... } and compare = { variant = ..., baseline = ... }",
+            )),
         }
     }
 }
@@ -297,8 +319,12 @@ fn operand(s: &str, values: &BTreeMap<String, f64>) -> Result<f64, String> {
     if let Some(v) = values.get(s) {
         return Ok(*v);
     }
-    s.parse::<f64>()
-        .map_err(|_| format!("`{s}` is neither a value's name ({}) nor a number", values.keys().cloned().collect::<Vec<_>>().join(", ")))
+    s.parse::<f64>().map_err(|_| {
+        format!(
+            "`{s}` is neither a value's name ({}) nor a number",
+            values.keys().cloned().collect::<Vec<_>>().join(", ")
+        )
+    })
 }
 
 /// `or` of `and`s of clauses (`and` binds tighter).
@@ -318,7 +344,9 @@ fn holds_all(expr: &str, values: &BTreeMap<String, f64>) -> Result<bool, String>
             .iter()
             .find_map(|op| clause.find(op).map(|at| (*op, at)))
         else {
-            return Err(format!("`{clause}`: expected `a OP b` with OP one of <, <=, >, >=, ==, !="));
+            return Err(format!(
+                "`{clause}`: expected `a OP b` with OP one of <, <=, >, >=, ==, !="
+            ));
         };
         let a = operand(&clause[..at], values)?;
         let b = operand(&clause[at + op.len()..], values)?;
@@ -362,11 +390,18 @@ fn render(s: &str, values: &BTreeMap<String, f64>, digits: usize) -> Result<Stri
 
 fn number(v: f64, d: usize) -> String {
     if v.is_infinite() {
-        return if v > 0.0 { "∞".into() } else { "−∞".into() };
+        return if v > 0.0 {
+            "∞".into()
+        } else {
+            "−∞".into()
+        };
     }
     let t = format!("{v:.d$}");
     // "-0.000" reads as 0.
-    if t.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
+    if t.trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
         t.trim_start_matches('-').to_string()
     } else {
         t.replace('-', "−")

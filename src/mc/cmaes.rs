@@ -73,11 +73,11 @@ impl Cmaes {
         let mu_eff = 1.0 / weights.iter().map(|w| w * w).sum::<f64>();
         let df = d as f64;
         let c_sigma = (mu_eff + 2.0) / (df + mu_eff + 5.0);
-        let d_sigma =
-            1.0 + 2.0 * (((mu_eff - 1.0) / (df + 1.0)).sqrt() - 1.0).max(0.0) + c_sigma;
+        let d_sigma = 1.0 + 2.0 * (((mu_eff - 1.0) / (df + 1.0)).sqrt() - 1.0).max(0.0) + c_sigma;
         let c_c = (4.0 + mu_eff / df) / (df + 4.0 + 2.0 * mu_eff / df);
         let c_1 = 2.0 / ((df + 1.3).powi(2) + mu_eff);
-        let c_mu = (1.0 - c_1).min(2.0 * (mu_eff - 2.0 + 1.0 / mu_eff) / ((df + 2.0).powi(2) + mu_eff));
+        let c_mu =
+            (1.0 - c_1).min(2.0 * (mu_eff - 2.0 + 1.0 / mu_eff) / ((df + 2.0).powi(2) + mu_eff));
         let chi_n = df.sqrt() * (1.0 - 1.0 / (4.0 * df) + 1.0 / (21.0 * df * df));
         Self {
             d,
@@ -132,7 +132,9 @@ impl Cmaes {
                     .collect();
                 (0..d)
                     .map(|i| {
-                        let bdz: f64 = (0..d).map(|j| self.b[(i, j)] * self.sqrt_eig[j] * z[j]).sum();
+                        let bdz: f64 = (0..d)
+                            .map(|j| self.b[(i, j)] * self.sqrt_eig[j] * z[j])
+                            .sum();
                         mirror(self.mean[i] + self.sigma * bdz)
                     })
                     .collect()
@@ -150,7 +152,11 @@ impl Cmaes {
         let old = self.mean.clone();
         let ys: Vec<Vec<f64>> = order[..mu]
             .iter()
-            .map(|&k| (0..d).map(|i| (self.asked[k][i] - old[i]) / self.sigma).collect())
+            .map(|&k| {
+                (0..d)
+                    .map(|i| (self.asked[k][i] - old[i]) / self.sigma)
+                    .collect()
+            })
             .collect();
         let yw: Vec<f64> = (0..d)
             .map(|i| self.weights.iter().zip(&ys).map(|(w, y)| w * y[i]).sum())
@@ -217,7 +223,13 @@ impl Cmaes {
 mod tests {
     use super::*;
 
-    fn run(f: impl Fn(&[f64]) -> f64, d: usize, lambda: usize, gens: usize, seed: u64) -> (Vec<f64>, f64) {
+    fn run(
+        f: impl Fn(&[f64]) -> f64,
+        d: usize,
+        lambda: usize,
+        gens: usize,
+        seed: u64,
+    ) -> (Vec<f64>, f64) {
         let mut es = Cmaes::centred(d, lambda, seed, 7);
         let mut best = (vec![], f64::INFINITY);
         for _ in 0..gens {
@@ -237,7 +249,11 @@ mod tests {
     fn finds_the_minimum_of_a_shifted_ellipsoid() {
         // Minimum at (0.3, 0.7, 0.55), condition number 100.
         let c = [0.3, 0.7, 0.55];
-        let f = |x: &[f64]| (0..3).map(|i| 10f64.powf(i as f64) * (x[i] - c[i]).powi(2)).sum();
+        let f = |x: &[f64]| {
+            (0..3)
+                .map(|i| 10f64.powf(i as f64) * (x[i] - c[i]).powi(2))
+                .sum()
+        };
         let (x, fx) = run(f, 3, 8, 80, 1);
         assert!(fx < 1e-12, "f = {fx} at {x:?}");
         for i in 0..3 {

@@ -116,7 +116,11 @@ fn slot<'a>(v: &'a mut serde_json::Value, path: &str) -> Option<&'a mut serde_js
 
 /// Runs the search of the falsification file `path`; writes `out/falsify.json`,
 /// `out/worst.json` (the worst candidate as a scenario) and `out/README.md`.
-pub fn falsify(path: &Path, out: &Path, threads: Option<usize>) -> Result<Falsified, anyhow::Error> {
+pub fn falsify(
+    path: &Path,
+    out: &Path,
+    threads: Option<usize>,
+) -> Result<Falsified, anyhow::Error> {
     let text = std::fs::read_to_string(path).map_err(|source| InputError::Read {
         path: path.to_path_buf(),
         source,
@@ -126,16 +130,37 @@ pub fn falsify(path: &Path, out: &Path, threads: Option<usize>) -> Result<Falsif
     let sc_path = base_dir.join(&spec.scenario);
     let (sc, _) = crate::scenario::load(&sc_path)?;
     let base = serde_json::to_value(&sc)?;
-    let kind = Objective::parse(&spec.objective)
-        .ok_or_else(|| bad(path, "objective", format!("`{}`: expected v_excess, u_excess or sliding", spec.objective)))?;
+    let kind = Objective::parse(&spec.objective).ok_or_else(|| {
+        bad(
+            path,
+            "objective",
+            format!(
+                "`{}`: expected v_excess, u_excess or sliding",
+                spec.objective
+            ),
+        )
+    })?;
     if spec.population < 4 {
         return Err(bad(path, "population", "at least 4").into());
     }
     if spec.evaluations == 0 || spec.evaluations % spec.population != 0 {
-        return Err(bad(path, "evaluations", format!("{}: a positive multiple of population ({})", spec.evaluations, spec.population)).into());
+        return Err(bad(
+            path,
+            "evaluations",
+            format!(
+                "{}: a positive multiple of population ({})",
+                spec.evaluations, spec.population
+            ),
+        )
+        .into());
     }
     if spec.free.is_empty() {
-        return Err(bad(path, "free", "no free parameter: give at least one path = [lo, hi]").into());
+        return Err(bad(
+            path,
+            "free",
+            "no free parameter: give at least one path = [lo, hi]",
+        )
+        .into());
     }
     let free: Vec<(String, f64, f64)> = spec
         .free
@@ -144,11 +169,21 @@ pub fn falsify(path: &Path, out: &Path, threads: Option<usize>) -> Result<Falsif
         .collect();
     for (k, lo, hi) in &free {
         if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-            return Err(bad(path, &format!("free.\"{k}\""), format!("[{lo}, {hi}]: finite ends with lo < hi")).into());
+            return Err(bad(
+                path,
+                &format!("free.\"{k}\""),
+                format!("[{lo}, {hi}]: finite ends with lo < hi"),
+            )
+            .into());
         }
         let mut probe = base.clone();
         if slot(&mut probe, k).is_none() {
-            return Err(bad(path, &format!("free.\"{k}\""), format!("no number at `{k}` in {}", sc_path.display())).into());
+            return Err(bad(
+                path,
+                &format!("free.\"{k}\""),
+                format!("no number at `{k}` in {}", sc_path.display()),
+            )
+            .into());
         }
     }
     let pool = rayon::ThreadPoolBuilder::new()
@@ -177,7 +212,9 @@ pub fn falsify(path: &Path, out: &Path, threads: Option<usize>) -> Result<Falsif
         evaluations.extend(batch);
     }
     let worst = (0..evaluations.len())
-        .min_by(|&a, &b| rank(&evaluations[a], &evaluations[b], spec.require_conditions).then(a.cmp(&b)))
+        .min_by(|&a, &b| {
+            rank(&evaluations[a], &evaluations[b], spec.require_conditions).then(a.cmp(&b))
+        })
         .unwrap_or(0);
     let w = &evaluations[worst];
     let counterexample = w.inside && w.objective.is_some_and(|o| o > 0.0);
@@ -296,7 +333,11 @@ fn evaluate(
 fn rank(a: &Evaluation, b: &Evaluation, require: bool) -> std::cmp::Ordering {
     use std::cmp::Ordering;
     if require && a.inside != b.inside {
-        return if a.inside { Ordering::Less } else { Ordering::Greater };
+        return if a.inside {
+            Ordering::Less
+        } else {
+            Ordering::Greater
+        };
     }
     let o = match (a.objective, b.objective) {
         (Some(x), Some(y)) => y.total_cmp(&x),
@@ -312,13 +353,22 @@ fn rank(a: &Evaluation, b: &Evaluation, require: bool) -> std::cmp::Ordering {
 
 fn write(out: &Path, r: &Falsified, base: &serde_json::Value) -> Result<(), anyhow::Error> {
     std::fs::create_dir_all(out)?;
-    crate::io::write_text(&out.join("falsify.json"), &(crate::json::to_string_pretty(r)? + "\n"))?;
+    crate::io::write_text(
+        &out.join("falsify.json"),
+        &(crate::json::to_string_pretty(r)? + "\n"),
+    )?;
     let mut x = base.clone();
     set(&mut x, &r.free, &r.evaluations[r.worst].point);
     if let Some(name) = x.get_mut("name") {
-        *name = serde_json::json!(format!("worst candidate of consensus-mc falsify ({})", r.objective));
+        *name = serde_json::json!(format!(
+            "worst candidate of consensus-mc falsify ({})",
+            r.objective
+        ));
     }
-    crate::io::write_text(&out.join("worst.json"), &(serde_json::to_string_pretty(&x)? + "\n"))?;
+    crate::io::write_text(
+        &out.join("worst.json"),
+        &(serde_json::to_string_pretty(&x)? + "\n"),
+    )?;
     crate::io::write_text(&out.join("README.md"), &markdown(r))?;
     Ok(())
 }
@@ -339,7 +389,11 @@ pub fn markdown(r: &Falsified) -> String {
         r.seed,
         r.population,
         r.evaluations.len(),
-        if r.require_conditions { "" } else { " (not required: what it finds is not a counterexample to the theorem)" },
+        if r.require_conditions {
+            ""
+        } else {
+            " (not required: what it finds is not a counterexample to the theorem)"
+        },
         r.result,
         if r.counterexample {
             "A counterexample was found."
@@ -359,7 +413,13 @@ pub fn markdown(r: &Falsified) -> String {
         s.push_str(&format!("| `{k}` | {lo} – {hi} | {v:.6} |\n"));
     }
     s.push_str("\n## Per generation\n\nThe largest objective among the candidates inside the hypotheses, and their smallest margin.\n\n| generation | inside | best objective | smallest margin |\n|---:|---:|---:|---:|\n");
-    let gens = r.evaluations.iter().map(|e| e.generation).max().unwrap_or(0) + 1;
+    let gens = r
+        .evaluations
+        .iter()
+        .map(|e| e.generation)
+        .max()
+        .unwrap_or(0)
+        + 1;
     for g in 0..gens {
         let es: Vec<&Evaluation> = r
             .evaluations
@@ -367,8 +427,17 @@ pub fn markdown(r: &Falsified) -> String {
             .filter(|e| e.generation == g && (e.inside || !r.require_conditions))
             .collect();
         let best = es.iter().filter_map(|e| e.objective).max_by(f64::total_cmp);
-        let margin = es.iter().filter_map(|e| e.min_rel_margin).min_by(f64::total_cmp);
-        s.push_str(&format!("| {} | {} | {} | {} |\n", g + 1, es.len(), opt(best), opt(margin)));
+        let margin = es
+            .iter()
+            .filter_map(|e| e.min_rel_margin)
+            .min_by(f64::total_cmp);
+        s.push_str(&format!(
+            "| {} | {} | {} | {} |\n",
+            g + 1,
+            es.len(),
+            opt(best),
+            opt(margin)
+        ));
     }
     s
 }

@@ -42,8 +42,8 @@ use crate::scenario::LawSpec;
 use crate::sweep::spec::{ArmSpec, TuningSpec};
 
 pub mod search;
-use search::{Cma, Constraint};
 use crate::sweep::{SpecError, Sweep};
+use search::{Cma, Constraint};
 
 /// Metadata key of the tuning record in an evaluation file.
 pub const TUNING_KEY: &str = "consensus_mc.tuning";
@@ -216,7 +216,12 @@ impl Plan {
     fn labels(&self) -> Vec<String> {
         self.entries
             .iter()
-            .map(|e| e.get("label").and_then(|l| l.as_str()).unwrap_or("").to_string())
+            .map(|e| {
+                e.get("label")
+                    .and_then(|l| l.as_str())
+                    .unwrap_or("")
+                    .to_string()
+            })
             .collect()
     }
 
@@ -308,7 +313,10 @@ pub fn plan_text(text: &str, path: &Path) -> Result<Plan, InputError> {
             if let Some(v) = sweep.variants.iter().find(|v| !v.point.is_empty()) {
                 return Err(err(spec_err(
                     "variants",
-                    format!("`{}`: a list is a grid of candidates, which `cmaes` does not take: give its key a range {{ tune = [lo, hi] }} or one value", v.base),
+                    format!(
+                        "`{}`: a list is a grid of candidates, which `cmaes` does not take: give its key a range {{ tune = [lo, hi] }} or one value",
+                        v.base
+                    ),
                 )));
             }
             if t.velocity_bound.is_some() {
@@ -351,7 +359,12 @@ pub fn plan_text(text: &str, path: &Path) -> Result<Plan, InputError> {
     if let Some(cma) = &search {
         let labels: Vec<String> = entries
             .iter()
-            .map(|e| e.get("label").and_then(|l| l.as_str()).unwrap_or("").to_string())
+            .map(|e| {
+                e.get("label")
+                    .and_then(|l| l.as_str())
+                    .unwrap_or("")
+                    .to_string()
+            })
             .collect();
         for a in &arms {
             search::check_proven_region(a, cma, &labels).map_err(&err)?;
@@ -388,7 +401,11 @@ pub fn plan_summary(p: &Plan) -> String {
         p.name,
         p.arms.len(),
         c.constraints.len(),
-        c.constraints.iter().map(|c| c.name()).collect::<Vec<_>>().join(", "),
+        c.constraints
+            .iter()
+            .map(|c| c.name())
+            .collect::<Vec<_>>()
+            .join(", "),
         c.evaluations,
         c.generations(),
         c.population,
@@ -920,7 +937,12 @@ pub fn tune(plan: &Plan, opts: &TuneOptions) -> Result<Record, TuneError> {
     }
     let record = Record {
         sweep: plan.name.clone(),
-        method: if plan.search.is_some() { "cmaes" } else { "grid" }.into(),
+        method: if plan.search.is_some() {
+            "cmaes"
+        } else {
+            "grid"
+        }
+        .into(),
         evaluations_per_law: plan.search.as_ref().map_or(0, |c| c.evaluations),
         population: plan.search.as_ref().map_or(0, |c| c.population),
         seed: plan.seed,
@@ -1165,7 +1187,9 @@ fn ranges_table(r: &Record) -> String {
 
 fn candidates_table(r: &Record, a: &ArmRecord, top: Option<usize>) -> String {
     let which = match top {
-        Some(k) => format!("the {k} best of each law's candidates (every candidate is in `tuning.json`)"),
+        Some(k) => {
+            format!("the {k} best of each law's candidates (every candidate is in `tuning.json`)")
+        }
         None => "every candidate".into(),
     };
     let mut s = format!(
@@ -1279,7 +1303,12 @@ fn bound_cost_markdown(record: &Record, reports: &[ArmReport]) -> String {
             continue;
         };
         for (i, l) in first.laws.iter().enumerate() {
-            for (a, rep) in record.arms.iter().zip(reports).filter(|(a, _)| a.arm == arm) {
+            for (a, rep) in record
+                .arms
+                .iter()
+                .zip(reports)
+                .filter(|(a, _)| a.arm == arm)
+            {
                 let g = rep
                     .summary
                     .iter()
@@ -1291,7 +1320,8 @@ fn bound_cost_markdown(record: &Record, reports: &[ArmReport]) -> String {
                     cell(&l.law),
                     a.constraint.as_deref().unwrap_or("–"),
                     cell(&point_text(&lt.chosen_point)),
-                    g.map(|g| rate_ci(&g.consensus)).unwrap_or_else(|| "–".into()),
+                    g.map(|g| rate_ci(&g.consensus))
+                        .unwrap_or_else(|| "–".into()),
                     g.and_then(|g| g.consensus_time_km.rmst)
                         .map(|r| format!("{:.2} ± {:.2}", r.estimate, r.se))
                         .unwrap_or_else(|| "–".into()),

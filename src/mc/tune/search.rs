@@ -126,7 +126,9 @@ fn range_of(spec: &toml::Table, rel: &str, key: &str) -> Result<Range, SpecError
     if let Some(other) = spec.keys().find(|k| *k != "tune" && *k != "scale") {
         return Err(spec_err(
             key,
-            format!("unknown key `{other}` in a range: write {{ tune = [lo, hi] }} or {{ tune = [lo, hi], scale = \"log\" }}"),
+            format!(
+                "unknown key `{other}` in a range: write {{ tune = [lo, hi] }} or {{ tune = [lo, hi], scale = \"log\" }}"
+            ),
         ));
     }
     let ends: Option<Vec<f64>> = spec["tune"].as_array().and_then(|a| {
@@ -134,7 +136,11 @@ fn range_of(spec: &toml::Table, rel: &str, key: &str) -> Result<Range, SpecError
             .map(|x| x.as_float().or_else(|| x.as_integer().map(|i| i as f64)))
             .collect()
     });
-    let Some([lo, hi]) = ends.as_deref().map(|e| <[f64; 2]>::try_from(e).ok()).flatten() else {
+    let Some([lo, hi]) = ends
+        .as_deref()
+        .map(|e| <[f64; 2]>::try_from(e).ok())
+        .flatten()
+    else {
         return Err(spec_err(
             &format!("{key}.tune"),
             "expected two numbers [lo, hi]",
@@ -176,14 +182,18 @@ pub(super) fn settings(t: &TuningSpec, ranges: Vec<Vec<Range>>) -> Result<Cma, S
     if population < 4 {
         return Err(spec_err(
             "tuning.population",
-            format!("{population}: CMA-ES ranks a generation and recombines its better half: give at least 4"),
+            format!(
+                "{population}: CMA-ES ranks a generation and recombines its better half: give at least 4"
+            ),
         ));
     }
     let evaluations = t.evaluations.unwrap_or(48);
     if evaluations == 0 || evaluations % population != 0 {
         return Err(spec_err(
             "tuning.evaluations",
-            format!("{evaluations}: the budget per law must be a positive multiple of tuning.population ({population}), so that every law gets the same whole generations"),
+            format!(
+                "{evaluations}: the budget per law must be a positive multiple of tuning.population ({population}), so that every law gets the same whole generations"
+            ),
         ));
     }
     let names = t
@@ -233,7 +243,11 @@ pub(super) fn settings(t: &TuningSpec, ranges: Vec<Vec<Range>>) -> Result<Cma, S
 /// A law that claims the velocity bound is searched strictly inside its proven region: the
 /// design fractions of the strict inequalities (`alpha`, `m`, `k`) in `(0, 1)`, `z` in
 /// `(0, 1]`, the exponent `gamma` above 1.
-pub(super) fn check_proven_region(arm: &Arm, cma: &Cma, labels: &[String]) -> Result<(), SpecError> {
+pub(super) fn check_proven_region(
+    arm: &Arm,
+    cma: &Cma,
+    labels: &[String],
+) -> Result<(), SpecError> {
     for (i, ranges) in cma.ranges.iter().enumerate() {
         let Some(v) = arm.tuning.variants.iter().find(|v| v.base == labels[i]) else {
             continue;
@@ -243,9 +257,10 @@ pub(super) fn check_proven_region(arm: &Arm, cma: &Cma, labels: &[String]) -> Re
         }
         for r in ranges {
             let (ok, what) = match r.key.as_str() {
-                "design.alpha" | "design.m" | "design.k" => {
-                    (r.lo > 0.0 && r.hi < 1.0, "inside (0, 1): its inequality is strict")
-                }
+                "design.alpha" | "design.m" | "design.k" => (
+                    r.lo > 0.0 && r.hi < 1.0,
+                    "inside (0, 1): its inequality is strict",
+                ),
                 "design.z" => (r.lo > 0.0 && r.hi <= 1.0, "inside (0, 1]"),
                 "design.gamma" => (r.lo > 1.0, "above 1: gamma_i > 1 is strict"),
                 _ => (true, ""),
@@ -316,7 +331,11 @@ pub(super) fn search_arm(
     run_opts: &dyn Fn(std::path::PathBuf, &str) -> Options,
 ) -> Result<Searched, TuneError> {
     let labels = plan.labels();
-    let ci = cma.constraints.iter().position(|&c| c == constraint).unwrap_or(0);
+    let ci = cma
+        .constraints
+        .iter()
+        .position(|&c| c == constraint)
+        .unwrap_or(0);
     let mut es: Vec<Option<Cmaes>> = cma
         .ranges
         .iter()
@@ -341,7 +360,13 @@ pub(super) fn search_arm(
             constraint.name(),
             g + 1
         ));
-        let (r, f) = run_or_keep(&sweep, &run_opts(file.clone(), &format!("tuning, {}, generation {}", constraint.name(), g + 1)))?;
+        let (r, f) = run_or_keep(
+            &sweep,
+            &run_opts(
+                file.clone(),
+                &format!("tuning, {}, generation {}", constraint.name(), g + 1),
+            ),
+        )?;
         (rows, failed) = (rows + r, failed + f);
         files.push(super::file_name(&file));
         let table = Table::read(&file)?;
@@ -448,7 +473,9 @@ fn law_tuning(
     LawTuning {
         law: label.to_string(),
         claims_velocity_bound: claims,
-        chosen: best.map(|b| b.label.clone()).unwrap_or_else(|| label.to_string()),
+        chosen: best
+            .map(|b| b.label.clone())
+            .unwrap_or_else(|| label.to_string()),
         chosen_point,
         note,
         candidates,
