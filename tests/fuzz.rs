@@ -273,7 +273,14 @@ fn sweep_cases(n: usize) -> Vec<(String, Result<(), String>)> {
         let mutated = match toml::to_string(&to_toml(&t)) {
             Ok(s) => s,
             // A mutation TOML cannot write (a list of mixed tables): cut the text instead.
-            Err(_) => text[..rng.random_range(0..text.len())].to_string(),
+            Err(_) => {
+                // At a character boundary (the shipped sweeps hold non-ASCII comments).
+                let mut k = rng.random_range(0..text.len());
+                while !text.is_char_boundary(k) {
+                    k -= 1;
+                }
+                text[..k].to_string()
+            }
         };
         let file = Path::new("fuzz.toml");
         let res = catch_unwind(AssertUnwindSafe(|| Sweep::parse(&mutated, file)));
