@@ -245,7 +245,7 @@ RK4 under the held input. Written by `consensus-mc reproduce`.\n"
             plot::Units {
                 x: "rad",
                 v: "rad/s",
-                u: "input units",
+                u: "rad/s², b = 1",
             },
         )?;
         let m = &r.metrics;

@@ -22,10 +22,29 @@ const FIGURES: [&str; 4] = [
 
 /// Runs `sweep` and reports on it; returns the results file and the report folder.
 fn sweep_and_report(sweep: &str, tag: &str) -> (PathBuf, PathBuf) {
+    sweep_and_report_at(sweep, tag, None)
+}
+
+/// [`sweep_and_report`] with the sweep's horizon replaced by `horizon` (s), so that its runs
+/// have time to converge.
+fn sweep_and_report_at(sweep: &str, tag: &str, horizon: Option<f64>) -> (PathBuf, PathBuf) {
     let dir = tmpdir(&format!("report-{tag}"));
     let arrow = dir.join(format!("{tag}.arrow"));
     let out = dir.join("report");
-    run_cli(&["run", s(&data(sweep)), "--quiet", "--out", s(&arrow)]);
+    let file = match horizon {
+        None => data(sweep),
+        Some(h) => {
+            let text = std::fs::read_to_string(data(sweep)).unwrap();
+            let f = dir.join(sweep);
+            std::fs::write(
+                &f,
+                text.replace("horizon = 4.0", &format!("horizon = {h:?}")),
+            )
+            .unwrap();
+            f
+        }
+    };
+    run_cli(&["run", s(&file), "--quiet", "--out", s(&arrow)]);
     let o = run_cli(&["report", s(&arrow), "--out", s(&out)]);
     let msg = String::from_utf8_lossy(&o.stderr);
     assert!(
@@ -104,14 +123,14 @@ fn assert_page(out: &Path, arrow: &Path, sweep_name: &str, seed: &str, figures: 
 
 #[test]
 fn report_of_tiny_writes_every_figure() {
-    let (arrow, out) = sweep_and_report("tiny.toml", "tiny");
+    let (arrow, out) = sweep_and_report_at("tiny.toml", "tiny", Some(40.0));
     for f in FIGURES {
         let text = svg_text(&out.join(f));
         let expect: &[&str] = match f {
             "consensus_time_km.svg" => &[
                 "consensus time t (s)",
-                "runs not yet in consensus, S(t)",
-                "tanh: med",
+                "S(t), runs left (–)",
+                "tanh",
                 "S = 0.5",
             ],
             "peak_velocity.svg" => &["(v − v_r)/Δ", "bounds v_min, v_max", "rho_layer"],
@@ -143,9 +162,33 @@ fn report_of_tiny_writes_every_figure() {
     assert_page(&out, &arrow, "tiny", "11", &FIGURES);
 }
 
+/// No figure is drawn from no data: in 4 s no run of tiny.toml converges, so neither the
+/// Kaplan–Meier figure nor consensus time against connectivity is drawn (not even an older
+/// file is left), and the page says why.
+#[test]
+fn report_without_a_converged_run_draws_no_consensus_figure() {
+    let (_, out) = sweep_and_report("tiny.toml", "tiny-4s");
+    let page = std::fs::read_to_string(out.join("README.md")).unwrap();
+    for f in ["consensus_time_km", "consensus_vs_connectivity"] {
+        assert!(!out.join(format!("{f}.svg")).exists(), "{f}");
+        assert!(!out.join(format!("{f}.png")).exists(), "{f}");
+        assert!(
+            page.contains(&format!("(No file `{f}.svg` is written.)")),
+            "{page}"
+        );
+    }
+    assert!(
+        page.contains("Not drawn: no run reached consensus (0 of 60"),
+        "{page}"
+    );
+    for f in ["peak_velocity.svg", "chattering.svg"] {
+        svg_text(&out.join(f));
+    }
+}
+
 #[test]
 fn report_of_several_layer_widths_draws_the_width_figure() {
-    let (arrow, out) = sweep_and_report("layer_widths.toml", "widths");
+    let (arrow, out) = sweep_and_report_at("layer_widths.toml", "widths", Some(40.0));
     let mut all = FIGURES.to_vec();
     all.push("boundary_layer.svg");
     for f in &all {
@@ -299,8 +342,9 @@ fn report_survives_nulls_nan_zeros_one_variant_and_no_rows() {
         dis: Some(1e-3 * (1.0 + k)),
     };
     let cases: Vec<(&str, Vec<Row>, usize)> = vec![
-        ("none", vec![], 4),
-        ("one-nasty", vec![nasty("a", "sign", None)], 4),
+        // No converged run: neither consensus-time figure is drawn (the page says why).
+        ("none", vec![], 2),
+        ("one-nasty", vec![nasty("a", "sign", None)], 2),
         (
             "one-variant",
             vec![

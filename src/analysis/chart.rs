@@ -53,6 +53,47 @@ pub(crate) const GRID_LIGHT: RGBColor = RGBColor(238, 238, 238);
 pub(crate) const INK: RGBColor = RGBColor(40, 40, 40);
 pub(crate) const ALERT: RGBColor = RGBColor(200, 30, 30);
 
+/// The Okabe–Ito palette (Okabe & Ito, "Color Universal Design", 2008), told apart with
+/// every common colour-vision deficiency: blue, orange, bluish green, vermillion, reddish
+/// purple, sky blue, black and, last for it is faint on white, yellow. Series `i` of a figure takes colour `i % 8`; from the
+/// ninth series on the marker and the line pattern change too ([`style`]), so no two series
+/// of a figure share both a colour and a marker.
+pub const PALETTE: [RGBColor; 8] = [
+    RGBColor(0, 114, 178),
+    RGBColor(230, 159, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(213, 94, 0),
+    RGBColor(204, 121, 167),
+    RGBColor(86, 180, 233),
+    RGBColor(0, 0, 0),
+    RGBColor(240, 228, 66),
+];
+
+/// The `i`-th colour of [`PALETTE`].
+pub fn color(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
+}
+
+/// How series `i` of a figure is drawn: its colour, marker and line pattern. Colours are
+/// unique up to eight series; series `i` and `i + 8` share a colour but never a marker
+/// (the marker shifts by one per eight series, and five markers cycle), so no colour and
+/// marker pair repeats in a figure of fewer than forty series.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Style {
+    pub color: RGBColor,
+    pub shape: Shape,
+    pub dash: Dash,
+}
+
+/// The style of series `i` ([`Style`]).
+pub fn style(i: usize) -> Style {
+    Style {
+        color: color(i),
+        shape: Shape::nth(i),
+        dash: Dash::nth(i),
+    }
+}
+
 /// Approximate rendered width in pixels of `s` at plotters font size `size` (sans-serif,
 /// about 0.6 em per character: DejaVu Sans, the font of the PNGs and one of the widest,
 /// averages 0.55 to 0.6 em over identifiers with underscores and brackets).
@@ -620,11 +661,13 @@ pub enum Shape {
     Square,
     Diamond,
     Cross,
+    /// A short vertical tick (a censoring time on a survival curve); never a series' marker.
+    Tick,
 }
 
 impl Shape {
-    /// The `i`-th series' shape: shifted by one every ten series, so that series `i` and
-    /// `i + 10`, which share a colour of the palette, never share a shape too.
+    /// The `i`-th series' shape: shifted by one every eight series, so that series `i` and
+    /// `i + 8`, which share a colour of the [`PALETTE`], never share a shape too.
     pub fn nth(i: usize) -> Shape {
         [
             Shape::Circle,
@@ -632,7 +675,7 @@ impl Shape {
             Shape::Square,
             Shape::Diamond,
             Shape::Cross,
-        ][(i + i / 10) % 5]
+        ][(i + i / PALETTE.len()) % 5]
     }
 }
 
@@ -666,6 +709,13 @@ pub(crate) fn draw_marker(
             (x, y + r + 2),
             (x - r - 1, y),
         ])?,
+        Shape::Tick => {
+            let s = ShapeStyle {
+                filled: false,
+                ..style
+            };
+            area.draw(&PathElement::new(vec![(x, y - r - 2), (x, y + r + 2)], s))?;
+        }
         Shape::Cross => {
             let s = ShapeStyle {
                 stroke_width: 2,
@@ -793,13 +843,17 @@ pub enum Mark {
     Hollow(Shape, RGBColor),
     /// A light box with a dark median bar.
     Box(RGBColor),
+    /// A white marker with a coloured outline on a vertical bar: an estimate and its interval.
+    Point(Shape, RGBColor),
+    /// A band of a light colour (a min–max envelope, a censored region).
+    Band(RGBColor),
     /// A line in a dash pattern, with a marker on it or not.
     Series(Dash, Option<Shape>, RGBColor),
     /// No symbol: the label is a note (a definition, a count).
     Text,
 }
 
-const LEGEND_ROW: i32 = 32;
+const LEGEND_ROW: i32 = 28;
 const LEGEND_SYMBOL: i32 = 40;
 const LEGEND_PAD: i32 = 8;
 const LEGEND_CHARS: usize = 50;
@@ -898,6 +952,18 @@ pub fn legend(area: &Area, entries: &[(Mark, String)]) -> DrawResult {
             Mark::Open(s, c) => {
                 draw_marker(area, s, (cx, cy), 5, c.mix(0.2).filled())?;
                 draw_marker(area, s, (cx, cy), 5, c.stroke_width(2))?;
+            }
+            Mark::Point(s, c) => {
+                area.draw(&PathElement::new(
+                    vec![(cx, cy - 12), (cx, cy + 12)],
+                    c.stroke_width(2),
+                ))?;
+                draw_marker(area, s, (cx, cy), 5, WHITE.filled())?;
+                draw_marker(area, s, (cx, cy), 5, c.stroke_width(2))?;
+            }
+            Mark::Band(c) => {
+                let b = [(x0, cy - 8), (x1, cy + 8)];
+                area.draw(&Rectangle::new(b, c.filled()))?;
             }
             Mark::Box(c) => {
                 let b = [(x0, cy - 8), (x1, cy + 8)];

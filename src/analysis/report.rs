@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 
 use super::compare::{self, Comparison};
 pub use super::error::ReportError;
-use super::figures::{self, Figure, Groups};
+use super::figures::{self, Figure, Groups, NotDrawn};
 use super::stats::{CensoredSummary, Rate};
 use super::summary::{GroupSummary, summarize};
 use super::table::Table;
@@ -63,12 +63,28 @@ pub fn write_report(
     };
 
     let horizon = super::summary::horizon(t);
-    let mut figs: Vec<Figure> = vec![
+    let drawn: Vec<figures::Drawn> = vec![
         figures::consensus_time_km(t, &groups, horizon, out)?,
-        figures::peak_velocity(t, &groups, out)?,
-        figures::chattering(t, &groups, out)?,
+        Ok(figures::peak_velocity(t, &groups, out)?),
+        Ok(figures::chattering(t, &groups, out)?),
         figures::consensus_vs_connectivity(t, &groups, out)?,
     ];
+    let (mut figs, mut skipped): (Vec<Figure>, Vec<NotDrawn>) = (Vec::new(), Vec::new());
+    for d in drawn {
+        match d {
+            Ok(f) => figs.push(f),
+            Err(n) => {
+                // No file for a figure with nothing to show, not even an older one.
+                for f in [
+                    out.join(&n.file),
+                    super::chart::png_path(&out.join(&n.file)),
+                ] {
+                    let _ = std::fs::remove_file(f);
+                }
+                skipped.push(n);
+            }
+        }
+    }
     figs.extend(figures::boundary_layer(t, out)?);
 
     let page = page(
@@ -78,6 +94,7 @@ pub fn write_report(
         baseline.as_deref(),
         comparison.as_deref(),
         &figs,
+        &skipped,
     );
     let readme = out.join("README.md");
     crate::io::write_text(&readme, &page)?;
@@ -97,6 +114,7 @@ fn page(
     baseline: Option<&str>,
     comparison: Option<&[Comparison]>,
     figs: &[Figure],
+    skipped: &[NotDrawn],
 ) -> String {
     let meta = |k: &str| t.metadata.get(k).map(String::as_str).unwrap_or("unknown");
     let name = meta(keys::SWEEP_NAME);
@@ -196,6 +214,12 @@ fn page(
             f.caption,
             png.display(),
             png.display()
+        ));
+    }
+    for n in skipped {
+        s.push_str(&format!(
+            "\n### {}\n\nNot drawn: {}. (No file `{}` is written.)\n",
+            n.title, n.reason, n.file
         ));
     }
     s

@@ -94,6 +94,36 @@ pub struct EffectStudy {
     pub curves: Vec<Curve>,
     /// `effects.world`: every metric, continuous minus held, run by run.
     pub paired: Option<String>,
+    /// The figure's x axis description: the effect, what its level is, and its unit.
+    pub axis: String,
+}
+
+/// What the level of effect `key` is and its unit, for the figure's axis (the sweep's
+/// text gives the noise kind, its `step` the length of a control sample).
+fn level_axis(key: &str, text: &str, step: f64) -> String {
+    let noise = text
+        .parse::<toml::Table>()
+        .ok()
+        .and_then(|v| Some(v.get("effects")?.get("noise")?.as_str()?.to_string()))
+        .unwrap_or_else(|| "gaussian".into());
+    let spread = if noise == "uniform" {
+        "half-width"
+    } else {
+        "std. dev."
+    };
+    let h = crate::analysis::chart::tick_label(step * 1e3);
+    match key.trim_start_matches("effects.") {
+        "delay" => format!("delay (control samples, h = {h} ms)"),
+        "p_loss" => "packet-loss probability (–)".into(),
+        "noise_velocity" => format!("velocity noise, {noise} {spread} (units of v)"),
+        "noise_position" => format!("position noise, {noise} {spread} (units of x)"),
+        "noise_received" => format!("received-position noise, {noise} {spread} (units of x)"),
+        "quantisation_step" => "quantisation step q (units of x)".into(),
+        "rate_limit" => "rate limit of u (units of u per s)".into(),
+        "actuator_lag" => "actuator lag T_a (s)".into(),
+        "world" => "model of the plant between samples (categories, –)".into(),
+        other => format!("{other} (units of the [effects] key, docs/effects.md)"),
+    }
 }
 
 fn bad(t: &Table, what: &'static str) -> ReportError {
@@ -160,6 +190,7 @@ pub fn study(path: &Path) -> Result<EffectStudy, ReportError> {
         });
     }
     Ok(EffectStudy {
+        axis: level_axis(key, text, sweep.step),
         path: path.to_path_buf(),
         sweep: sweep.name.clone(),
         key: key.clone(),
@@ -381,7 +412,16 @@ one L.\n\n| effect | law | velocity bound fails in > 1 % | consensus < 95 % | co
                 )
             })
             .collect();
-        let f = super::figures::robustness_curves(st.name(), &levels, &curves, out)?;
+        let f = super::figures::robustness_curves(
+            st.name(),
+            &super::figures::Levels {
+                labels: &levels,
+                axis: &st.axis,
+                ordered: st.key != "effects.world",
+            },
+            &curves,
+            out,
+        )?;
         s = s.replace(
             &format!("<!-- figure {} -->", st.name()),
             &format!("![{}]({})\n\n{}", f.title, f.file, f.caption),
