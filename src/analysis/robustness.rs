@@ -383,45 +383,7 @@ one L.\n\n| effect | law | velocity bound fails in > 1 % | consensus < 95 % | co
     }
     let mut figures = Vec::new();
     for st in &studies {
-        let levels: Vec<String> = st
-            .curves
-            .first()
-            .map(|c| {
-                c.levels
-                    .iter()
-                    .map(|l| {
-                        if st.key == "effects.world" {
-                            l.label.clone()
-                        } else {
-                            tick(l.value)
-                        }
-                    })
-                    .collect()
-            })
-            .unwrap_or_default();
-        let curves: Vec<super::figures::RateCurve> = st
-            .curves
-            .iter()
-            .map(|c| {
-                (
-                    c.variant.clone(),
-                    c.levels
-                        .iter()
-                        .map(|l| (l.summary.consensus, l.summary.v_beyond_allowance))
-                        .collect(),
-                )
-            })
-            .collect();
-        let f = super::figures::robustness_curves(
-            st.name(),
-            &super::figures::Levels {
-                labels: &levels,
-                axis: &st.axis,
-                ordered: st.key != "effects.world",
-            },
-            &curves,
-            out,
-        )?;
+        let f = figure(st, out)?;
         s = s.replace(
             &format!("<!-- figure {} -->", st.name()),
             &format!("![{}]({})\n\n{}", f.title, f.file, f.caption),
@@ -435,6 +397,49 @@ one L.\n\n| effect | law | velocity bound fails in > 1 % | consensus < 95 % | co
         readme,
         effects: studies.len(),
     })
+}
+
+/// The figure of one effect ([`super::figures::robustness_curves`]).
+fn figure(st: &EffectStudy, out: &Path) -> Result<super::figures::Figure, ReportError> {
+    let levels: Vec<String> = st
+        .curves
+        .first()
+        .map(|c| {
+            c.levels
+                .iter()
+                .map(|l| {
+                    if st.key == "effects.world" {
+                        l.label.clone()
+                    } else {
+                        tick(l.value)
+                    }
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    let curves: Vec<super::figures::RateCurve> = st
+        .curves
+        .iter()
+        .map(|c| {
+            (
+                c.variant.clone(),
+                c.levels
+                    .iter()
+                    .map(|l| (l.summary.consensus, l.summary.v_beyond_allowance))
+                    .collect(),
+            )
+        })
+        .collect();
+    super::figures::robustness_curves(
+        st.name(),
+        &super::figures::Levels {
+            labels: &levels,
+            axis: &st.axis,
+            ordered: st.key != "effects.world",
+        },
+        &curves,
+        out,
+    )
 }
 
 /// The world study's table: for each variant, the runs of the two worlds paired by
