@@ -861,7 +861,7 @@ fn robustness_figures() {
         ("robustness_p_loss.svg", "packet-loss probability (–)"),
         (
             "robustness_world.svg",
-            "model of the plant between samples (categories, –)",
+            "model of the plant between samples (–)",
         ),
     ] {
         let path = report.join(file);

@@ -117,11 +117,11 @@ fn level_axis(key: &str, text: &str, step: f64) -> String {
         "p_loss" => "packet-loss probability (–)".into(),
         "noise_velocity" => format!("velocity noise, {noise} {spread} (units of v)"),
         "noise_position" => format!("position noise, {noise} {spread} (units of x)"),
-        "noise_received" => format!("received-position noise, {noise} {spread} (units of x)"),
+        "noise_received" => format!("received-x noise, {noise} {spread} (units of x)"),
         "quantisation_step" => "quantisation step q (units of x)".into(),
         "rate_limit" => "rate limit of u (units of u per s)".into(),
         "actuator_lag" => "actuator lag T_a (s)".into(),
-        "world" => "model of the plant between samples (categories, –)".into(),
+        "world" => "model of the plant between samples (–)".into(),
         other => format!("{other} (units of the [effects] key, docs/effects.md)"),
     }
 }

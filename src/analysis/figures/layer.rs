@@ -6,7 +6,9 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use super::{BoxStats, Figure, finite};
-use crate::analysis::chart::{self, ALERT, Axis, Dash, Mark, draw_markers, style, write_svg};
+use crate::analysis::chart::{
+    self, ALERT, Area, Axis, Dash, DrawResult, Mark, draw_markers, style, write_svg,
+};
 use crate::analysis::error::ReportError;
 use crate::analysis::table::Table;
 
@@ -17,11 +19,18 @@ struct LayerPoint {
     dis: Option<BoxStats>,
 }
 
-/// Median chattering and median final disagreement against the boundary-layer width, one
-/// series per reference velocity; `None` unless the table has at least two distinct widths.
-pub fn boundary_layer(t: &Table, dir: &Path) -> Result<Option<Figure>, ReportError> {
-    let file = "boundary_layer.svg";
-    let title = "Layer width: smoothness against precision";
+/// The boundary-layer runs of the paper's law per reference velocity and width, and the
+/// same reference with sgn switching.
+struct Layer {
+    widths: Vec<f64>,
+    refs: Vec<String>,
+    series: Vec<Vec<LayerPoint>>,
+    /// Per reference: median chattering and disagreement with sgn switching (φ → 0).
+    sign: Vec<(Option<f64>, Option<f64>)>,
+}
+
+/// The data of the figure; `None` unless the table has at least two distinct widths.
+fn layer_data(t: &Table) -> Result<Option<Layer>, ReportError> {
     let switching = t.str("switching")?;
     let phi = t.f64("switching_phi")?;
     let reference = t.str("reference")?;
@@ -80,6 +89,28 @@ pub fn boundary_layer(t: &Table, dir: &Path) -> Result<Option<Figure>, ReportErr
             (med(chat), med(dis))
         })
         .collect();
+    Ok(Some(Layer {
+        widths,
+        refs,
+        series,
+        sign,
+    }))
+}
+
+/// Median chattering and median final disagreement against the boundary-layer width, one
+/// series per reference velocity; `None` unless the table has at least two distinct widths.
+pub fn boundary_layer(t: &Table, dir: &Path) -> Result<Option<Figure>, ReportError> {
+    let file = "boundary_layer.svg";
+    let title = "Layer width: smoothness against precision";
+    let Some(l) = layer_data(t)? else {
+        return Ok(None);
+    };
+    let Layer {
+        widths,
+        refs,
+        series,
+        sign,
+    } = &l;
     // Medians at two widths are points, not a line: a line would suggest a trend.
     let joined = widths.len() >= 3;
     let mut entries: Vec<(Mark, String)> = Vec::new();
@@ -132,81 +163,10 @@ pub fn boundary_layer(t: &Table, dir: &Path) -> Result<Option<Figure>, ReportErr
         (1e-4, 1e0),
     );
     let path = dir.join(file);
-    let n_refs = series.len();
     write_svg(
         &path,
         (chart::WIDTH, super::height(820, &entries)),
-        |root| {
-            let (top, bottom) = super::layout(root, title, &entries)?;
-            let panels = top.split_evenly((2, 1));
-            // Room between the upper panel's axis label and the lower panel's top label.
-            let upper = panels[0].margin(0, 12, 0, 0);
-            let x_desc = "layer width φ (units of e = v − r, log scale)";
-            let y_area = chart::y_area_width(&y_chat).max(chart::y_area_width(&y_dis));
-            for (panel, y, desc, pick, level) in [
-                (
-                    &upper,
-                    &y_chat,
-                    "chattering (1/s)",
-                    (&|p: &LayerPoint| p.chat) as &dyn Fn(&LayerPoint) -> Option<BoxStats>,
-                    0,
-                ),
-                (
-                    &panels[1],
-                    &y_dis,
-                    "disagreement D(T) (units of x)",
-                    &|p: &LayerPoint| p.dis,
-                    1,
-                ),
-            ] {
-                let mut c = chart::chart_aligned(panel, &x, y, x_desc, desc, y_area)?;
-                if level == 1
-                    && let Some(p) = y.to(eps)
-                {
-                    chart::line(
-                        &mut c,
-                        vec![(x.lo, p), (x.hi, p)],
-                        ALERT.stroke_width(2),
-                        Dash::Dot,
-                    )?;
-                }
-                // Series side by side at each width, so that no bar hides another.
-                let span = x.hi - x.lo;
-                let cap = 0.012 * span;
-                for (k, s) in series.iter().enumerate() {
-                    let dodge = (k as f64 - (n_refs as f64 - 1.0) / 2.0) * 0.03 * span;
-                    let col = style(k).color;
-                    let lv = if level == 0 { sign[k].0 } else { sign[k].1 };
-                    if let Some(p) = lv.and_then(|v| y.to(v)) {
-                        chart::dashed(&mut c, vec![(x.lo, p), (x.hi, p)], col.stroke_width(2), 9)?;
-                    }
-                    let mut line = Vec::new();
-                    for p in s {
-                        let (Some(b), Some(px)) = (pick(p), x.to(p.phi)) else {
-                            continue;
-                        };
-                        let px = px + dodge;
-                        let b = b.map(|v| y.clamp(v.log10()));
-                        let area = c.plotting_area();
-                        let bar = col.stroke_width(2);
-                        area.draw(&PathElement::new(vec![(px, b.q1), (px, b.q3)], bar))?;
-                        for q in [b.q1, b.q3] {
-                            area.draw(&PathElement::new(vec![(px - cap, q), (px + cap, q)], bar))?;
-                        }
-                        line.push((px, b.median));
-                    }
-                    if joined {
-                        c.draw_series(std::iter::once(PathElement::new(
-                            line.clone(),
-                            col.stroke_width(3),
-                        )))?;
-                    }
-                    draw_markers(&c, &line, style(k).shape, 5, WHITE.filled())?;
-                    draw_markers(&c, &line, style(k).shape, 5, col.stroke_width(2))?;
-                }
-            }
-            chart::legend(&bottom, &entries)
-        },
+        |root| draw(root, title, &entries, &l, &x, (&y_chat, &y_dis), eps),
     )?;
     Ok(Some(Figure {
         file: file.into(),
@@ -229,4 +189,88 @@ pub fn boundary_layer(t: &Table, dir: &Path) -> Result<Option<Figure>, ReportErr
             chart::tick_label(eps),
         ),
     }))
+}
+
+/// The two panels and the legend.
+fn draw(
+    root: &Area,
+    title: &str,
+    entries: &[(Mark, String)],
+    l: &Layer,
+    x: &Axis,
+    (y_chat, y_dis): (&Axis, &Axis),
+    eps: f64,
+) -> DrawResult {
+    let (series, sign) = (&l.series, &l.sign);
+    let n_refs = series.len();
+    let joined = l.widths.len() >= 3;
+    let (top, bottom) = super::layout(root, title, entries)?;
+    let panels = top.split_evenly((2, 1));
+    // Room between the upper panel's axis label and the lower panel's top label.
+    let upper = panels[0].margin(0, 12, 0, 0);
+    let x_desc = "layer width φ (units of e = v − r, log scale)";
+    let y_area = chart::y_area_width(y_chat).max(chart::y_area_width(y_dis));
+    for (panel, y, desc, pick, level) in [
+        (
+            &upper,
+            &y_chat,
+            "chattering (1/s)",
+            (&|p: &LayerPoint| p.chat) as &dyn Fn(&LayerPoint) -> Option<BoxStats>,
+            0,
+        ),
+        (
+            &panels[1],
+            &y_dis,
+            "disagreement D(T) (units of x)",
+            &|p: &LayerPoint| p.dis,
+            1,
+        ),
+    ] {
+        let mut c = chart::chart_aligned(panel, x, y, x_desc, desc, y_area)?;
+        if level == 1
+            && let Some(p) = y.to(eps)
+        {
+            chart::line(
+                &mut c,
+                vec![(x.lo, p), (x.hi, p)],
+                ALERT.stroke_width(2),
+                Dash::Dot,
+            )?;
+        }
+        // Series side by side at each width, so that no bar hides another.
+        let span = x.hi - x.lo;
+        let cap = 0.012 * span;
+        for (k, s) in series.iter().enumerate() {
+            let dodge = (k as f64 - (n_refs as f64 - 1.0) / 2.0) * 0.03 * span;
+            let col = style(k).color;
+            let lv = if level == 0 { sign[k].0 } else { sign[k].1 };
+            if let Some(p) = lv.and_then(|v| y.to(v)) {
+                chart::dashed(&mut c, vec![(x.lo, p), (x.hi, p)], col.stroke_width(2), 9)?;
+            }
+            let mut line = Vec::new();
+            for p in s {
+                let (Some(b), Some(px)) = (pick(p), x.to(p.phi)) else {
+                    continue;
+                };
+                let px = px + dodge;
+                let b = b.map(|v| y.clamp(v.log10()));
+                let area = c.plotting_area();
+                let bar = col.stroke_width(2);
+                area.draw(&PathElement::new(vec![(px, b.q1), (px, b.q3)], bar))?;
+                for q in [b.q1, b.q3] {
+                    area.draw(&PathElement::new(vec![(px - cap, q), (px + cap, q)], bar))?;
+                }
+                line.push((px, b.median));
+            }
+            if joined {
+                c.draw_series(std::iter::once(PathElement::new(
+                    line.clone(),
+                    col.stroke_width(3),
+                )))?;
+            }
+            draw_markers(&c, &line, style(k).shape, 5, WHITE.filled())?;
+            draw_markers(&c, &line, style(k).shape, 5, col.stroke_width(2))?;
+        }
+    }
+    chart::legend(&bottom, entries)
 }
