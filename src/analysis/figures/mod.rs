@@ -340,7 +340,6 @@ pub fn peak_velocity(t: &Table, g: &Groups, dir: &Path) -> Result<Figure, Report
     } else {
         Axis::linear(span.iter().copied(), (-1.0, 1.0))
     };
-    let at = |v: f64| x.to(v).unwrap_or(v);
     let beyond = data
         .iter()
         .flat_map(|(l, h)| l.iter().chain(h))
@@ -385,45 +384,15 @@ pub fn peak_velocity(t: &Table, g: &Groups, dir: &Path) -> Result<Figure, Report
     };
     let chart_h = (110 + 58 * g.names.len() as i32).clamp(330, 1100);
     let path = dir.join(file);
+    let peaks = Peaks {
+        data: &data,
+        x: &x,
+        y: &y,
+        x_label: &x_label,
+        allow,
+    };
     write_svg(&path, (WIDTH, height(chart_h, &entries)), |root| {
-        let (top, bottom) = layout(root, title, &entries)?;
-        let mut c = chart::chart(&top, &x, &y, &x_label, "")?;
-        vline(&mut c, &y, at(0.0), RGBColor(170, 170, 170).stroke_width(1))?;
-        // The allowance is usually a few thousandths: its thin red dashes run inside the
-        // thick black ones of the bounds, so both stay visible.
-        for s in [-1.0, 1.0] {
-            let b = at(s);
-            chart::dashed(&mut c, vec![(b, y.lo), (b, y.hi)], INK.stroke_width(3), 10)?;
-            if let Some(a) = allow {
-                let v = at(s * (1.0 + a));
-                chart::dashed(&mut c, vec![(v, y.lo), (v, y.hi)], ALERT.stroke_width(2), 5)?;
-            }
-        }
-        if data.iter().all(|(l, h)| l.is_empty() && h.is_empty()) {
-            empty_note(&mut c, &x, &y, "no simulated run with velocity bounds")?;
-        }
-        for (i, (l, h)) in data.iter().enumerate() {
-            let slot = y.slot(i);
-            strip(
-                &mut c,
-                &x,
-                slot,
-                l.iter().chain(h).copied(),
-                g.style(i).color,
-            )?;
-            for side in [l, h] {
-                if let Some(b) = BoxStats::of(side) {
-                    chart::hbox(
-                        &mut c,
-                        &b.map(|v| x.clamp(at(v))),
-                        slot,
-                        0.3,
-                        g.style(i).color,
-                    )?;
-                }
-            }
-        }
-        legend(&bottom, &entries)
+        draw_peaks(root, title, &entries, g, &peaks)
     })?;
     Ok(Figure {
         file: file.into(),
@@ -458,6 +427,67 @@ pub fn peak_velocity(t: &Table, g: &Groups, dir: &Path) -> Result<Figure, Report
             }
         ),
     })
+}
+
+/// What the peak-velocity figure draws.
+struct Peaks<'a> {
+    /// Per variant: normalised lowest and highest velocities.
+    data: &'a [(Vec<f64>, Vec<f64>)],
+    x: &'a Axis,
+    y: &'a Axis,
+    x_label: &'a str,
+    /// The sampled-data allowance in half-ranges (median over the runs).
+    allow: Option<f64>,
+}
+
+/// The peak-velocity chart: the bounds and allowance, per variant its dots and boxes.
+fn draw_peaks(
+    root: &Area,
+    title: &str,
+    entries: &[(Mark, String)],
+    g: &Groups,
+    p: &Peaks,
+) -> DrawResult {
+    let (data, x, y, x_label, allow) = (p.data, p.x, p.y, p.x_label, p.allow);
+    let at = |v: f64| x.to(v).unwrap_or(v);
+    let (top, bottom) = layout(root, title, entries)?;
+    let mut c = chart::chart(&top, x, y, x_label, "")?;
+    vline(&mut c, y, at(0.0), RGBColor(170, 170, 170).stroke_width(1))?;
+    // The allowance is usually a few thousandths: its thin red dashes run inside the
+    // thick black ones of the bounds, so both stay visible.
+    for s in [-1.0, 1.0] {
+        let b = at(s);
+        chart::dashed(&mut c, vec![(b, y.lo), (b, y.hi)], INK.stroke_width(3), 10)?;
+        if let Some(a) = allow {
+            let v = at(s * (1.0 + a));
+            chart::dashed(&mut c, vec![(v, y.lo), (v, y.hi)], ALERT.stroke_width(2), 5)?;
+        }
+    }
+    if data.iter().all(|(l, h)| l.is_empty() && h.is_empty()) {
+        empty_note(&mut c, x, y, "no simulated run with velocity bounds")?;
+    }
+    for (i, (l, h)) in data.iter().enumerate() {
+        let slot = y.slot(i);
+        strip(
+            &mut c,
+            &x,
+            slot,
+            l.iter().chain(h).copied(),
+            g.style(i).color,
+        )?;
+        for side in [l, h] {
+            if let Some(b) = BoxStats::of(side) {
+                chart::hbox(
+                    &mut c,
+                    &b.map(|v| x.clamp(at(v))),
+                    slot,
+                    0.3,
+                    g.style(i).color,
+                )?;
+            }
+        }
+    }
+    legend(&bottom, entries)
 }
 
 /// A solid vertical line across the whole chart at data value `v`.
