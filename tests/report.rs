@@ -352,7 +352,8 @@ fn report_survives_nulls_nan_zeros_one_variant_and_no_rows() {
                 nasty("a", "sign", None),
                 ok("a", "sign", None, 2.0),
             ],
-            4,
+            // Two runs with a spectrum: no connectivity bin of 5 runs, so no median to draw.
+            3,
         ),
         (
             "widths",
@@ -364,7 +365,8 @@ fn report_survives_nulls_nan_zeros_one_variant_and_no_rows() {
                 nasty("w3", "boundary_layer", Some(f64::NAN)),
                 nasty("w4", "boundary_layer", None),
             ],
-            5,
+            // As above: no connectivity bin of 5 runs.
+            4,
         ),
     ];
     for (tag, rows, figures) in cases {

@@ -79,7 +79,8 @@ fn binned(data: &[Vec<(f64, Obs)>], variants: usize) -> Binned {
 /// Consensus time against the graph's algebraic connectivity: per variant the Kaplan–Meier
 /// median consensus time of each connectivity bin with its Brookmeyer–Crowley 95 % interval,
 /// one panel per law family when there are more than [`super::MAX_PER_PANEL`] variants; not
-/// drawn when no run has a spectrum or none converged.
+/// drawn when no run has a spectrum or no bin has a median (fewer than half its runs
+/// converged).
 pub fn consensus_vs_connectivity(t: &Table, g: &Groups, dir: &Path) -> Result<Drawn, ReportError> {
     let file = "consensus_vs_connectivity.svg";
     let title = "Consensus time against algebraic connectivity";
@@ -114,6 +115,17 @@ pub fn consensus_vs_connectivity(t: &Table, g: &Groups, dir: &Path) -> Result<Dr
         ));
     }
     let b = binned(&data, g.names.len());
+    if b.medians
+        .iter()
+        .flatten()
+        .all(|(_, q)| q.estimate.is_none())
+    {
+        return not_drawn(format!(
+            "{converged} of {runs} simulated runs with a spectrum reached consensus, fewer than \
+             half in every connectivity bin of every variant, so no bin has a median \
+             consensus time"
+        ));
+    }
     let x = if b.log {
         Axis::log_fit(b.lams.iter().copied(), (0.1, 10.0))
     } else {

@@ -18,6 +18,8 @@ const KM_MARKERS: usize = 6;
 pub(crate) const COINCIDE: f64 = 0.01;
 /// Two curves closer than this everywhere hide each other at print size.
 pub(crate) const NEARLY_COINCIDE: f64 = 0.03;
+/// A figure whose every curve stays at or above this survival is not drawn.
+const FLAT: f64 = 0.99;
 /// The shade of the censored strip at the horizon.
 const CENSORED: RGBColor = RGBColor(225, 225, 225);
 
@@ -26,7 +28,8 @@ const CENSORED: RGBColor = RGBColor(225, 225, 225);
 /// 95 % band (log-log transform); runs that did not converge are censored at the horizon
 /// ([`crate::analysis::summary::consensus_observations`]). A variant none of whose runs
 /// converged is not drawn as a curve (its `S = 1` line would hide the others'): its panel's
-/// legend names it; a figure in which no run converged is not drawn.
+/// legend names it; a figure in which no run converged, or every curve stays above
+/// S = 0.99, is not drawn.
 pub fn consensus_time_km(
     t: &Table,
     g: &Groups,
@@ -45,16 +48,33 @@ pub fn consensus_time_km(
         })
         .collect();
     let runs: usize = fits.iter().map(|k| k.n).sum();
-    if fits.iter().all(|k| k.events == 0) {
-        return Ok(Err(NotDrawn {
+    let events: usize = fits.iter().map(|k| k.events).sum();
+    let not_drawn = |reason: String| {
+        Ok(Err(NotDrawn {
             file: file.into(),
             title: title.into(),
-            reason: format!(
-                "no run reached consensus ({} of {} simulated runs), so every survival curve \
-                 is S = 1 to the horizon",
-                0, runs
-            ),
-        }));
+            reason,
+        }))
+    };
+    if events == 0 {
+        return not_drawn(format!(
+            "no run reached consensus (0 of {runs} simulated runs), so every survival curve \
+             is S = 1 to the horizon"
+        ));
+    }
+    // Curves that never leave [FLAT, 1] are lines at S = 1 at print size: nothing to see.
+    let lowest = fits
+        .iter()
+        .filter(|k| k.n > 0)
+        .map(|k| k.steps.last().map_or(1.0, |s| s.survival))
+        .fold(1.0, f64::min);
+    if lowest >= FLAT {
+        return not_drawn(format!(
+            "{events} of {runs} simulated runs reached consensus, so every survival curve \
+             stays above S = {} to the horizon (a line at S = 1 at print size; the tables \
+             give the counts)",
+            chart::tick_label(FLAT)
+        ));
     }
     let t_max = fits
         .iter()
