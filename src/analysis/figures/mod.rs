@@ -499,11 +499,21 @@ fn vline(c: &mut Chart, y: &Axis, v: f64, style: ShapeStyle) -> DrawResult {
 
 /// The median as text beside a row's dots: right of them, or left when they reach the
 /// right edge.
-fn median_label(c: &mut Chart, x: &Axis, slot: f64, dots: &[f64], text: String) -> DrawResult {
+fn median_label(c: &mut Chart, slot: f64, dots: &[f64], text: String) -> DrawResult {
     let Some((lo, hi)) = chart::finite_range(dots.iter().copied()) else {
         return Ok(());
     };
-    let right = hi < x.hi - 0.16 * (x.hi - x.lo);
+    // Right of the rightmost dot when the text fits before the plot's right edge, else left
+    // of the leftmost when it fits there, else on the side with more room (an estimate of
+    // the text's width: 0.6 of the font size per character, and the 10 px gap).
+    let area = c.plotting_area();
+    let (px_hi, _) = area.map_coordinate(&(hi, slot));
+    let (px_lo, _) = area.map_coordinate(&(lo, slot));
+    let span = area.get_pixel_range().0;
+    let width = (text.chars().count() as f64 * chart::NOTE as f64 * 0.6) as i32 + 10;
+    let room_right = span.end - px_hi;
+    let room_left = px_lo - span.start;
+    let right = room_right >= width || (room_left < width && room_right >= room_left);
     let (at, dx, h) = if right {
         (hi, 10, HPos::Left)
     } else {
@@ -643,7 +653,7 @@ pub fn chattering(t: &Table, g: &Groups, dir: &Path) -> Result<Figure, ReportErr
                 // The median of the values as they are (0, not the floor, when most are 0).
                 let m = BoxStats::of(d).map_or(b.median, |t| t.median);
                 let text = format!("median {}", chart::sig(m, 3));
-                median_label(&mut c, &x, slot, &logs, text)?;
+                median_label(&mut c, slot, &logs, text)?;
             }
         }
         legend(&bottom, &entries)
