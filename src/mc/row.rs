@@ -154,7 +154,7 @@ fn cv<T>(r: &Row, f: impl Fn(&Covariates) -> T) -> Option<T> {
 
 columns! {
     run: U64 = |r| r.run, "run index i (grid point i / runs, replicate i % runs); determines the scenario";
-    grid_point: U32 = |r| r.grid_point, "grid point (product of the sweep's list-valued keys, first key slowest)";
+    grid_point: U32 = |r| r.grid_point, "grid point (product of the sweep's list-valued keys, first key slowest; with grid = \"zip\", the lists' common index)";
     replicate: U32 = |r| r.replicate, "replicate within the grid point; keys the random streams";
     seed: U64 = |r| r.seed, "the sweep's master seed: the key of every random stream of the run, ChaCha8Rng::seed_from_u64(seed)";
     stream_base: U64 = |r| r.stream_base, "64 * replicate: component c of the run draws from stream stream_base + c (0 limits, 1 plant, 2 graph, 3 uncertainty, 4 design, 5 initial state, 6 gains, 7 effect levels, 8 effects in the loop; docs/sweep.md, Seeding)";
