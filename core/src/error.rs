@@ -1,7 +1,7 @@
 //! Typed errors of the library. Each variant says where the problem is: the file, the field
 //! (as a dotted key path such as `controller.params.k[3]`), the agent when there is one, and why.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// A scenario (or any input document) that cannot be used.
 #[derive(Debug, thiserror::Error)]
@@ -48,6 +48,16 @@ pub struct FieldError {
     pub field: String,
     pub agent: Option<usize>,
     pub reason: String,
+}
+
+impl InputError {
+    /// The text of the input file `path`, or [`InputError::Read`] naming it.
+    pub fn read(path: &Path) -> Result<String, Self> {
+        std::fs::read_to_string(path).map_err(|source| InputError::Read {
+            path: path.to_path_buf(),
+            source,
+        })
+    }
 }
 
 impl FieldError {

@@ -57,10 +57,7 @@ impl Reference {
     /// Reads a reference file written by `check --write-reference`.
     pub fn load(path: &std::path::Path) -> Result<Self, crate::error::InputError> {
         use crate::error::InputError;
-        let text = std::fs::read_to_string(path).map_err(|source| InputError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = InputError::read(path)?;
         serde_json::from_str(&text).map_err(|e| InputError::Parse {
             path: path.to_path_buf(),
             line: e.line(),

@@ -114,10 +114,7 @@ fn bad(path: &Path, key: &str, reason: impl Into<String>) -> InputError {
 
 /// Recomputes the claims of `path` from the results folder (`results`, or the file's own).
 pub fn check(path: &Path, results: Option<&Path>) -> Result<Checked, InputError> {
-    let text = std::fs::read_to_string(path).map_err(|source| InputError::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = InputError::read(path)?;
     let file: File = toml::from_str(&text).map_err(|e| InputError::Spec {
         path: path.to_path_buf(),
         key: String::new(),

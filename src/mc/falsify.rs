@@ -121,10 +121,7 @@ pub fn falsify(
     out: &Path,
     threads: Option<usize>,
 ) -> Result<Falsified, anyhow::Error> {
-    let text = std::fs::read_to_string(path).map_err(|source| InputError::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = InputError::read(path)?;
     let spec: Spec = toml::from_str(&text).map_err(|e| bad(path, "", e.message()))?;
     let base_dir = path.parent().unwrap_or(Path::new("."));
     let sc_path = base_dir.join(&spec.scenario);

@@ -146,10 +146,7 @@ pub fn evaluations(y: &[f64], n: usize, d: usize) -> Evaluations {
 
 /// Reads and checks a sweep file with a `[sensitivity]` section.
 pub fn plan(path: &Path) -> Result<Plan, InputError> {
-    let text = std::fs::read_to_string(path).map_err(|source| InputError::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = InputError::read(path)?;
     plan_text(&text, path)
 }
 

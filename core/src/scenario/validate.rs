@@ -41,10 +41,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Scenario, InputError> {
 
 /// Reads, parses and validates a scenario file.
 pub fn load(path: &Path) -> Result<(Scenario, Problem), InputError> {
-    let text = std::fs::read_to_string(path).map_err(|source| InputError::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = InputError::read(path)?;
     let sc = parse(&text, path)?;
     let p = validate(&sc).map_err(|e| e.in_file(path))?;
     Ok((sc, p))

@@ -236,10 +236,7 @@ fn in_file(path: &Path) -> impl Fn(SpecError) -> InputError + '_ {
 
 /// Reads and checks a sweep file with a `[tuning]` section.
 pub fn plan(path: &Path) -> Result<Plan, InputError> {
-    let text = std::fs::read_to_string(path).map_err(|source| InputError::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = InputError::read(path)?;
     plan_text(&text, path)
 }
 
