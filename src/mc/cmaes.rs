@@ -110,18 +110,6 @@ impl Cmaes {
         Self::new(vec![0.5; d], 0.3, lambda, rng)
     }
 
-    pub fn generation(&self) -> usize {
-        self.generation
-    }
-
-    pub fn sigma(&self) -> f64 {
-        self.sigma
-    }
-
-    pub fn mean(&self) -> &[f64] {
-        &self.mean
-    }
-
     /// The next generation's `lambda` samples, mirrored into the cube.
     pub fn ask(&mut self) -> Vec<Vec<f64>> {
         let (d, lambda) = (self.d, self.lambda);

@@ -743,16 +743,8 @@ pub fn choose(plan: &Plan, tuning: &Sweep, t: &Table) -> Result<Vec<LawTuning>, 
         .collect();
     let mut laws: Vec<LawTuning> = Vec::new();
     for v in &tuning.variants {
-        let stats: BTreeMap<String, Option<f64>> = STATISTICS
-            .iter()
-            .map(|(n, _)| {
-                (
-                    n.to_string(),
-                    by_label.get(v.label.as_str()).and_then(|g| statistic(g, n)),
-                )
-            })
-            .collect();
         let g = by_label.get(v.label.as_str());
+        let stats = search::stats_of(g);
         let claims = claims_bound(v);
         let violations = g.and_then(|g| g.v_beyond_allowance).map(|r| r.count);
         let admissible = !(plan.velocity_bound && claims) || violations == Some(0);
