@@ -166,7 +166,11 @@ fn page(
          Greenwood variance) for the Kaplan–Meier median; the restricted mean (RMST, the mean of \
          min(consensus time, horizon)) is given ± one standard error; the median over the \
          converged runs alone is conditional on converging. v > bound counts any excess, \
-         sliding/bound is the largest sliding time over the fixed-time bound.\n\n",
+         sliding/bound is the largest sliding time over the fixed-time bound. Conditions hold: \
+         the inequalities and the graph hypothesis of the result that covers the run hold; \
+         admissible: that result is also one the paper proves (`proven`), so only these rows \
+         test a theorem (an unproven extension, such as the filtered reference with asymmetric \
+         bounds, or a switching term other than sgn, is never admissible).\n\n",
     ));
     s.push_str(&summary_markdown(summary));
     match (baseline, comparison) {
@@ -286,10 +290,10 @@ pub(crate) fn summary_markdown(s: &[GroupSummary]) -> String {
         .iter()
         .all(|g| g.group.starts_with("variant=") && !g.group.contains(", "));
     let mut out = format!(
-        "| {} | runs | consensus (95 % CI) | KM median ct (s) (95 % CI) | KM quartiles (s) | RMST ± SE (s) | median ct of converged (s) | v > allow. (95 % CI) | v > bound | max v excess | max u excess | chattering median (1/s) | switches median (1/s) | sliding/bound max | conditions hold | t10 KM median / RMST ± SE (s) | t100 KM median / RMST ± SE (s) | IAE mean ± SE | control energy median | outcomes |\n",
+        "| {} | runs | consensus (95 % CI) | KM median ct (s) (95 % CI) | KM quartiles (s) | RMST ± SE (s) | median ct of converged (s) | v > allow. (95 % CI) | v > bound | max v excess | max u excess | chattering median (1/s) | switches median (1/s) | sliding/bound max | conditions hold | admissible (proven, conditions hold) | t10 KM median / RMST ± SE (s) | t100 KM median / RMST ± SE (s) | IAE mean ± SE | control energy median | outcomes |\n",
         if by_variant { "variant" } else { "group" }
     );
-    out.push_str(&format!("|---{}|---|\n", "|---:".repeat(18)));
+    out.push_str(&format!("|---{}|---|\n", "|---:".repeat(19)));
     for g in s {
         let name = if by_variant {
             &g.group["variant=".len()..]
@@ -323,7 +327,7 @@ pub(crate) fn summary_markdown(s: &[GroupSummary]) -> String {
             .unwrap_or_else(|| "–".into());
         let outcomes: Vec<String> = g.outcomes.iter().map(|(k, v)| format!("{k} {v}")).collect();
         out.push_str(&format!(
-            "| `{}` | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            "| `{}` | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             cell(name),
             g.runs,
             rate_ci(&g.consensus),
@@ -340,6 +344,10 @@ pub(crate) fn summary_markdown(s: &[GroupSummary]) -> String {
             num(g.worst_sliding_ratio, 3),
             g.conditions_hold_rate
                 .map(pct)
+                .unwrap_or_else(|| "–".into()),
+            g.admissible
+                .as_ref()
+                .map(|r| pct(r.rate))
                 .unwrap_or_else(|| "–".into()),
             censored_cell(&g.t10_km),
             censored_cell(&g.t100_km),

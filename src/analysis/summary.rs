@@ -58,6 +58,15 @@ pub struct GroupSummary {
     pub conditions_hold_rate: Option<f64>,
     /// `conditions_hold_rate` with its Wilson interval (over the rows with conditions).
     pub conditions_hold: Option<Rate>,
+    /// Rows whose covering result the paper proves (`proven`), over the rows with conditions,
+    /// with its Wilson interval. `None` without conditions or without the column.
+    pub proven: Option<Rate>,
+    /// Rows a proven result covers with every condition holding (`proven` and
+    /// `conditions_hold`), over the rows with conditions: the rows where the theorem promises
+    /// something. An unproven extension (the filtered reference with asymmetric bounds, a
+    /// switching term other than `sgn`) whose inequalities hold is counted in
+    /// `conditions_hold`, never here.
+    pub admissible: Option<Rate>,
     /// Rows per outcome.
     pub outcomes: BTreeMap<String, usize>,
     /// Share of the group's rows per outcome, with Wilson intervals.
@@ -271,6 +280,8 @@ pub fn summarize(t: &Table, by: &[String]) -> Result<Vec<GroupSummary>, TableErr
     let slide = t.f64("sliding_time")?;
     let bound = t.f64("fixed_time_bound")?;
     let holds = t.bool("conditions_hold")?;
+    // Older files have no `proven` column: then nothing is known to be admissible.
+    let proven_col = t.bool("proven").ok();
     let obs = consensus_observations(t)?;
     let restriction = restriction_time(t);
     let t10 = time_observations(t, "t10")?;
@@ -331,6 +342,26 @@ pub fn summarize(t: &Table, by: &[String]) -> Result<Vec<GroupSummary>, TableErr
         let excluded = idx.len() - group_obs.len();
         let known: Vec<bool> = idx.iter().filter_map(|&i| holds[i]).collect();
         let held = known.iter().filter(|&&h| h).count();
+        let (proven, admissible) = match proven_col {
+            Some(pc) => {
+                let with: Vec<usize> = idx
+                    .iter()
+                    .copied()
+                    .filter(|&i| holds[i].is_some())
+                    .collect();
+                let pr = |i: usize| pc[i] == Some(true);
+                (
+                    wilson(with.iter().filter(|&&i| pr(i)).count(), with.len()),
+                    wilson(
+                        with.iter()
+                            .filter(|&&i| pr(i) && holds[i] == Some(true))
+                            .count(),
+                        with.len(),
+                    ),
+                )
+            }
+            None => (None, None),
+        };
         let vals = |c: &[Option<f64>]| -> Vec<f64> { idx.iter().filter_map(|&i| c[i]).collect() };
         let mut outcomes = BTreeMap::new();
         for &i in idx {
@@ -365,6 +396,8 @@ pub fn summarize(t: &Table, by: &[String]) -> Result<Vec<GroupSummary>, TableErr
             worst_sliding_ratio: ratios.iter().copied().reduce(f64::max),
             conditions_hold_rate: (!known.is_empty()).then(|| held as f64 / known.len() as f64),
             conditions_hold: wilson(held, known.len()),
+            proven,
+            admissible,
             outcome_rates: outcomes
                 .iter()
                 .filter_map(|(k, &v)| Some((k.clone(), wilson(v, idx.len())?)))
@@ -522,7 +555,9 @@ max_v_excess,max_u_excess,chattering_median,switch_rate_median,worst_sliding_rat
 conditions_hold_rate,conditions_hold_rate_lo,conditions_hold_rate_hi,conditions_hold_rate_se,outcomes,\
 t10_km_median,t10_km_median_lo,t10_km_median_hi,t10_rmst,t10_rmst_se,\
 t100_km_median,t100_km_median_lo,t100_km_median_hi,t100_rmst,t100_rmst_se,\
-iae_mean,iae_se,control_energy_median";
+iae_mean,iae_se,control_energy_median,\
+proven_rate,proven_rate_lo,proven_rate_hi,proven_rate_se,\
+admissible_rate,admissible_rate_lo,admissible_rate_hi,admissible_rate_se";
 
 /// CSV with a header row ([`CSV_HEADER`]). An empty Kaplan–Meier quantile or bound with
 /// `km_n > 0` lies beyond the horizon (`km_horizon`).
@@ -547,7 +582,7 @@ pub fn csv(s: &[GroupSummary]) -> String {
         let outcomes: Vec<String> = g.outcomes.iter().map(|(k, v)| format!("{k}={v}")).collect();
         let km = &g.consensus_time_km;
         out.push_str(&format!(
-            "\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},\"{}\",{},{},{},{},{}\n",
+            "\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},\"{}\",{},{},{},{},{},{},{}\n",
             g.group.replace('"', "\"\""),
             g.runs,
             g.simulated,
@@ -584,8 +619,18 @@ pub fn csv(s: &[GroupSummary]) -> String {
             c(&g.t100_km),
             o(g.iae.map(|m| m.mean)),
             o(g.iae.and_then(|m| m.se)),
-            o(g.control_energy_median)
+            o(g.control_energy_median),
+            rate_cells(&g.proven),
+            rate_cells(&g.admissible)
         ));
     }
     out
+}
+
+/// A rate as the four CSV cells `rate,lo,hi,se` (empty without one).
+fn rate_cells(x: &Option<Rate>) -> String {
+    match x {
+        Some(r) => format!("{},{},{},{}", r.rate, r.lo, r.hi, r.se),
+        None => ",,,".into(),
+    }
 }
