@@ -53,7 +53,7 @@ fn one_run(c: &mut Criterion) {
             b.iter(|| sim::simulate(p, &mut ws, None))
         });
     }
-    let manip = consensus_mc::reproduce::CASES[0];
+    let manip = consensus_mc::studies::reproduce::CASES[0];
     let mut sc = manip.scenario();
     sc.horizon = 20.0;
     let p = scenario::validate(&sc).unwrap();
@@ -184,7 +184,8 @@ fn lanes_per_law(c: &mut Criterion) {
 /// A small sweep end to end on one thread: drawing, graph facts, conditions, simulation of every
 /// variant and the Arrow batch (tests/data/tiny.toml, 20 runs x 3 variants).
 fn small_sweep(c: &mut Criterion) {
-    use consensus_mc::mc::{engine, row};
+    use consensus_mc::mc::engine;
+    use consensus_mc::store::row;
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/tiny.toml");
     let s = Sweep::load(&path).unwrap();
     let schema = std::sync::Arc::new(row::schema(false));

@@ -17,7 +17,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use crate::build_info::{self, Build};
-use crate::{analysis, conditions, error, mc, reproduce, scenario, sim, sweep};
+use crate::studies::{self, reproduce};
+use crate::{analysis, conditions, error, mc, scenario, sim, sweep};
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 
@@ -507,10 +508,10 @@ enum FormatArg {
 }
 
 impl FormatArg {
-    fn format(self) -> mc::store::Format {
+    fn format(self) -> crate::store::Format {
         match self {
-            FormatArg::Arrow => mc::store::Format::Arrow,
-            FormatArg::Parquet => mc::store::Format::Parquet,
+            FormatArg::Arrow => crate::store::Format::Arrow,
+            FormatArg::Parquet => crate::store::Format::Parquet,
         }
     }
 }
@@ -574,7 +575,7 @@ pub fn main_with(build: Build, registry: crate::extension::Registry) -> ExitCode
         Command::Report(a) => report(a),
         Command::Robustness(a) => robustness(a),
         Command::Convert(a) => convert(a),
-        Command::Schema => out(&mc::row::schema_markdown()).map(|()| Done::Ok),
+        Command::Schema => out(&crate::store::row::schema_markdown()).map(|()| Done::Ok),
         Command::Laws => out(&laws_text()).map(|()| Done::Ok),
         Command::Tune(a) => tune(a),
         Command::Sensitivity(a) => sensitivity(a),
@@ -627,27 +628,27 @@ fn exit_code(e: &anyhow::Error) -> u8 {
                 | EngineError::Convert(_) => BAD_INPUT,
             };
         }
-        if let Some(e) = cause.downcast_ref::<mc::ensemble::EnsembleError>() {
+        if let Some(e) = cause.downcast_ref::<studies::ensemble::EnsembleError>() {
             return match e {
-                mc::ensemble::EnsembleError::Output(_) => ENVIRONMENT,
-                mc::ensemble::EnsembleError::Engine(
+                studies::ensemble::EnsembleError::Output(_) => ENVIRONMENT,
+                studies::ensemble::EnsembleError::Engine(
                     EngineError::Output(_) | EngineError::Pool { .. },
                 ) => ENVIRONMENT,
                 _ => BAD_INPUT,
             };
         }
-        if let Some(e) = cause.downcast_ref::<analysis::table::TableError>() {
+        if let Some(e) = cause.downcast_ref::<crate::store::table::TableError>() {
             return match e {
-                analysis::table::TableError::Output(_) => ENVIRONMENT,
+                crate::store::table::TableError::Output(_) => ENVIRONMENT,
                 _ => BAD_INPUT,
             };
         }
         if let Some(e) = cause.downcast_ref::<analysis::report::ReportError>() {
             return match e {
                 analysis::report::ReportError::Output(_) => ENVIRONMENT,
-                analysis::report::ReportError::Table(analysis::table::TableError::Output(_)) => {
-                    ENVIRONMENT
-                }
+                analysis::report::ReportError::Table(crate::store::table::TableError::Output(
+                    _,
+                )) => ENVIRONMENT,
                 _ => BAD_INPUT,
             };
         }
@@ -723,7 +724,7 @@ fn simulate(a: SimulateArgs) -> anyhow::Result<Done> {
     if let (Some(path), Some(tr)) = (&a.trace, &tr) {
         crate::note!(
             "{}",
-            sim::trace::write_scenario_trace(path, &a.scenario, &sc, tr, p.n())?
+            crate::store::trace::write_scenario_trace(path, &a.scenario, &sc, tr, p.n())?
         );
     }
     if let Some(e) = &p.effects {
@@ -809,15 +810,15 @@ fn scenario_cmd(a: ScenarioArgs) -> anyhow::Result<Done> {
 }
 
 fn replay(a: ReplayArgs) -> anyhow::Result<Done> {
-    let mismatches = mc::replay::replay(&a.file, a.run, a.variant.as_deref())?;
-    outln(&mc::replay::build_line(&a.file)?)?;
+    let mismatches = studies::replay::replay(&a.file, a.run, a.variant.as_deref())?;
+    outln(&studies::replay::build_line(&a.file)?)?;
     if let Some(path) = &a.trace {
         crate::note!(
             "{}",
-            mc::replay::write_trace(&a.file, a.run, a.variant.as_deref(), path)?
+            studies::replay::write_trace(&a.file, a.run, a.variant.as_deref(), path)?
         );
     }
-    out(&mc::replay::render(a.run, &mismatches))?;
+    out(&studies::replay::render(a.run, &mismatches))?;
     Ok(if mismatches.is_empty() {
         Done::Ok
     } else {
@@ -845,15 +846,15 @@ fn ensemble(a: EnsembleArgs) -> anyhow::Result<Done> {
         a.file.with_file_name(format!("{stem}-ensemble-{label}"))
     });
     check_out_dir(&dir, a.force)?;
-    let opts = mc::ensemble::Options {
+    let opts = studies::ensemble::Options {
         variant: a.variant,
         runs: a.runs,
         samples: a.samples,
         threads: a.threads.map(usize::from),
     };
-    let e =
-        mc::ensemble::ensemble(&a.file, &opts).map_err(mc::ensemble::EnsembleError::into_anyhow)?;
-    let written = crate::plot::write_ensemble(&dir, &e)?;
+    let e = studies::ensemble::ensemble(&a.file, &opts)
+        .map_err(studies::ensemble::EnsembleError::into_anyhow)?;
+    let written = crate::studies::ensemble::figure::write_ensemble(&dir, &e)?;
     out(&e.render())?;
     for (run, why) in &e.skipped {
         crate::note!("warning: run {run} not simulated: {why}");
@@ -870,7 +871,7 @@ fn ensemble(a: EnsembleArgs) -> anyhow::Result<Done> {
 }
 
 fn summarize(a: SummarizeArgs) -> anyhow::Result<Done> {
-    let t = analysis::table::Table::read(&a.file)?;
+    let t = crate::store::table::Table::read(&a.file)?;
     let s = analysis::summary::summarize(&t, &a.by)?;
     if a.json {
         json(&s)?;
@@ -883,7 +884,7 @@ fn summarize(a: SummarizeArgs) -> anyhow::Result<Done> {
 }
 
 fn compare(a: CompareArgs) -> anyhow::Result<Done> {
-    let t = analysis::table::Table::read(&a.file)?;
+    let t = crate::store::table::Table::read(&a.file)?;
     let c = analysis::compare::compare(&t, &a.baseline)?;
     if a.json {
         json(&c)?;
@@ -894,7 +895,7 @@ fn compare(a: CompareArgs) -> anyhow::Result<Done> {
 }
 
 fn check(a: CheckArgs) -> anyhow::Result<Done> {
-    let t = analysis::table::Table::read(&a.file)?;
+    let t = crate::store::table::Table::read(&a.file)?;
     if a.write_reference {
         if a.reference.exists() && !a.force {
             return Err(mc::engine::EngineError::Exists { path: a.reference }.into());
@@ -919,10 +920,10 @@ fn check(a: CheckArgs) -> anyhow::Result<Done> {
 }
 
 fn falsify(a: FalsifyArgs) -> anyhow::Result<Done> {
-    let r = mc::falsify::falsify(&a.file, &a.out, a.threads)?;
+    let r = studies::falsify::falsify(&a.file, &a.out, a.threads)?;
     crate::note!(
         "{}: {} candidates, {}",
-        mc::falsify::describe(&a.out).display(),
+        studies::falsify::describe(&a.out).display(),
         r.evaluations.len(),
         if r.counterexample {
             "a counterexample found"
@@ -978,9 +979,9 @@ fn validate(a: ValidateArgs) -> anyhow::Result<Done> {
     let s = match sweep::Sweep::load(&a.sweep) {
         Ok(s) => s,
         // A sweep searched by `tune` (ranges): its plan checked, its budget said.
-        Err(e) => match mc::tune::plan(&a.sweep) {
+        Err(e) => match studies::tune::plan(&a.sweep) {
             Ok(p) if p.search.is_some() => {
-                out(&mc::tune::plan_summary(&p))?;
+                out(&studies::tune::plan_summary(&p))?;
                 return Ok(Done::Ok);
             }
             _ => return Err(e.into()),
@@ -989,13 +990,13 @@ fn validate(a: ValidateArgs) -> anyhow::Result<Done> {
     let threads = a
         .threads
         .map_or_else(mc::engine::default_threads, usize::from);
-    let p = mc::plan::plan(&s, a.shard, threads, &a.limits.limits(), !a.no_time)?;
-    out(&mc::plan::render(&s, &p))?;
+    let p = studies::plan::plan(&s, a.shard, threads, &a.limits.limits(), !a.no_time)?;
+    out(&studies::plan::render(&s, &p))?;
     Ok(Done::Ok)
 }
 
 fn report(a: ReportArgs) -> anyhow::Result<Done> {
-    let t = analysis::table::Table::read(&a.file)?;
+    let t = crate::store::table::Table::read(&a.file)?;
     check_out_dir(&a.out, a.force)?;
     let r = analysis::report::write_report(&t, &a.out, a.baseline.as_deref())?;
     crate::note!(
@@ -1009,7 +1010,7 @@ fn report(a: ReportArgs) -> anyhow::Result<Done> {
 
 fn robustness(a: RobustnessArgs) -> anyhow::Result<Done> {
     check_out_dir(&a.out, a.force)?;
-    let r = analysis::robustness::write(&a.files, &a.out)?;
+    let r = studies::robustness::write(&a.files, &a.out)?;
     crate::note!(
         "{}: robustness report of {} effects",
         r.readme.display(),
@@ -1022,8 +1023,8 @@ fn convert(a: ConvertArgs) -> anyhow::Result<Done> {
     let to = a.to.format();
     let out = a
         .out
-        .unwrap_or_else(|| mc::convert::default_out(&a.file, to));
-    let c = mc::convert::convert(&a.file, &out, to, a.force)?;
+        .unwrap_or_else(|| studies::convert::default_out(&a.file, to));
+    let c = studies::convert::convert(&a.file, &out, to, a.force)?;
     crate::note!(
         "{}: {} rows converted from {} to {}",
         c.out.display(),
@@ -1035,7 +1036,7 @@ fn convert(a: ConvertArgs) -> anyhow::Result<Done> {
 }
 
 fn tune(a: TuneArgs) -> anyhow::Result<Done> {
-    use mc::tune;
+    use studies::tune;
     let plan = tune::plan(&a.sweep)?;
     let out = a
         .out
@@ -1079,7 +1080,7 @@ fn tune(a: TuneArgs) -> anyhow::Result<Done> {
 }
 
 fn sensitivity(a: SensitivityArgs) -> anyhow::Result<Done> {
-    use mc::sensitivity as sens;
+    use studies::sensitivity as sens;
     let plan = sens::plan(&a.sweep)?;
     let out_dir = a
         .out

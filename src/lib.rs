@@ -15,7 +15,8 @@
 //! - [`graph::Digraph`]: in-neighbour CSR graphs, with [`graph::structure`] and
 //!   [`graph::facts`] facts;
 //! - [`spec`]: the limits, laws and information shared by scenarios, problems and controllers;
-//! - [`reproduce`]: the paper's simulation study.
+//! - [`studies`]: the verbs built on the engine: the fair comparison, the falsifier, the
+//!   sensitivity indices, the paper's simulation study ([`studies::reproduce`]).
 //!
 //! See `ARCHITECTURE.md` for the data flow and where each kind of change goes.
 
@@ -27,8 +28,9 @@
 pub mod analysis;
 pub mod cli;
 pub mod mc;
-pub mod plot;
-pub mod reproduce;
+pub mod stats;
+pub mod store;
+pub mod studies;
 pub mod sweep;
 
 // The simulator and everything below it are the crate `consensus-mc-core` (`core/`), where

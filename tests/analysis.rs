@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use consensus_mc::analysis::check::{self, Verdict};
 use consensus_mc::analysis::compare::compare;
 use consensus_mc::analysis::summary::summarize;
-use consensus_mc::analysis::table::{Col, Table};
+use consensus_mc::store::table::{Col, Table};
 
 struct R {
     run: u64,

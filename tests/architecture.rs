@@ -219,6 +219,155 @@ fn the_module_graph_has_no_cycles() {
     }
 }
 
+/// The floors of the house, bottom first (issue 34): every folder (top-level module) of both
+/// crates stands on one floor, and an import may go down or stay on its floor, never up. The
+/// data travel the same way: vocabulary, the model, a scenario, the simulator, a sweep, the
+/// results store, the engine and the analysis side by side, the studies built on both, and the
+/// command line on top.
+const FLOORS: &[(&str, &[&str])] = &[
+    (
+        "vocabulary",
+        &[
+            "spec",
+            "real",
+            "fastmath",
+            "error",
+            "io",
+            "json",
+            "text",
+            "build_info",
+            "stats",
+        ],
+    ),
+    (
+        "model",
+        &[
+            "graph",
+            "uncertainty",
+            "design",
+            "problem",
+            "plant",
+            "controller",
+        ],
+    ),
+    ("scenario", &["scenario", "conditions"]),
+    ("simulator", &["sim", "extension"]),
+    ("sweep", &["sweep"]),
+    ("store", &["store"]),
+    ("engine and analysis", &["mc", "analysis"]),
+    ("studies", &["studies"]),
+    ("main", &["cli"]),
+];
+
+/// The floor of a folder, by its index in [`FLOORS`].
+fn floor_of(folder: &str) -> Option<usize> {
+    FLOORS.iter().position(|(_, fs)| fs.contains(&folder))
+}
+
+/// The folder-level graph: folder `a` reads folder `b` when a module of `a` depends on a module
+/// of `b` (`a != b`), with the module-level edges that make it.
+fn folder_edges(
+    g: &BTreeMap<Module, BTreeSet<Module>>,
+) -> BTreeMap<String, BTreeMap<String, Vec<String>>> {
+    let mut out: BTreeMap<String, BTreeMap<String, Vec<String>>> = BTreeMap::new();
+    for (a, deps) in g {
+        out.entry(a[0].clone()).or_default();
+        for b in deps {
+            if a[0] != b[0] {
+                out.entry(a[0].clone())
+                    .or_default()
+                    .entry(b[0].clone())
+                    .or_default()
+                    .push(format!("{} -> {}", name(a), name(b)));
+            }
+        }
+    }
+    out
+}
+
+/// The arrows that run up a floor, each with the module-level edges that make it.
+fn upward(fe: &BTreeMap<String, BTreeMap<String, Vec<String>>>) -> Vec<String> {
+    let mut out = Vec::new();
+    for (a, targets) in fe {
+        for (b, why) in targets {
+            if let (Some(fa), Some(fb)) = (floor_of(a), floor_of(b))
+                && fb > fa
+            {
+                out.push(format!(
+                    "{a} ({}) reads {b} ({}): {}",
+                    FLOORS[fa].0,
+                    FLOORS[fb].0,
+                    why.join(", ")
+                ));
+            }
+        }
+    }
+    out
+}
+
+/// The drawing of the floors that ARCHITECTURE.md shows: top floor first, each folder with the
+/// folders it reads.
+fn drawing(fe: &BTreeMap<String, BTreeMap<String, Vec<String>>>) -> String {
+    let mut out = String::new();
+    for (floor, folders) in FLOORS.iter().rev() {
+        out.push_str(&format!("{floor}\n"));
+        for f in *folders {
+            let reads: Vec<&str> = fe
+                .get(*f)
+                .map(|t| t.keys().map(String::as_str).collect())
+                .unwrap_or_default();
+            if reads.is_empty() {
+                out.push_str(&format!("    {f}\n"));
+            } else {
+                out.push_str(&format!("    {f} -> {}\n", reads.join(", ")));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn every_import_goes_down_a_floor_or_stays_on_it() {
+    let mods = all_modules();
+    let fe = folder_edges(&edges(&mods));
+    let unplaced: Vec<&String> = fe.keys().filter(|f| floor_of(f).is_none()).collect();
+    assert!(
+        unplaced.is_empty(),
+        "folders on no floor (add them to FLOORS in tests/architecture.rs and to ARCHITECTURE.md): {unplaced:?}"
+    );
+    let up = upward(&fe);
+    assert!(
+        up.is_empty(),
+        "imports that run up a floor:\n{}",
+        up.join("\n")
+    );
+    // ARCHITECTURE.md shows the graph as it is.
+    let doc =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/ARCHITECTURE.md")).unwrap();
+    let drawn = drawing(&fe);
+    assert!(
+        doc.contains(&format!("```text\n{drawn}```")),
+        "ARCHITECTURE.md's drawing of the floors is stale; it is now:\n```text\n{drawn}```"
+    );
+}
+
+#[test]
+fn an_import_up_a_floor_is_found() {
+    let m = |s: &str| -> Module { s.split("::").map(String::from).collect() };
+    let mut g = BTreeMap::new();
+    g.insert(m("sim::step"), BTreeSet::from([m("store::row"), m("spec")]));
+    g.insert(m("store::row"), BTreeSet::from([m("sim")]));
+    let up = upward(&folder_edges(&g));
+    assert_eq!(up.len(), 1, "{up:?}");
+    assert!(
+        up[0].starts_with("sim (simulator) reads store (store): sim::step -> store::row"),
+        "{}",
+        up[0]
+    );
+    g.remove(&m("sim::step"));
+    assert!(upward(&folder_edges(&g)).is_empty());
+}
+
 #[test]
 fn a_cycle_is_found_when_there_is_one() {
     let m = |s: &str| -> Module { s.split("::").map(String::from).collect() };

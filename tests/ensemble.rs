@@ -9,7 +9,7 @@ use std::sync::OnceLock;
 
 use common::{bin, data, run_cli, s, tmpdir};
 use consensus_mc::analysis::sketch::Sketch;
-use consensus_mc::analysis::table::Table;
+use consensus_mc::store::table::Table;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -314,8 +314,8 @@ fn bad_input_exits_2_with_the_file_named() {
 /// contributing from that time on: the counts of later times leave it out).
 #[test]
 fn a_trace_reduces_to_d_and_envelope_maxima_and_stops_at_a_non_finite_value() {
-    use consensus_mc::mc::ensemble::reduce_trace;
     use consensus_mc::sim::Trace;
+    use consensus_mc::studies::ensemble::reduce_trace;
     let mut tr = Trace::new(10);
     let xs = [
         [0.0, 2.0, -1.0],

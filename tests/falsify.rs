@@ -9,7 +9,7 @@ mod common;
 use std::path::Path;
 
 use common::{bin, tmpdir};
-use consensus_mc::mc::falsify::{self, Falsified};
+use consensus_mc::studies::falsify::{self, Falsified};
 
 /// `thm1_symmetric` with explicit gains (so that `m` can pass `Delta`) and a spread wide
 /// enough for `tanh` to saturate, `T = 10 s`.

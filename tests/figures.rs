@@ -12,10 +12,10 @@ use common::{data, run_cli, s, tmpdir};
 use std::path::{Path, PathBuf};
 
 use consensus_mc::analysis::chart::{self, Axis, PNG_SCALE, PRINT_WIDTH_PT, WIDTH};
+use consensus_mc::analysis::figures::trajectory::color;
 use consensus_mc::analysis::figures::{coinciding, km_distance};
-use consensus_mc::analysis::stats::{KaplanMeier, Obs};
-use consensus_mc::analysis::table::Table;
-use consensus_mc::plot::color;
+use consensus_mc::stats::{KaplanMeier, Obs};
+use consensus_mc::store::table::Table;
 
 /// What a figure must show.
 struct Expect<'a> {

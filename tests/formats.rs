@@ -184,16 +184,16 @@ fn convert_round_trips_to_the_bytes_run_writes() {
     ]);
     // Back to Arrow: the same table and metadata (not the same bytes: the Parquet reader's
     // arrays compress differently), in the engine's batches.
-    let ta = consensus_mc::analysis::table::Table::read(&arrow).unwrap();
+    let ta = consensus_mc::store::table::Table::read(&arrow).unwrap();
     assert_eq!(ta.rows, 60);
     for other in [&to_parquet, &back] {
-        let t = consensus_mc::analysis::table::Table::read(other).unwrap();
+        let t = consensus_mc::store::table::Table::read(other).unwrap();
         // Compared as text: NaN cells are equal to themselves there.
         assert_eq!(format!("{:?}", ta.columns), format!("{:?}", t.columns));
         assert_eq!(ta.metadata, t.metadata);
     }
     let sizes = |p: &Path| -> Vec<usize> {
-        consensus_mc::mc::store::open_file(p)
+        consensus_mc::store::open_file(p)
             .unwrap()
             .map(|b| b.unwrap().num_rows())
             .collect()
@@ -255,9 +255,7 @@ fn parquet_carries_plain_key_value_metadata() {
     assert!(kv["consensus_mc.command"].starts_with("consensus-mc run "));
     assert!(kv.contains_key("ARROW:schema"));
     // The same metadata as the Arrow file's schema.
-    let md = consensus_mc::mc::store::open_file(&arrow)
-        .unwrap()
-        .metadata();
+    let md = consensus_mc::store::open_file(&arrow).unwrap().metadata();
     for (k, v) in &md {
         assert_eq!(kv.get(k), Some(v), "{k}");
     }

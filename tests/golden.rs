@@ -14,7 +14,7 @@ use common::{SCENARIOS, bin, scenario_path, tmpdir};
 use std::path::{Path, PathBuf};
 
 use arrow_array::{Array, RecordBatch};
-use consensus_mc::mc::store::open_file;
+use consensus_mc::store::open_file;
 
 /// `(file name, sweep, extra arguments)`: every paper variant and baseline, the scalar loop
 /// (n = 1000 alone) and lanes (n = 7, 100, the main job's mixed sizes), both math modes, and

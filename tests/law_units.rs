@@ -91,7 +91,7 @@ fn rho_is_c1_with_the_papers_bounds() {
 #[test]
 fn conditions_of_the_papers_example_match_notes() {
     // docs/theory.md: symmetric [-1, 1], k < (1.8 - 0.5 - 0.8)/(2 d_i) = 0.25 / d_i.
-    let case = consensus_mc::reproduce::CASES[0];
+    let case = consensus_mc::studies::reproduce::CASES[0];
     let p = validate(&case.scenario());
     let c = conditions::evaluate(&p);
     assert_eq!(c.result, "Theorem 3 (manipulators)");
@@ -109,7 +109,7 @@ fn conditions_of_the_papers_example_match_notes() {
             .all(|q| q.holds)
     );
     // Asymmetric [0.5, 1.5]: vbar = 1.5, k < (1.8 - 0.5 - 1.2)/(d_i * 1) = 0.1 / d_i.
-    let p = validate(&consensus_mc::reproduce::CASES[2].scenario());
+    let p = validate(&consensus_mc::studies::reproduce::CASES[2].scenario());
     let c = conditions::evaluate(&p);
     for q in c.inequalities.iter().filter(|q| q.name.starts_with("k_i")) {
         let d = p.graph.in_degree(q.agent.unwrap());

@@ -5,7 +5,7 @@
 
 mod common;
 
-use consensus_mc::analysis::stats::{holm, mcnemar_exact_p, newcombe_paired};
+use consensus_mc::stats::{holm, mcnemar_exact_p, newcombe_paired};
 use rand::{RngExt, SeedableRng};
 
 #[test]

@@ -8,9 +8,9 @@ mod common;
 use common::{load, run, run_traced, validate};
 use consensus_mc::conditions;
 use consensus_mc::problem::Problem;
-use consensus_mc::reproduce;
 use consensus_mc::scenario::{ParamSpec, PerAgent, ReferenceKind, SwitchingSpec};
 use consensus_mc::sim::{Outcome, RunMetrics, Trace};
+use consensus_mc::studies::reproduce;
 
 /// Scenarios inside the conditions of a result (proven, or an extension marked unproven).
 const INSIDE: [&str; 11] = [

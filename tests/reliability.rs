@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use consensus_mc::mc::{engine, store};
+use consensus_mc::mc::engine;
+use consensus_mc::store;
 use consensus_mc::sweep::Sweep;
 
 fn partial(out: &Path) -> PathBuf {
@@ -798,7 +799,7 @@ fn a29_1_ordinary_b_bounds_give_simulated_rows() {
         .unwrap();
     assert!(o.status.success(), "{}", err(&o));
     assert!(!err(&o).contains("no simulated result"), "{}", err(&o));
-    let t = consensus_mc::analysis::table::Table::read(&out).unwrap();
+    let t = consensus_mc::store::table::Table::read(&out).unwrap();
     let outcomes = t.str("outcome").unwrap();
     assert!(
         outcomes
@@ -1207,7 +1208,7 @@ fn a29_9_merge_never_overwrites_a_shard_nor_mixes_containers() {
 /// `store::Digest`), and never panics.
 #[test]
 fn a29_10_a_flipped_byte_is_an_error_or_harmless() {
-    use consensus_mc::analysis::table::Table;
+    use consensus_mc::store::table::Table;
     let d = tmpdir("a29-flip");
     let text = std::fs::read_to_string(data("tiny.toml"))
         .unwrap()

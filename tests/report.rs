@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use consensus_mc::analysis::figures::{BoxStats, ecdf};
 use consensus_mc::analysis::report::{self, ReportError};
-use consensus_mc::analysis::table::{Col, Table};
+use consensus_mc::store::table::{Col, Table};
 
 const FIGURES: [&str; 4] = [
     "consensus_time_km.svg",

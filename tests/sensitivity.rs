@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use consensus_mc::analysis::sensitivity::{Evaluations, bootstrap, indices, ishigami};
-use consensus_mc::mc::sensitivity::{self, evaluations, saltelli_rows, sobol_matrices};
+use consensus_mc::studies::sensitivity::{self, evaluations, saltelli_rows, sobol_matrices};
 
 const PI: f64 = std::f64::consts::PI;
 /// Ishigami (a = 7, b = 0.1): S = (0.3139, 0.4424, 0), ST = (0.5576, 0.4424, 0.2437).
@@ -152,7 +152,7 @@ fn the_quick_study_runs_end_to_end_and_its_indices_do_not_depend_on_threads() {
         md,
         std::fs::read_to_string(one.join("sensitivity.md")).unwrap()
     );
-    let t = consensus_mc::analysis::table::Table::read(&one.join("design.arrow")).unwrap();
+    let t = consensus_mc::store::table::Table::read(&one.join("design.arrow")).unwrap();
     assert_eq!(
         t.rows,
         n * (d + 2) * plan.replicates * plan.sweep.variants.len()

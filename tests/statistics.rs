@@ -11,7 +11,7 @@
 //!   (81/263, 15/148, 0/20, 1/29), and the closed forms at 0/n and n/n.
 //! - Sign test: exact binomial tails computed by hand.
 
-use consensus_mc::analysis::stats::{
+use consensus_mc::stats::{
     KaplanMeier, Obs, Z95, censor_time, mean_se, paired_censored, sign_test_p, wilson,
 };
 

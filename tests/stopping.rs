@@ -9,10 +9,10 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use common::{bin, s, tmpdir};
-use consensus_mc::analysis::stats::wilson;
-use consensus_mc::analysis::table::Table;
 use consensus_mc::mc::engine::{self, Options};
-use consensus_mc::mc::store::{self, Partial, keys};
+use consensus_mc::stats::wilson;
+use consensus_mc::store::table::Table;
+use consensus_mc::store::{self, Partial, keys};
 use consensus_mc::sweep::Sweep;
 
 /// A small sweep without a grid: three variants, short horizon, batches of 4 runs.

@@ -7,10 +7,10 @@ use std::path::Path;
 
 use arrow_array::Array;
 use consensus_mc::error::InputError;
-use consensus_mc::mc::row::Row;
 use consensus_mc::mc::run::rows_of_run;
 use consensus_mc::scenario::{ParamSpec, PerAgent};
 use consensus_mc::sim::Workspace;
+use consensus_mc::store::row::Row;
 use consensus_mc::sweep::Sweep;
 use consensus_mc::sweep::sample::{self, Stream};
 use rand::{RngExt, SeedableRng};
@@ -94,7 +94,7 @@ fn rows(s: &Sweep) -> Vec<Row> {
         .collect()
 }
 
-fn params(r: &Row) -> consensus_mc::mc::row::Params {
+fn params(r: &Row) -> consensus_mc::store::row::Params {
     r.params
         .unwrap_or_else(|| panic!("{:?}: {:?}", r.outcome, r.message))
 }
@@ -478,8 +478,8 @@ fn covariates_and_the_run_seed() {
     let rows: Vec<Row> = (0..s.total_runs())
         .flat_map(|r| rows_of_run(&s, r, &mut ws))
         .collect();
-    let schema = std::sync::Arc::new(consensus_mc::mc::row::schema(false));
-    let b = consensus_mc::mc::row::batch(&rows, schema).unwrap();
+    let schema = std::sync::Arc::new(consensus_mc::store::row::schema(false));
+    let b = consensus_mc::store::row::batch(&rows, schema).unwrap();
     let f64s = |c: &str| {
         b.column_by_name(c)
             .unwrap()

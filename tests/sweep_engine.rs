@@ -37,7 +37,7 @@ fn lane_groups_filled_across_batches_give_the_rows_of_one_batch() {
             "--out",
             s(&out),
         ]);
-        let f = consensus_mc::mc::store::open_file(&out).unwrap();
+        let f = consensus_mc::store::open_file(&out).unwrap();
         let schema = f.schema();
         let batches: Vec<RecordBatch> = f.map(|b| b.unwrap()).collect();
         assert_eq!(batches.len(), if rows == 100_000 { 1 } else { 60 / rows });
@@ -381,14 +381,14 @@ fn schema_doc_is_current() {
         .unwrap();
     assert_eq!(
         doc,
-        consensus_mc::mc::row::schema_markdown(),
+        consensus_mc::store::row::schema_markdown(),
         "docs/schema.md is stale: regenerate it with `consensus-mc schema > docs/schema.md`"
     );
 }
 
 /// Rows of an Arrow IPC results file.
 fn file_rows(path: &Path) -> usize {
-    consensus_mc::mc::store::open_file(path)
+    consensus_mc::store::open_file(path)
         .unwrap()
         .map(|b| b.unwrap().num_rows())
         .sum()

@@ -7,9 +7,9 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 use consensus_mc::analysis::summary::summarize;
-use consensus_mc::analysis::table::Table;
 use consensus_mc::error::InputError;
-use consensus_mc::mc::tune::{self, TuneOptions};
+use consensus_mc::store::table::Table;
+use consensus_mc::studies::tune::{self, TuneOptions};
 
 /// A small tuned sweep; `{tuning}` is the `[tuning]` section's body, `{variants}` the entries.
 fn text(tuning: &str, variants: &str) -> String {

@@ -8,9 +8,9 @@
 use std::cmp::Ordering;
 use std::path::{Path, PathBuf};
 
-use consensus_mc::analysis::table::Table;
 use consensus_mc::error::InputError;
-use consensus_mc::mc::tune::{self, Candidate, TuneOptions};
+use consensus_mc::store::table::Table;
+use consensus_mc::studies::tune::{self, Candidate, TuneOptions};
 
 fn text(tuning: &str, variants: &str) -> String {
     format!(

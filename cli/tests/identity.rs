@@ -66,7 +66,7 @@ fn a_results_file_carries_the_commit_the_dirty_flag_and_the_compiler() {
         .status()
         .unwrap();
     assert!(status.success());
-    let md = consensus_mc::analysis::table::Table::read(&out)
+    let md = consensus_mc::store::table::Table::read(&out)
         .unwrap()
         .metadata;
     let (commit, dirty) = expected();

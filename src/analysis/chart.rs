@@ -800,7 +800,7 @@ pub fn dashed(c: &mut Chart, pts: Vec<(f64, f64)>, style: ShapeStyle, dash: u32)
 /// coordinates; the colour fills the box lightly, the median is a thick dark bar.
 pub(crate) fn hbox(
     c: &mut Chart,
-    b: &super::stats::BoxStats,
+    b: &crate::stats::BoxStats,
     y: f64,
     h: f64,
     color: RGBColor,

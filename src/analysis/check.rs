@@ -6,8 +6,8 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use super::summary::{GroupSummary, summarize};
-use super::table::{Table, TableError};
-use crate::mc::store::keys;
+use crate::store::keys;
+use crate::store::table::{Table, TableError};
 
 /// Which way is better for a statistic.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

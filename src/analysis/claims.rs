@@ -18,8 +18,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::analysis::compare;
 use crate::analysis::summary::summarize;
-use crate::analysis::table::Table;
 use crate::error::InputError;
+use crate::store::table::Table;
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -209,7 +209,7 @@ impl Objects {
         path: &Path,
         key: &str,
     ) -> Result<serde_json::Value, InputError> {
-        let other = |e: crate::analysis::table::TableError| bad(path, key, e.to_string());
+        let other = |e: crate::store::table::TableError| bad(path, key, e.to_string());
         match (&c.summary, &c.compare) {
             (Some(s), None) => {
                 let by = s.by.clone().unwrap_or_else(|| "variant".into());

@@ -8,11 +8,11 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use super::stats::{
+use super::summary::{consensus_observations, restriction_time};
+use crate::stats::{
     Obs, Rmst, bootstrap_ci, holm, mcnemar_exact_p, median, newcombe_paired, paired_censored,
 };
-use super::summary::{consensus_observations, restriction_time};
-use super::table::{Table, TableError};
+use crate::store::table::{Table, TableError};
 
 /// Fewer pairs than this behind a bootstrap interval and `compare` warns (the interval is
 /// then little more than the pairs themselves).

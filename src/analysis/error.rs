@@ -3,8 +3,8 @@
 
 use std::path::PathBuf;
 
-use super::table::TableError;
 use crate::error::OutputError;
+use crate::store::table::TableError;
 
 /// Errors writing a report.
 #[derive(Debug, thiserror::Error)]

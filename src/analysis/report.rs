@@ -14,11 +14,11 @@ use std::path::{Path, PathBuf};
 use super::compare::{self, Comparison};
 pub use super::error::ReportError;
 use super::figures::{self, Figure, Groups, NotDrawn};
-use super::stats::{CensoredSummary, Rate};
 use super::summary::{GroupSummary, summarize};
-use super::table::Table;
 use crate::error::OutputError;
-use crate::mc::store::keys;
+use crate::stats::{CensoredSummary, Rate};
+use crate::store::keys;
+use crate::store::table::Table;
 
 /// What `write_report` wrote.
 #[derive(Debug, Clone, PartialEq)]
@@ -360,7 +360,7 @@ pub(crate) fn summary_markdown(s: &[GroupSummary]) -> String {
 }
 
 /// A censored time as `KM median / RMST ± SE` (`> T` beyond the horizon, `–` without data).
-pub(crate) fn censored_cell(c: &Option<super::stats::CensoredSummary>) -> String {
+pub(crate) fn censored_cell(c: &Option<crate::stats::CensoredSummary>) -> String {
     match c {
         Some(c) if c.n > 0 => {
             let rmst = c
@@ -493,7 +493,7 @@ pub(crate) fn compare_markdown(cs: &[Comparison]) -> String {
 /// The section of a sweep run with `[stopping]`: why it stopped and, per variant and target,
 /// the achieved interval (from the file's `consensus_mc.stopping` record); empty otherwise.
 fn stopping_markdown(t: &Table) -> String {
-    use crate::mc::stopping::keys as sk;
+    use crate::store::keys as sk;
     let Some(rec) = t
         .metadata
         .get(sk::STOPPING)

@@ -21,7 +21,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use super::stats::quantile;
+use crate::stats::quantile;
 
 /// The evaluations of one output on a Saltelli design.
 #[derive(Debug, Clone, PartialEq, Serialize)]

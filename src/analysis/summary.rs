@@ -8,11 +8,11 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use super::stats::{
+use crate::stats::{
     CensoredSummary, Mean, Obs, Quantile, Rate, censor_time, mean_se, median, quantile, wilson,
 };
-use super::table::{Table, TableError};
-use crate::mc::store::keys;
+use crate::store::keys;
+use crate::store::table::{Table, TableError};
 
 /// Statistics of one group of rows.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -219,7 +219,7 @@ impl By {
             vec![]
         } else {
             (0..=q)
-                .map(|k| super::stats::quantile_sorted(&v, k as f64 / q as f64))
+                .map(|k| crate::stats::quantile_sorted(&v, k as f64 / q as f64))
                 .collect()
         };
         Ok(By::Bins {

@@ -19,13 +19,13 @@ use arrow_schema::Schema;
 use rayon::prelude::*;
 
 pub use super::estimate::{Estimate, LimitError, Limits, estimate};
-use super::lock::{LockError, OutputLock};
-use super::row::{self, Row};
 use super::run::{self as per_run, Workspaces};
 use super::stopping::{self as stopping, StopRecord, Tallies};
-use super::store::{self, Format, Partial, keys};
 use crate::error::{InputError, OutputError};
 use crate::sim::StopFlag;
+use crate::store::lock::{LockError, OutputLock};
+use crate::store::row::{self, Row};
+use crate::store::{self, Format, Partial, keys};
 use crate::sweep::Sweep;
 
 /// Shard `k` of `n` (0-based, `0 <= k < n`).
@@ -1254,10 +1254,10 @@ impl<'a> StopWatch<'a> {
                     variants: c.variants,
                 };
                 extra.insert(
-                    stopping::keys::STOP_REASON.to_string(),
+                    crate::store::keys::STOP_REASON.to_string(),
                     record.reason.to_string(),
                 );
-                extra.insert(stopping::keys::STOPPING.to_string(), record.json());
+                extra.insert(crate::store::keys::STOPPING.to_string(), record.json());
                 extra.insert(keys::RUNS_TOTAL.to_string(), record.runs.to_string());
                 Some(record)
             }

@@ -4,7 +4,6 @@
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
-use super::row::{CondSummary, Covariates, Params, Row};
 use crate::conditions;
 use crate::graph::Digraph;
 use crate::graph::facts::{GraphFacts, facts};
@@ -13,6 +12,7 @@ use crate::problem::Problem;
 use crate::scenario;
 use crate::sim::lanes::{LANES, LaneWorkspace, compatible};
 use crate::sim::{self, Workspace};
+use crate::store::row::{CondSummary, Covariates, Params, Row};
 use crate::sweep::{Sweep, Variant, sample};
 
 fn skeleton(s: &Sweep, run: usize, v: &Variant) -> Row {
@@ -376,7 +376,7 @@ pub fn prepare(s: &Sweep, run: usize, memo: &mut GraphMemo) -> Prepared {
             gamma_min,
             gamma_max,
         });
-        row.effects = p.effects.as_ref().map(|e| crate::mc::row::EffectFacts {
+        row.effects = p.effects.as_ref().map(|e| crate::store::row::EffectFacts {
             spec: e.spec.clone(),
             mean_delay: if e.delays.is_empty() {
                 0.0

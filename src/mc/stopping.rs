@@ -3,8 +3,8 @@
 //! check at a checkpoint. The statistics are those of `summarize` (`docs/statistics.md`):
 //! the consensus rate over all of a variant's rows and the violation rate (`v_excess > h
 //! a_max`) over its simulated rows with their Wilson intervals
-//! ([`crate::analysis::stats::wilson`]), the restricted mean consensus time up to the
-//! horizon from the Kaplan–Meier fit ([`crate::analysis::stats::KaplanMeier::rmst`]) with
+//! ([`crate::stats::wilson`]), the restricted mean consensus time up to the
+//! horizon from the Kaplan–Meier fit ([`crate::stats::KaplanMeier::rmst`]) with
 //! `± 1.96 SE`. They depend only on the rows, so the stopping point does too: the same for
 //! any thread count, and the same when a partial file is resumed (its batches are fed again).
 
@@ -13,18 +13,9 @@ use std::collections::HashMap;
 use arrow_array::{Array, Float64Array, RecordBatch, StringArray};
 use serde::Serialize;
 
-use crate::analysis::stats::{KaplanMeier, Obs, Z95, censor_time, wilson};
+use crate::stats::{KaplanMeier, Obs, Z95, censor_time, wilson};
 use crate::sweep::Sweep;
 use crate::sweep::stopping::{Stat, Stopping, Target};
-
-/// Metadata keys of a results file written by a sweep with `[stopping]`.
-pub mod keys {
-    /// `targets_met` or `max_runs`.
-    pub(crate) const STOP_REASON: &str = "consensus_mc.stop_reason";
-    /// JSON: the checkpoint, the cap, and per variant each target with the achieved interval
-    /// (a [`super::StopRecord`]).
-    pub(crate) const STOPPING: &str = "consensus_mc.stopping";
-}
 
 /// What the rows of one variant say so far.
 #[derive(Debug, Clone, Default)]

@@ -67,7 +67,7 @@ pub struct SweepSpec {
     #[serde(default)]
     pub stopping: Option<std::collections::BTreeMap<String, V>>,
     /// The tuning protocol of `consensus-mc tune` (ignored by `run`): see
-    /// [`crate::mc::tune`] and `docs/comparison.md`.
+    /// [`crate::studies::tune`] and `docs/comparison.md`.
     #[serde(default)]
     pub tuning: Option<TuningSpec>,
     /// How the list-valued keys make grid points: `"product"` (default: every combination)
@@ -77,7 +77,7 @@ pub struct SweepSpec {
     #[serde(default)]
     pub grid: GridMode,
     /// The variance-based sensitivity study of `consensus-mc sensitivity` (ignored by
-    /// `run`): see [`crate::mc::sensitivity`] and `docs/sensitivity.md`.
+    /// `run`): see [`crate::studies::sensitivity`] and `docs/sensitivity.md`.
     #[serde(default)]
     pub sensitivity: Option<SensitivitySpec>,
 }

@@ -3,7 +3,7 @@
 //! beside the paper's law, a tuning and a report; and the built-in `saturated_pd` written
 //! again outside the crate gives the built-in's rows bit for bit.
 
-use consensus_mc::analysis::table::Table;
+use consensus_mc::store::table::Table;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 

@@ -9,8 +9,8 @@ use plotters::prelude::*;
 use super::{Drawn, Figure, Groups, NotDrawn, Panel, Stacked, panels, stack, stack_height};
 use crate::analysis::chart::{self, Area, Axis, DrawResult, INK, Mark, draw_markers};
 use crate::analysis::error::ReportError;
-use crate::analysis::stats::{KaplanMeier, Obs, Quantile, median, quantile_sorted};
-use crate::analysis::table::Table;
+use crate::stats::{KaplanMeier, Obs, Quantile, median, quantile_sorted};
+use crate::store::table::Table;
 
 const CENSORED: RGBColor = RGBColor(225, 225, 225);
 

@@ -9,8 +9,8 @@ use plotters::prelude::*;
 use super::{Drawn, Figure, Groups, NotDrawn, Stacked, panels, stack, stack_height};
 use crate::analysis::chart::{self, Area, Axis, DrawResult, INK, Mark, Shape, draw_markers};
 use crate::analysis::error::ReportError;
-use crate::analysis::stats::{KaplanMeier, Obs};
-use crate::analysis::table::Table;
+use crate::stats::{KaplanMeier, Obs};
+use crate::store::table::Table;
 
 /// Markers drawn on each Kaplan–Meier curve.
 const KM_MARKERS: usize = 6;

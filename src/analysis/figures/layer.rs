@@ -10,7 +10,7 @@ use crate::analysis::chart::{
     self, ALERT, Area, Axis, Dash, DrawResult, Mark, draw_markers, style, write_svg,
 };
 use crate::analysis::error::ReportError;
-use crate::analysis::table::Table;
+use crate::store::table::Table;
 
 /// One series of the boundary-layer figure: the width, and quartiles of a metric there.
 struct LayerPoint {

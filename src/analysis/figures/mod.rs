@@ -22,13 +22,14 @@ use super::chart::{
     legend_height, write_svg,
 };
 use super::error::ReportError;
-pub use super::stats::{BoxStats, ecdf};
-use super::table::Table;
+pub use crate::stats::{BoxStats, ecdf};
+use crate::store::table::Table;
 
 mod connectivity;
 mod km;
 mod layer;
 mod robustness;
+pub mod trajectory;
 pub use connectivity::consensus_vs_connectivity;
 pub use km::{coinciding, consensus_time_km, km_distance};
 pub use layer::boundary_layer;
@@ -683,7 +684,7 @@ pub fn chattering(t: &Table, g: &Groups, dir: &Path) -> Result<Figure, ReportErr
 pub(crate) fn consensus_tolerance(t: &Table) -> f64 {
     let num = |c: &toml::Value| c.as_float().or(c.as_integer().map(|i| i as f64));
     t.metadata
-        .get(crate::mc::store::keys::SWEEP_TEXT)
+        .get(crate::store::keys::SWEEP_TEXT)
         .and_then(|s| s.parse::<toml::Table>().ok())
         .and_then(|v| {
             let c = v.get("tolerances")?.get("consensus")?;

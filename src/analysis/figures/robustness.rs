@@ -8,7 +8,7 @@ use plotters::prelude::*;
 use super::Figure;
 use crate::analysis::chart::{self, Axis, Mark, draw_markers, style, write_svg};
 use crate::analysis::error::ReportError;
-use crate::analysis::stats::Rate;
+use crate::stats::Rate;
 
 /// One law's rates at each level of an effect: the consensus rate and the velocity-violation
 /// rate, each with its Wilson interval.

@@ -7,12 +7,12 @@ use arrow_array::{
     Array, BooleanArray, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
 };
 
-use super::engine::EngineError;
-use super::row;
-use super::run::rows_of_run;
-use super::store::{self, keys};
+use crate::mc::engine::EngineError;
+use crate::mc::run::rows_of_run;
 use crate::sim::Workspace;
-use crate::sim::trace::TraceInfo;
+use crate::store::row;
+use crate::store::trace::TraceInfo;
+use crate::store::{self, keys};
 use crate::sweep::Sweep;
 
 /// One column of one row that differs between the file and the re-simulation.
@@ -160,7 +160,7 @@ pub fn replay(
 
 /// The line `replay` prints first: which build wrote the file, and which replays it.
 pub(crate) fn build_line(file: &Path) -> Result<String, EngineError> {
-    let (theirs, ours) = (file_build(file)?, super::engine::this_build());
+    let (theirs, ours) = (file_build(file)?, crate::mc::engine::this_build());
     Ok(if theirs == ours {
         format!("file and replay: build {ours}")
     } else {
@@ -218,7 +218,7 @@ pub(crate) fn write_trace(
         .iter()
         .map(|(l, t, i)| (l.as_str(), t, i.clone()))
         .collect();
-    crate::sim::trace::write_traces(path, &refs)?;
+    crate::store::trace::write_traces(path, &refs)?;
     let labels: Vec<&str> = refs.iter().map(|r| r.0).collect();
     Ok(format!(
         "{}: trace of run {run}, {} (column `variant`)",

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use arrow_array::{Array, BooleanArray, Float64Array, StringArray, UInt32Array, UInt64Array};
 
-use crate::mc::store;
+use crate::store;
 
 /// Errors reading a results table.
 #[derive(Debug, thiserror::Error)]

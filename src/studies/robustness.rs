@@ -25,12 +25,12 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use super::error::ReportError;
-use super::report::{cell, km_time, rate_ci, sci};
-use super::summary::{GroupSummary, rmst_text, summarize};
-use super::table::{Table, TableError};
+use crate::analysis::error::ReportError;
+use crate::analysis::report::{cell, km_time, rate_ci, sci};
+use crate::analysis::summary::{GroupSummary, rmst_text, summarize};
 use crate::error::OutputError;
-use crate::mc::store::keys;
+use crate::store::keys;
+use crate::store::table::{Table, TableError};
 use crate::sweep::Sweep;
 use crate::sweep::param::Axis;
 
@@ -197,7 +197,7 @@ pub fn study(path: &Path) -> Result<EffectStudy, ReportError> {
         title,
         descending,
         runs: sweep.runs,
-        horizon: super::summary::horizon(&t),
+        horizon: crate::analysis::summary::horizon(&t),
         commit: t.metadata.get(keys::COMMIT).cloned().unwrap_or_default(),
         paired: match words {
             Some(w) => Some(paired_worlds(
@@ -399,8 +399,8 @@ one L.\n\n| effect | law | velocity bound fails in > 1 % | consensus < 95 % | co
     })
 }
 
-/// The figure of one effect ([`super::figures::robustness_curves`]).
-fn figure(st: &EffectStudy, out: &Path) -> Result<super::figures::Figure, ReportError> {
+/// The figure of one effect ([`crate::analysis::figures::robustness_curves`]).
+fn figure(st: &EffectStudy, out: &Path) -> Result<crate::analysis::figures::Figure, ReportError> {
     let levels: Vec<String> = st
         .curves
         .first()
@@ -417,7 +417,7 @@ fn figure(st: &EffectStudy, out: &Path) -> Result<super::figures::Figure, Report
                 .collect()
         })
         .unwrap_or_default();
-    let curves: Vec<super::figures::RateCurve> = st
+    let curves: Vec<crate::analysis::figures::RateCurve> = st
         .curves
         .iter()
         .map(|c| {
@@ -430,9 +430,9 @@ fn figure(st: &EffectStudy, out: &Path) -> Result<super::figures::Figure, Report
             )
         })
         .collect();
-    super::figures::robustness_curves(
+    crate::analysis::figures::robustness_curves(
         st.name(),
-        &super::figures::Levels {
+        &crate::analysis::figures::Levels {
             labels: &levels,
             axis: &st.axis,
             ordered: st.key != "effects.world",
@@ -526,7 +526,7 @@ Each cell is the median of `continuous - held` over the pairs, then the largest 
                 .filter(|x| x.is_finite())
                 .collect();
             let big = d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-            match super::stats::median(&d) {
+            match crate::stats::median(&d) {
                 Some(m) => {
                     let _ = write!(s, " {}, {} |", sci(m), sci(big));
                 }

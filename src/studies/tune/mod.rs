@@ -32,13 +32,13 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use super::engine::{self, EngineError, Options};
 use crate::analysis::compare::{self, Comparison};
 use crate::analysis::report::{self as rep, cell, num, pct, rate_ci, sci};
 use crate::analysis::summary::{GroupSummary, summarize};
-use crate::analysis::table::{Table, TableError};
 use crate::error::{InputError, OutputError};
+use crate::mc::engine::{self, EngineError, Options};
 use crate::scenario::LawSpec;
+use crate::store::table::{Table, TableError};
 use crate::sweep::spec::{ArmSpec, TuningSpec};
 
 pub mod search;
@@ -160,7 +160,7 @@ fn spec_err(key: &str, reason: impl Into<String>) -> SpecError {
 
 /// The value of `stat` for one group; `None` when it is undefined (no data).
 pub fn statistic(g: &GroupSummary, stat: &str) -> Option<f64> {
-    let rmst = |c: &Option<crate::analysis::stats::CensoredSummary>| {
+    let rmst = |c: &Option<crate::stats::CensoredSummary>| {
         c.as_ref().and_then(|c| c.rmst).map(|r| r.estimate)
     };
     match stat {
@@ -964,8 +964,8 @@ struct Rows {
 fn run_or_keep(s: &crate::sweep::Sweep, opts: &Options) -> Result<(usize, usize), TuneError> {
     if opts.resume && opts.out.exists() {
         let t = Table::read(&opts.out)?;
-        let same = t.metadata.get(crate::mc::store::keys::SWEEP_TEXT) == Some(&s.text)
-            && t.metadata.get(crate::mc::store::keys::SEED) == Some(&s.seed.to_string());
+        let same = t.metadata.get(crate::store::keys::SWEEP_TEXT) == Some(&s.text)
+            && t.metadata.get(crate::store::keys::SEED) == Some(&s.seed.to_string());
         if !same {
             return Err(EngineError::ResumeMismatch {
                 path: opts.out.clone(),
@@ -1350,7 +1350,7 @@ pub fn write_report(out: &Path, dir: &Path, baseline: &str) -> Result<Vec<ArmRep
     let mut sections = String::new();
     for a in &record.arms {
         let t = Table::read(&out.join(&a.evaluation_file))?;
-        if let Some(c) = t.metadata.get(crate::mc::store::keys::COMMIT) {
+        if let Some(c) = t.metadata.get(crate::store::keys::COMMIT) {
             commit = c.clone();
         }
         let summary = summarize(&t, &["variant".to_string()])?;

@@ -5,7 +5,7 @@
 //! scenario, each with a range: `initial.v.3 = [-1, 1]`, `controller.params.explicit.k = [0.1,
 //! 0.6]`), the **objective** it maximises and a budget. Each candidate is the scenario with the
 //! free parameters set; it is validated, its conditions evaluated (`conditions::evaluate`)
-//! and simulated. CMA-ES ([`crate::mc::cmaes`]) ranks every generation: candidates inside the
+//! and simulated. CMA-ES ([`crate::studies::cmaes`]) ranks every generation: candidates inside the
 //! theorem's hypotheses (every condition holds, a proven result covers the run) first, then
 //! by the objective (largest first), then by the smallest relative margin of the conditions
 //! (closest to the edge first). A **counterexample** is a candidate inside the hypotheses
@@ -26,8 +26,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::InputError;
-use crate::mc::cmaes::Cmaes;
 use crate::scenario::Scenario;
+use crate::studies::cmaes::Cmaes;
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]

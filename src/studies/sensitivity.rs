@@ -19,11 +19,11 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::engine::{self, EngineError, Options};
 use crate::analysis::report::cell;
 use crate::analysis::sensitivity::{self as est, Evaluations, Interval};
-use crate::analysis::table::{Table, TableError};
 use crate::error::{InputError, OutputError};
+use crate::mc::engine::{self, EngineError, Options};
+use crate::store::table::{Table, TableError};
 use crate::sweep::{SpecError, Sweep};
 
 /// Metadata key of the design's record in `OUT/design.arrow`.
@@ -668,7 +668,7 @@ pub fn sensitivity(plan: &Plan, opts: &SensitivityOptions) -> Result<Record, Sen
     let file = opts.out.join("design.arrow");
     let keep = opts.resume && file.exists() && {
         let t = Table::read(&file)?;
-        if t.metadata.get(crate::mc::store::keys::SWEEP_TEXT) != Some(&plan.sweep.text) {
+        if t.metadata.get(crate::store::keys::SWEEP_TEXT) != Some(&plan.sweep.text) {
             return Err(EngineError::ResumeMismatch {
                 path: file.clone(),
                 reason: "holds another design: pass --force to run it again".into(),
@@ -693,7 +693,7 @@ pub fn sensitivity(plan: &Plan, opts: &SensitivityOptions) -> Result<Record, Sen
         sweep: plan.name.clone(),
         commit: t
             .metadata
-            .get(crate::mc::store::keys::COMMIT)
+            .get(crate::store::keys::COMMIT)
             .cloned()
             .unwrap_or_else(|| "unknown".into()),
         seed: plan.seed,

@@ -1,5 +1,5 @@
 //! `tuning.method = "cmaes"`: every law's gains searched over continuous ranges by a seeded
-//! CMA-ES ([`crate::mc::cmaes`]) with the same number of evaluations for every law, once per
+//! CMA-ES ([`crate::studies::cmaes`]) with the same number of evaluations for every law, once per
 //! constraint (`"free"`, `"bound"`), ranked lexicographically (`docs/comparison.md`, *The
 //! search*).
 //!
@@ -17,10 +17,10 @@ use super::{
     chosen_entry, claims_bound, parse_arm, run_or_keep, spec_err, statistic,
 };
 use crate::analysis::summary::{GroupSummary, summarize};
-use crate::analysis::table::Table;
 use crate::error::InputError;
-use crate::mc::cmaes::Cmaes;
 use crate::mc::engine::Options;
+use crate::store::table::Table;
+use crate::studies::cmaes::Cmaes;
 use crate::sweep::SpecError;
 use crate::sweep::spec::TuningSpec;
 

@@ -1,15 +1,15 @@
 //! `consensus-mc convert`: a results file from one container into the other (Arrow IPC
 //! file ⇄ Parquet), with the same rows, columns and file metadata. The batches are re-cut
-//! to the engine's own ([`super::engine::pieces`] of the embedded sweep), so converting a
+//! to the engine's own ([`crate::mc::engine::pieces`] of the embedded sweep), so converting a
 //! run's Arrow file gives the bytes that `run --format parquet` writes; Parquet to Arrow
 //! gives the same table, metadata and batches (not the same bytes: the arrays a Parquet
 //! reader returns compress differently).
 
 use std::path::{Path, PathBuf};
 
-use super::engine::{self, EngineError, Shard};
-use super::lock::OutputLock;
-use super::store::{self, Format, keys};
+use crate::mc::engine::{self, EngineError, Shard};
+use crate::store::lock::OutputLock;
+use crate::store::{self, Format, keys};
 use crate::sweep::Sweep;
 
 /// What a conversion did.

@@ -163,7 +163,7 @@ pub struct Rate {
 /// [`Rate`] of `count` successes in `n` trials; `None` for `n = 0` (no information).
 ///
 /// ```
-/// use consensus_mc::analysis::stats::wilson;
+/// use consensus_mc::stats::wilson;
 /// let r = wilson(0, 20).unwrap();
 /// assert_eq!(r.lo, 0.0);
 /// assert!((r.hi - 0.1611).abs() < 5e-5); // Newcombe (1998), Table I: 0/20 -> 0 to 0.1611
@@ -311,7 +311,7 @@ pub struct BandStep {
 /// right-censored observations (Kaplan & Meier 1958), with Greenwood's variance.
 ///
 /// ```
-/// use consensus_mc::analysis::stats::{KaplanMeier, Obs};
+/// use consensus_mc::stats::{KaplanMeier, Obs};
 /// // Events at 1 and 3, one run censored at 2: S = 2/3 after 1, 0 after 3.
 /// let km = KaplanMeier::fit(&[Obs::event(1.0), Obs::censored(2.0), Obs::event(3.0)]);
 /// assert!((km.survival(1.5) - 2.0 / 3.0).abs() < 1e-15);

@@ -14,10 +14,10 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use crate::analysis::figures::trajectory;
 use crate::conditions::{self, Conditions};
 use crate::error::OutputError;
 use crate::io::write_text;
-use crate::plot;
 use crate::scenario::{
     ControllerSpec, GraphSpec, InitialState, Limits, OneOrEach, ParamSpec, PerAgent, PlantSpec,
     Realisation, ReferenceKind, Scenario, SwitchingSpec, Tolerances, UncertaintySpec,
@@ -214,12 +214,12 @@ RK4 under the held input. Written by `consensus-mc reproduce`.\n"
             &conditions::render(&r.conditions),
         )?;
         write_text(&dir.join("metrics.json"), &json(&r.metrics))?;
-        crate::sim::trace::write_traces(
+        crate::store::trace::write_traces(
             &dir.join("trace.arrow"),
             &[(
                 case.name().as_str(),
                 &r.trace,
-                crate::sim::trace::TraceInfo {
+                crate::store::trace::TraceInfo {
                     scenario_json: json(&sc),
                     source: "consensus-mc reproduce".into(),
                 },
@@ -234,7 +234,7 @@ RK4 under the held input. Written by `consensus-mc reproduce`.\n"
             "{} [{}, {}], {} weights",
             case.bounds, sc.limits.v_min, sc.limits.v_max, case.weights
         );
-        plot::trajectories(
+        trajectory::trajectories(
             &dir.join("trajectories.svg"),
             &title,
             &format!("a_ij = {}: {verdict}", case.weight),
@@ -242,7 +242,7 @@ RK4 under the held input. Written by `consensus-mc reproduce`.\n"
             7,
             (sc.limits.v_min, sc.limits.v_max),
             sc.limits.u_max,
-            plot::Units {
+            trajectory::Units {
                 x: "rad",
                 v: "rad/s",
                 u: "rad/s², b = 1",

@@ -4,9 +4,9 @@
 
 use std::time::Instant;
 
-use super::engine::{self, EngineError, Shard};
-use super::estimate::{self, Estimate, Limits};
-use super::run::rows_of_run;
+use crate::mc::engine::{self, EngineError, Shard};
+use crate::mc::estimate::{self, Estimate, Limits};
+use crate::mc::run::rows_of_run;
 use crate::scenario::Scenario;
 use crate::sim::Workspace;
 use crate::sweep::{Sweep, sample};

@@ -18,19 +18,21 @@
 //! number of runs. The sketches are merged from per-thread partial sums; since a sketch does
 //! not depend on the order of its values, the output does not depend on the thread count.
 
+pub mod figure;
+
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use arrow_array::{StringArray, UInt64Array};
 use rayon::prelude::*;
 
-use super::engine::EngineError;
 use super::replay::embedded_sweep;
-use super::store;
 use crate::analysis::sketch::Sketch;
 use crate::error::OutputError;
+use crate::mc::engine::EngineError;
 use crate::scenario::PlantSpec;
 use crate::sim::{Trace, Workspace};
+use crate::store;
 use crate::sweep::Sweep;
 
 /// The quantities summarised, in CSV order: name and meaning.
@@ -416,7 +418,9 @@ pub(crate) fn ensemble(file: &Path, opts: &Options) -> Result<Ensemble, Ensemble
             format!("the file holds no row of `{}`", opts.variant),
         ));
     }
-    let threads = opts.threads.unwrap_or_else(super::engine::default_threads);
+    let threads = opts
+        .threads
+        .unwrap_or_else(crate::mc::engine::default_threads);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()

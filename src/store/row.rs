@@ -298,7 +298,7 @@ pub fn batch(rows: &[Row], schema: Arc<Schema>) -> Result<RecordBatch, ArrowErro
 /// The schema documentation as a Markdown table.
 pub fn schema_markdown() -> String {
     let mut s = String::from(
-        "# Results schema\n\nOne row per (run, variant). Written by `consensus-mc run`; generated from `src/mc/row.rs` \
+        "# Results schema\n\nOne row per (run, variant). Written by `consensus-mc run`; generated from `src/store/row.rs` \
 (a test checks this file is current). Strings are plain `Utf8`.\n\n\
 The categorical columns (`variant`, `outcome`, `graph_family`, ...) stay plain strings rather than Arrow \
 dictionaries: Parquet already dictionary-encodes every string column page by page (its writer's default), and \

@@ -2,6 +2,17 @@
 //! (zstd) readable up to its last complete batch; when the sweep is complete the stream is
 //! copied, batch by batch, into the final Arrow IPC *file* (or Parquet) under a temporary
 //! name that is then renamed into place, and the partial file is removed.
+//!
+//! `store` is the only code that reads or writes a results file: the container (this
+//! module: the partial stream, the final file, [`open_file`], [`rechunk`], the digest and the
+//! metadata [`keys`]), the columns of a row ([`row`]), the output's lock ([`lock`]) and a file
+//! read back as columns ([`table`]), a run's trace file ([`trace`]). The build's identity enters as a run-time value
+//! (`build_info::get`), never baked in.
+
+pub mod lock;
+pub mod row;
+pub mod table;
+pub mod trace;
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -57,6 +68,11 @@ pub mod keys {
     /// `version commit` of the build that wrote the first rows, on a file resumed with
     /// `--allow-other-build` from another build's partial file only.
     pub const RESUMED_FROM: &str = "consensus_mc.resumed_from_build";
+    /// `targets_met` or `max_runs`, on a file written by a sweep with `[stopping]`.
+    pub(crate) const STOP_REASON: &str = "consensus_mc.stop_reason";
+    /// JSON: the checkpoint, the cap, and per variant each target with the achieved interval
+    /// (a `mc::stopping::StopRecord`), on a file written by a sweep with `[stopping]`.
+    pub(crate) const STOPPING: &str = "consensus_mc.stopping";
 }
 
 fn incomplete(path: &Path) -> impl Fn(String) -> OutputError + '_ {
