@@ -172,9 +172,9 @@ struct LimitArgs {
 }
 
 impl LimitArgs {
-    fn limits(&self) -> mc::engine::Limits {
-        let d = mc::engine::Limits::default();
-        mc::engine::Limits {
+    fn limits(&self) -> mc::engine::ResourceLimits {
+        let d = mc::engine::ResourceLimits::default();
+        mc::engine::ResourceLimits {
             max_memory: self.max_memory.unwrap_or(d.max_memory),
             max_agent_steps: self.max_agent_steps.unwrap_or(d.max_agent_steps),
         }
@@ -846,7 +846,7 @@ fn ensemble(a: EnsembleArgs) -> anyhow::Result<Done> {
         a.file.with_file_name(format!("{stem}-ensemble-{label}"))
     });
     check_out_dir(&dir, a.force)?;
-    let opts = studies::ensemble::Options {
+    let opts = studies::ensemble::EnsembleOptions {
         variant: a.variant,
         runs: a.runs,
         samples: a.samples,
@@ -910,7 +910,10 @@ fn check(a: CheckArgs) -> anyhow::Result<Done> {
         );
         return Ok(Done::Ok);
     }
-    let c = analysis::check::check(&t, &analysis::check::Reference::load(&a.reference)?)?;
+    let c = analysis::check::check(
+        &t,
+        &analysis::check::RegressionReference::load(&a.reference)?,
+    )?;
     out(&analysis::check::render(&c))?;
     Ok(if c.passed() {
         Done::Ok

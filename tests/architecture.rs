@@ -368,6 +368,55 @@ fn an_import_up_a_floor_is_found() {
     assert!(upward(&folder_edges(&g)).is_empty());
 }
 
+/// The public types (`pub struct`, `enum`, `trait`, `type`) of a file's code, by name.
+fn public_types(text: &str) -> Vec<String> {
+    let c = code(text);
+    let mut out = Vec::new();
+    for line in c.lines() {
+        let t = line.trim_start();
+        let Some(rest) = t.strip_prefix("pub ") else {
+            continue;
+        };
+        for kind in ["struct ", "enum ", "trait ", "type "] {
+            if let Some(r) = rest.strip_prefix(kind) {
+                let n: String = r.chars().take_while(|&c| ident_char(c)).collect();
+                if !n.is_empty() {
+                    out.push(n);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// One name per concept (issue 34): no two public types of the two crates share a name, so a
+/// `Limits` is the velocity and input limits wherever it is read (the engine's are
+/// `ResourceLimits`), an `Axis` a figure's axis (a sweep's is a `GridAxis`).
+#[test]
+fn no_two_public_types_share_a_name() {
+    let mut seen: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    for (m, text) in all_modules() {
+        for t in public_types(&text) {
+            seen.entry(t).or_default().push(name(&m));
+        }
+    }
+    let twice: Vec<String> = seen
+        .iter()
+        .filter(|(_, ms)| ms.len() > 1)
+        .map(|(t, ms)| format!("{t}: {}", ms.join(", ")))
+        .collect();
+    assert!(
+        twice.is_empty(),
+        "public types with the same name:\n{}",
+        twice.join("\n")
+    );
+    assert!(seen.contains_key("Limits") && seen.contains_key("ResourceLimits"));
+    assert_eq!(
+        public_types("pub struct A;\n// pub struct B;\npub(crate) struct C;\n    pub enum D { X }"),
+        vec!["A".to_string(), "D".into()]
+    );
+}
+
 #[test]
 fn a_cycle_is_found_when_there_is_one() {
     let m = |s: &str| -> Module { s.split("::").map(String::from).collect() };

@@ -77,7 +77,7 @@ label = "saturated_pd"
 law = { kind = "saturated_pd", k_p = [1.0, 4.0], k_d = 2.0 }
 "#;
 
-fn plan(tuning: &str, variants: &str) -> Result<tune::Plan, InputError> {
+fn plan(tuning: &str, variants: &str) -> Result<tune::TunePlan, InputError> {
     tune::plan_text(&text(tuning, variants), Path::new("tune_test.toml"))
 }
 

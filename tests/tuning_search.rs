@@ -78,7 +78,7 @@ label = "fixed_pd"
 law = { kind = "saturated_pd", k_p = 1.0, k_d = 2.0 }
 "#;
 
-fn plan(tuning: &str, variants: &str) -> Result<tune::Plan, InputError> {
+fn plan(tuning: &str, variants: &str) -> Result<tune::TunePlan, InputError> {
     tune::plan_text(&text(tuning, variants), Path::new("search_test.toml"))
 }
 

@@ -40,7 +40,7 @@ pub struct VariantRef {
 
 /// A reference file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Reference {
+pub struct RegressionReference {
     pub sweep: String,
     /// [`sweep_hash`] of the sweep text the reference was written from: a results file of an
     /// edited sweep (same name and seed) is refused.
@@ -53,7 +53,7 @@ pub struct Reference {
     pub variants: Vec<VariantRef>,
 }
 
-impl Reference {
+impl RegressionReference {
     /// Reads a reference file written by `check --write-reference`.
     pub fn load(path: &std::path::Path) -> Result<Self, crate::error::InputError> {
         use crate::error::InputError;
@@ -201,14 +201,14 @@ pub fn sweep_hash(text: &str) -> String {
 
 /// Builds the reference of a results table (refused for a table without rows: a reference
 /// of nothing would pass anything).
-pub fn reference_of(t: &Table) -> Result<Reference, TableError> {
+pub fn reference_of(t: &Table) -> Result<RegressionReference, TableError> {
     if t.rows == 0 {
         return Err(TableError::Empty {
             path: t.path.clone(),
         });
     }
     let groups = summarize(t, &["variant".to_string()])?;
-    Ok(Reference {
+    Ok(RegressionReference {
         sweep: t
             .metadata
             .get(keys::SWEEP_NAME)
@@ -293,7 +293,7 @@ fn verdict(t: &Tracked, now: Option<f64>) -> Verdict {
 }
 
 /// Compares a results table with a reference.
-pub fn check(t: &Table, r: &Reference) -> Result<Check, TableError> {
+pub fn check(t: &Table, r: &RegressionReference) -> Result<Check, TableError> {
     let now = reference_of(t)?;
     let mut c = Check {
         notes: vec![format!(

@@ -77,7 +77,7 @@ struct Pair {
 
 /// One claim recomputed.
 #[derive(Debug, Clone, Serialize)]
-pub struct Outcome {
+pub struct Recomputed {
     pub id: String,
     pub values: BTreeMap<String, f64>,
     pub holds: bool,
@@ -91,7 +91,7 @@ pub struct Outcome {
 pub struct Checked {
     pub study: String,
     pub results: PathBuf,
-    pub claims: Vec<Outcome>,
+    pub claims: Vec<Recomputed>,
 }
 
 impl Checked {
@@ -168,7 +168,7 @@ pub fn check(path: &Path, results: Option<&Path>) -> Result<Checked, InputError>
             })
             .cloned()
             .collect();
-        claims.push(Outcome {
+        claims.push(Recomputed {
             id: c.id.clone(),
             values,
             holds,

@@ -63,7 +63,7 @@ pub fn write_report(
     };
 
     let horizon = super::summary::horizon(t);
-    let drawn: Vec<figures::Drawn> = vec![
+    let drawn: Vec<figures::Drawing> = vec![
         figures::consensus_time_km(t, &groups, horizon, out)?,
         Ok(figures::peak_velocity(t, &groups, out)?),
         Ok(figures::chattering(t, &groups, out)?),

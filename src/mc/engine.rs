@@ -18,7 +18,7 @@ use arrow_array::RecordBatch;
 use arrow_schema::Schema;
 use rayon::prelude::*;
 
-pub use super::estimate::{Estimate, LimitError, Limits, estimate};
+pub use super::estimate::{Estimate, LimitError, ResourceLimits, estimate};
 use super::run::{self as per_run, Workspaces};
 use super::stopping::{self as stopping, StopRecord, Tallies};
 use crate::error::{InputError, OutputError};
@@ -77,7 +77,7 @@ pub struct Options {
     /// Resume a partial file written by another build (version or commit).
     pub allow_other_build: bool,
     /// Refuse to start above these.
-    pub limits: Limits,
+    pub limits: ResourceLimits,
     /// Check everything (sweep, shard, limits, output path) and stop before simulating.
     pub dry_run: bool,
 }
@@ -97,7 +97,7 @@ impl Options {
             command: command.into(),
             stop: None,
             allow_other_build: false,
-            limits: Limits::default(),
+            limits: ResourceLimits::default(),
             dry_run: false,
         }
     }
@@ -1175,7 +1175,7 @@ struct StopWatch<'a> {
     /// The last run of this run's range.
     end: usize,
     tallies: Option<Tallies>,
-    at: Option<(usize, stopping::Check)>,
+    at: Option<(usize, stopping::StopCheck)>,
 }
 
 impl<'a> StopWatch<'a> {

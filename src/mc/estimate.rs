@@ -18,7 +18,7 @@
 
 use crate::sim::lanes::LANES;
 use crate::sweep::Sweep;
-use crate::sweep::param::{Axis, Num};
+use crate::sweep::param::{GridAxis, Num};
 
 /// Bytes of prepared runs (compiled problems and rows) the engine holds at once, at most:
 /// a record batch's runs are drawn and compiled before they are bucketed into lane groups,
@@ -30,15 +30,15 @@ pub const DEFAULT_MAX_MEMORY: u64 = 8 << 30;
 /// Default `--max-agent-steps`: 10^12 (about three hours at 10^8 agent-steps per second).
 pub(crate) const DEFAULT_MAX_AGENT_STEPS: f64 = 1e12;
 
-/// Limits a run must stay under (raised by `--max-memory`, `--max-agent-steps`).
+/// The resources a run must stay under (raised by `--max-memory`, `--max-agent-steps`).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Limits {
+pub struct ResourceLimits {
     /// Bytes.
     pub max_memory: u64,
     pub max_agent_steps: f64,
 }
 
-impl Default for Limits {
+impl Default for ResourceLimits {
     fn default() -> Self {
         Self {
             max_memory: DEFAULT_MAX_MEMORY,
@@ -107,7 +107,12 @@ impl Estimate {
     }
 
     /// Refuses a run of `runs` runs on `threads` workers above `limits`.
-    pub fn check(&self, runs: u64, threads: usize, limits: &Limits) -> Result<(), LimitError> {
+    pub fn check(
+        &self,
+        runs: u64,
+        threads: usize,
+        limits: &ResourceLimits,
+    ) -> Result<(), LimitError> {
         let mem = self.memory(threads);
         if !(mem <= limits.max_memory as f64) {
             return Err(LimitError {
@@ -214,18 +219,18 @@ pub fn bytes(x: f64) -> String {
 }
 
 /// Largest value a parameter can take.
-fn max_of(n: &Num, axes: &[Axis]) -> f64 {
+fn max_of(n: &Num, axes: &[GridAxis]) -> f64 {
     crate::sweep::bounds(n, axes).1
 }
 
 /// Expected value of a parameter over grid points and draws.
-fn mean_of(n: &Num, axes: &[Axis]) -> f64 {
+fn mean_of(n: &Num, axes: &[GridAxis]) -> f64 {
     let mean = |xs: &[f64]| xs.iter().sum::<f64>() / xs.len().max(1) as f64;
     match n {
         Num::Fixed(x) => *x,
         Num::Grid(a) => match &axes[*a] {
-            Axis::Num { values, .. } => mean(values),
-            Axis::Text { .. } => f64::NAN,
+            GridAxis::Num { values, .. } => mean(values),
+            GridAxis::Text { .. } => f64::NAN,
         },
         Num::Uniform(a, b) => (a + b) / 2.0,
         Num::LogUniform(a, b) => {

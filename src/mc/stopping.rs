@@ -64,7 +64,7 @@ pub struct VariantCheck {
 
 /// The check at one checkpoint.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Check {
+pub struct StopCheck {
     /// Runs up to the checkpoint.
     pub runs: usize,
     /// Every target of every variant met.
@@ -169,7 +169,7 @@ impl Tallies {
     }
 
     /// The targets of `st` on the rows fed so far.
-    pub fn check(&self, st: &Stopping, horizon: f64) -> Check {
+    pub fn check(&self, st: &Stopping, horizon: f64) -> StopCheck {
         let variants: Vec<VariantCheck> = self
             .labels
             .iter()
@@ -184,7 +184,7 @@ impl Tallies {
                     .collect(),
             })
             .collect();
-        Check {
+        StopCheck {
             runs: self.runs,
             met: variants.iter().all(|v| v.targets.iter().all(|a| a.met)),
             variants,

@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use crate::mc::engine::{self, EngineError, Shard};
-use crate::mc::estimate::{self, Estimate, Limits};
+use crate::mc::estimate::{self, Estimate, ResourceLimits};
 use crate::mc::run::rows_of_run;
 use crate::scenario::Scenario;
 use crate::sim::Workspace;
@@ -13,7 +13,7 @@ use crate::sweep::{Sweep, sample};
 
 /// What `validate` found.
 #[derive(Debug, Clone)]
-pub struct Plan {
+pub struct Validation {
     pub estimate: Estimate,
     /// Runs of the shard (all runs without one).
     pub runs: u64,
@@ -32,9 +32,9 @@ pub fn plan(
     s: &Sweep,
     shard: Option<Shard>,
     threads: usize,
-    limits: &Limits,
+    limits: &ResourceLimits,
     time: bool,
-) -> Result<Plan, EngineError> {
+) -> Result<Validation, EngineError> {
     let runs = engine::shard_runs(s, shard)?;
     let est = estimate::estimate(s);
     est.check(runs.len() as u64, threads, limits)?;
@@ -52,7 +52,7 @@ pub fn plan(
         rows_of_run(s, runs.start, &mut Workspace::new());
         t.elapsed().as_secs_f64()
     });
-    Ok(Plan {
+    Ok(Validation {
         estimate: est,
         runs: runs.len() as u64,
         threads,
@@ -63,7 +63,7 @@ pub fn plan(
 }
 
 /// The plan as text: one fact per line, then the first scenario as JSON.
-pub fn render(s: &Sweep, p: &Plan) -> String {
+pub fn render(s: &Sweep, p: &Validation) -> String {
     let e = &p.estimate;
     let v = s.variants.len();
     let labels: Vec<&str> = s.variants.iter().map(|x| x.label.as_str()).collect();

@@ -32,7 +32,7 @@ use crate::error::OutputError;
 use crate::store::keys;
 use crate::store::table::{Table, TableError};
 use crate::sweep::Sweep;
-use crate::sweep::param::Axis;
+use crate::sweep::param::GridAxis;
 
 /// The velocity-violation rate above which the bound counts as failing.
 pub(crate) const VELOCITY_FAILS_ABOVE: f64 = 0.01;
@@ -144,8 +144,8 @@ pub fn study(path: &Path) -> Result<EffectStudy, ReportError> {
     let sweep = Sweep::parse(text, path).map_err(|_| bad(&t, "a sweep that parses"))?;
     // A numeric level, or the world (`held`, `continuous`: levels 0 and 1).
     let (key, values, words): (&String, Vec<f64>, Option<&Vec<String>>) = match &sweep.axes[..] {
-        [Axis::Num { key, values }] => (key, values.clone(), None),
-        [Axis::Text { key, values }] if key == "effects.world" => (
+        [GridAxis::Num { key, values }] => (key, values.clone(), None),
+        [GridAxis::Text { key, values }] if key == "effects.world" => (
             key,
             (0..values.len()).map(|i| i as f64).collect(),
             Some(values),

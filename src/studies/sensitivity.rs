@@ -77,7 +77,7 @@ impl Factor {
 
 /// A checked `[sensitivity]` study.
 #[derive(Debug, Clone)]
-pub struct Plan {
+pub struct SensitivityPlan {
     pub path: PathBuf,
     pub name: String,
     /// N, the base samples.
@@ -145,13 +145,13 @@ pub fn evaluations(y: &[f64], n: usize, d: usize) -> Evaluations {
 }
 
 /// Reads and checks a sweep file with a `[sensitivity]` section.
-pub fn plan(path: &Path) -> Result<Plan, InputError> {
+pub fn plan(path: &Path) -> Result<SensitivityPlan, InputError> {
     let text = InputError::read(path)?;
     plan_text(&text, path)
 }
 
 /// [`plan`] of sweep text (`path` for messages).
-pub fn plan_text(text: &str, path: &Path) -> Result<Plan, InputError> {
+pub fn plan_text(text: &str, path: &Path) -> Result<SensitivityPlan, InputError> {
     let base = Sweep::parse(text, path)?;
     let err = |e: SpecError| e.in_file(path);
     let Some(spec) = base.sensitivity.clone() else {
@@ -185,7 +185,7 @@ pub fn plan_text(text: &str, path: &Path) -> Result<Plan, InputError> {
         .map(|u| u.iter().zip(&factors).map(|(&u, f)| f.value(u)).collect())
         .collect();
     let mut sweep = derived_sweep(text, path, &factors, &points)?;
-    let mut plan = Plan {
+    let mut plan = SensitivityPlan {
         path: path.to_path_buf(),
         name: base.name.clone(),
         samples: spec.samples,
@@ -401,7 +401,7 @@ fn insert(root: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), S
 }
 
 /// The design as recorded in `OUT/design.arrow`'s metadata (JSON).
-fn design_metadata(p: &Plan) -> String {
+fn design_metadata(p: &SensitivityPlan) -> String {
     #[derive(Serialize)]
     struct M<'a> {
         sweep: &'a str,
@@ -479,7 +479,7 @@ pub struct OutputIndices {
 
 /// What `sensitivity` writes to `OUT/sensitivity.json`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Record {
+pub struct SensitivityRecord {
     pub sweep: String,
     pub commit: String,
     pub seed: u64,
@@ -520,7 +520,7 @@ fn output_values(t: &Table, output: &str) -> Result<Vec<Option<f64>>, TableError
 }
 
 /// The indices of every output of every variant of the design's results `t`.
-pub fn analyse(plan: &Plan, t: &Table) -> Result<Vec<OutputIndices>, TableError> {
+pub fn analyse(plan: &SensitivityPlan, t: &Table) -> Result<Vec<OutputIndices>, TableError> {
     let (n, d, reps) = (plan.samples, plan.factors.len(), plan.replicates);
     let points = plan.points.len();
     let run = t.u64("run")?;
@@ -570,7 +570,7 @@ pub fn analyse(plan: &Plan, t: &Table) -> Result<Vec<OutputIndices>, TableError>
 }
 
 fn indices_of(
-    plan: &Plan,
+    plan: &SensitivityPlan,
     variant: String,
     output: &str,
     definition: &str,
@@ -660,7 +660,10 @@ pub struct SensitivityOptions {
 /// Runs the design into `OUT/design.arrow` (or keeps it with `--resume` when it holds this
 /// very design), computes the indices and writes `OUT/sensitivity.json` and
 /// `OUT/sensitivity.md`.
-pub fn sensitivity(plan: &Plan, opts: &SensitivityOptions) -> Result<Record, SensitivityError> {
+pub fn sensitivity(
+    plan: &SensitivityPlan,
+    opts: &SensitivityOptions,
+) -> Result<SensitivityRecord, SensitivityError> {
     std::fs::create_dir_all(&opts.out).map_err(|source| OutputError::Io {
         path: opts.out.clone(),
         source,
@@ -689,7 +692,7 @@ pub fn sensitivity(plan: &Plan, opts: &SensitivityOptions) -> Result<Record, Sen
         engine::run(&plan.sweep, &o)?;
     }
     let t = Table::read(&file)?;
-    let record = Record {
+    let record = SensitivityRecord {
         sweep: plan.name.clone(),
         commit: t
             .metadata
@@ -725,7 +728,7 @@ fn ci_text(c: &Interval) -> String {
 }
 
 /// The study's tables as Markdown: one table per variant and output.
-pub fn markdown(r: &Record) -> String {
+pub fn markdown(r: &SensitivityRecord) -> String {
     let mut s = format!(
         "# Sensitivity: sweep `{}`\n\n| | |\n|---|---|\n| commit | `{}` |\n| factors | {} |\n| base samples N | {} |\n| design points N (d + 2) | {} |\n| replicates per point | {} (the same scenarios at every point) |\n| runs | {} per variant |\n| design | {} |\n| seed | {} (Sobol' scrambling and bootstrap) |\n| intervals | percentile 95 %, {} bootstrap resamples of the base rows |\n\n",
         cell(&r.sweep),

@@ -62,8 +62,8 @@ pub fn compile(p: &mut Parser, e: &EffectsSweep) -> Result<EffectsDraw, SpecErro
             Num::Fixed(x) => std::slice::from_ref(x),
             Num::Choice(xs) => xs,
             Num::Grid(a) => match &p.axes[*a] {
-                super::param::Axis::Num { values, .. } => values,
-                super::param::Axis::Text { .. } => &[],
+                super::param::GridAxis::Num { values, .. } => values,
+                super::param::GridAxis::Text { .. } => &[],
             },
             _ => &[],
         };

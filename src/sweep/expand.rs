@@ -18,7 +18,7 @@
 
 use toml::Spanned;
 
-use super::param::{Axis, Num, Parser};
+use super::param::{GridAxis, Num, Parser};
 use super::spec::{DesignSweep, GainsSweep, V, VariantSpec};
 use super::{DesignDraw, LimitsDraw, SpecError, Variant, bounds};
 use crate::scenario::{LawSpec, SwitchingSpec};
@@ -299,14 +299,14 @@ fn substituted(v: &V, what: &str, axes: &[VariantAxis], coords: &[usize]) -> tom
 /// A parsed `design` or `gains` override, with its lists moved out into axes: each list is
 /// recorded as `Num::Grid(k)` into `scratch` and becomes an axis `design.k` / `gains.k`.
 fn lift_axes(
-    scratch: &[Axis],
+    scratch: &[GridAxis],
     what: &str,
     nums: Vec<(&str, &mut Num)>,
     axes: &mut Vec<VariantAxis>,
 ) {
     for (name, n) in nums {
         if let Num::Grid(g) = n
-            && let Axis::Num { values, .. } = &scratch[*g]
+            && let GridAxis::Num { values, .. } = &scratch[*g]
         {
             axes.push(VariantAxis {
                 key: format!("{what}.{name}"),
@@ -623,7 +623,7 @@ fn checked(
 
 /// A lower bound of `tau_eff / b_min` over the runs of the sweep (Assumption 1's ratio; for
 /// manipulators with the gravity bound, leaving out the damping term, which only adds).
-fn min_alpha_lo(l: &LimitsDraw, axes: &[Axis], manipulator: bool) -> f64 {
+fn min_alpha_lo(l: &LimitsDraw, axes: &[GridAxis], manipulator: bool) -> f64 {
     let b_hi = bounds(&l.b_min, axes).1;
     let mut tau = bounds(&l.tau_max, axes).0;
     if manipulator {
@@ -633,7 +633,7 @@ fn min_alpha_lo(l: &LimitsDraw, axes: &[Axis], manipulator: bool) -> f64 {
 }
 
 /// The largest value of `tau_eff / b_min` a run can have.
-fn max_alpha_lo(l: &LimitsDraw, axes: &[Axis], manipulator: bool) -> f64 {
+fn max_alpha_lo(l: &LimitsDraw, axes: &[GridAxis], manipulator: bool) -> f64 {
     let b_lo = bounds(&l.b_min, axes).0;
     let mut tau = bounds(&l.tau_max, axes).1;
     if manipulator {

@@ -8,40 +8,42 @@
 //! controller's design reads (the fractions `alpha`, `z`, `k`) must be valid for every draw,
 //! like the limits: an invalid fraction never gives a meaningful run.
 
-use super::param::{Axis, Num, Parser};
+use super::param::{GridAxis, Num, Parser};
 use super::spec::{SweepSpec, V};
 use super::{SpecError, Sweep, bounds};
 
 /// The largest, over grid points, of the smallest value a draw can give: the value every
 /// grid point can reach downwards.
-fn floor(n: &Num, axes: &[Axis]) -> f64 {
+fn floor(n: &Num, axes: &[GridAxis]) -> f64 {
     match n {
         Num::Grid(a) => match &axes[*a] {
-            Axis::Num { values, .. } => values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-            Axis::Text { .. } => f64::NAN,
+            GridAxis::Num { values, .. } => {
+                values.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+            }
+            GridAxis::Text { .. } => f64::NAN,
         },
         other => bounds(other, axes).0,
     }
 }
 
 /// The smallest, over grid points, of the largest value a draw can give.
-fn ceil(n: &Num, axes: &[Axis]) -> f64 {
+fn ceil(n: &Num, axes: &[GridAxis]) -> f64 {
     match n {
         Num::Grid(a) => match &axes[*a] {
-            Axis::Num { values, .. } => values.iter().copied().fold(f64::INFINITY, f64::min),
-            Axis::Text { .. } => f64::NAN,
+            GridAxis::Num { values, .. } => values.iter().copied().fold(f64::INFINITY, f64::min),
+            GridAxis::Text { .. } => f64::NAN,
         },
         other => bounds(other, axes).1,
     }
 }
 
 /// Every value a parameter can take (for deterministic ones: fixed, grid, choice).
-fn values(n: &Num, axes: &[Axis]) -> Option<Vec<f64>> {
+fn values(n: &Num, axes: &[GridAxis]) -> Option<Vec<f64>> {
     match n {
         Num::Fixed(x) => Some(vec![*x]),
         Num::Grid(a) => match &axes[*a] {
-            Axis::Num { values, .. } => Some(values.clone()),
-            Axis::Text { .. } => None,
+            GridAxis::Num { values, .. } => Some(values.clone()),
+            GridAxis::Text { .. } => None,
         },
         Num::Choice(xs) => Some(xs.clone()),
         _ => None,
@@ -93,7 +95,7 @@ fn free_pairs(family: &str, n: f64, r: f64, sources: f64) -> f64 {
 
 struct Ctx<'a> {
     p: Parser<'a>,
-    axes: &'a [Axis],
+    axes: &'a [GridAxis],
 }
 
 impl Ctx<'_> {

@@ -18,7 +18,7 @@ pub mod stopping;
 use std::path::{Path, PathBuf};
 
 pub use expand::{Gain, GainForms, GainsDraw};
-use param::{Axis, Num, Parser, Text};
+use param::{GridAxis, Num, Parser, Text};
 use spec::{DesignSweep, GraphSweep, RealisationSweep, SweepSpec, V};
 
 use crate::error::InputError;
@@ -191,7 +191,7 @@ pub struct Sweep {
     /// `[effects]`; `None` = the paper's ideal loop (and no effect columns in the rows).
     pub effects: Option<EffectsDraw>,
     pub variants: Vec<Variant>,
-    pub axes: Vec<Axis>,
+    pub axes: Vec<GridAxis>,
     /// `[stopping]`: run until every variant meets its targets (`runs` is then `max_runs`).
     pub stopping: Option<stopping::Stopping>,
     /// Added to every replicate number (0 for a sweep file; `consensus-mc tune` sets it for
@@ -563,7 +563,7 @@ fn limits_of(
         opt(p, "plant.phi", &s.plant.phi)?,
         opt(p, "plant.g", &s.plant.g)?,
     );
-    let range = |n: &Num, axes: &[Axis]| bounds(n, axes);
+    let range = |n: &Num, axes: &[GridAxis]| bounds(n, axes);
     {
         let axes = &p.axes;
         let (vmin_hi, vmax_lo) = (range(&limits.v_min, axes).1, range(&limits.v_max, axes).0);
@@ -870,7 +870,7 @@ fn check_run_count(sweep: &Sweep) -> Result<(), SpecError> {
 }
 
 /// The smallest and largest value a parameter can take.
-pub fn bounds(n: &Num, axes: &[Axis]) -> (f64, f64) {
+pub fn bounds(n: &Num, axes: &[GridAxis]) -> (f64, f64) {
     let fold = |xs: &mut dyn Iterator<Item = f64>| {
         xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
             (a.min(x), b.max(x))
@@ -879,8 +879,8 @@ pub fn bounds(n: &Num, axes: &[Axis]) -> (f64, f64) {
     match n {
         Num::Fixed(x) => (*x, *x),
         Num::Grid(a) => match &axes[*a] {
-            Axis::Num { values, .. } => fold(&mut values.iter().copied()),
-            Axis::Text { .. } => (f64::NAN, f64::NAN),
+            GridAxis::Num { values, .. } => fold(&mut values.iter().copied()),
+            GridAxis::Text { .. } => (f64::NAN, f64::NAN),
         },
         Num::Uniform(a, b) | Num::LogUniform(a, b) => (*a, *b),
         Num::Normal { lo, hi, .. } => (*lo, *hi),
@@ -892,8 +892,8 @@ fn check_integer(p: &Parser, key: &str, n: &Num, v: &V, min: f64) -> Result<(), 
     let ok = match n {
         Num::Fixed(x) => x.fract() == 0.0 && *x >= min,
         Num::Grid(a) => match &p.axes[*a] {
-            Axis::Num { values, .. } => values.iter().all(|x| x.fract() == 0.0 && *x >= min),
-            Axis::Text { .. } => false,
+            GridAxis::Num { values, .. } => values.iter().all(|x| x.fract() == 0.0 && *x >= min),
+            GridAxis::Text { .. } => false,
         },
         Num::Choice(xs) => xs.iter().all(|x| x.fract() == 0.0 && *x >= min),
         // Continuous distributions are rounded to the nearest integer when drawn.

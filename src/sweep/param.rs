@@ -38,21 +38,21 @@ pub enum Text {
 
 /// One grid axis: its key path and its values.
 #[derive(Debug, Clone, PartialEq)]
-pub enum Axis {
+pub enum GridAxis {
     Num { key: String, values: Vec<f64> },
     Text { key: String, values: Vec<String> },
 }
 
-impl Axis {
+impl GridAxis {
     pub fn key(&self) -> &str {
         match self {
-            Axis::Num { key, .. } | Axis::Text { key, .. } => key,
+            GridAxis::Num { key, .. } | GridAxis::Text { key, .. } => key,
         }
     }
     pub fn len(&self) -> usize {
         match self {
-            Axis::Num { values, .. } => values.len(),
-            Axis::Text { values, .. } => values.len(),
+            GridAxis::Num { values, .. } => values.len(),
+            GridAxis::Text { values, .. } => values.len(),
         }
     }
     pub fn is_empty(&self) -> bool {
@@ -62,7 +62,7 @@ impl Axis {
 
 /// Where the values of one run come from: its grid coordinates and the axes.
 pub struct Point<'a> {
-    pub axes: &'a [Axis],
+    pub axes: &'a [GridAxis],
     pub coords: &'a [usize],
 }
 
@@ -72,8 +72,8 @@ impl Num {
         match self {
             Num::Fixed(x) => *x,
             Num::Grid(a) => match &point.axes[*a] {
-                Axis::Num { values, .. } => values[point.coords[*a]],
-                Axis::Text { .. } => unreachable!("numeric value bound to a text axis"),
+                GridAxis::Num { values, .. } => values[point.coords[*a]],
+                GridAxis::Text { .. } => unreachable!("numeric value bound to a text axis"),
             },
             Num::Uniform(lo, hi) => {
                 if lo == hi {
@@ -107,13 +107,13 @@ impl Num {
     }
 
     /// Every value the parameter can take is inside `[lo, hi]`.
-    pub fn within(&self, axes: &[Axis], lo: f64, hi: f64) -> bool {
+    pub fn within(&self, axes: &[GridAxis], lo: f64, hi: f64) -> bool {
         let ok = |x: f64| x >= lo && x <= hi;
         match self {
             Num::Fixed(x) => ok(*x),
             Num::Grid(a) => match &axes[*a] {
-                Axis::Num { values, .. } => values.iter().all(|x| ok(*x)),
-                Axis::Text { .. } => false,
+                GridAxis::Num { values, .. } => values.iter().all(|x| ok(*x)),
+                GridAxis::Text { .. } => false,
             },
             Num::Uniform(a, b) | Num::LogUniform(a, b) => ok(*a) && ok(*b),
             Num::Normal { lo: a, hi: b, .. } => ok(*a) && ok(*b),
@@ -127,20 +127,20 @@ impl Text {
         match self {
             Text::Fixed(s) => s.clone(),
             Text::Grid(a) => match &point.axes[*a] {
-                Axis::Text { values, .. } => values[point.coords[*a]].clone(),
-                Axis::Num { .. } => unreachable!("text value bound to a numeric axis"),
+                GridAxis::Text { values, .. } => values[point.coords[*a]].clone(),
+                GridAxis::Num { .. } => unreachable!("text value bound to a numeric axis"),
             },
             Text::Choice(xs) => xs[rng.random_range(0..xs.len())].clone(),
         }
     }
 
     /// Every value the parameter can take.
-    pub fn values<'a>(&'a self, axes: &'a [Axis]) -> Vec<&'a str> {
+    pub fn values<'a>(&'a self, axes: &'a [GridAxis]) -> Vec<&'a str> {
         match self {
             Text::Fixed(s) => vec![s.as_str()],
             Text::Grid(a) => match &axes[*a] {
-                Axis::Text { values, .. } => values.iter().map(|s| s.as_str()).collect(),
-                Axis::Num { .. } => vec![],
+                GridAxis::Text { values, .. } => values.iter().map(|s| s.as_str()).collect(),
+                GridAxis::Num { .. } => vec![],
             },
             Text::Choice(xs) => xs.iter().map(|s| s.as_str()).collect(),
         }
@@ -150,7 +150,7 @@ impl Text {
 /// Parses sweep values, recording grid axes in the order they are met.
 pub struct Parser<'a> {
     pub src: &'a str,
-    pub axes: Vec<Axis>,
+    pub axes: Vec<GridAxis>,
 }
 
 /// The magnitude no numeric sweep value may exceed ([`crate::spec::MAX_MAGNITUDE`]), refused
@@ -236,8 +236,8 @@ impl<'a> Parser<'a> {
         let values: Vec<f64> = match &n {
             Num::Fixed(x) => vec![*x],
             Num::Grid(a) => match &self.axes[*a] {
-                Axis::Num { values, .. } => values.clone(),
-                Axis::Text { .. } => Vec::new(),
+                GridAxis::Num { values, .. } => values.clone(),
+                GridAxis::Text { .. } => Vec::new(),
             },
             Num::Uniform(a, b) | Num::LogUniform(a, b) => vec![*a, *b],
             Num::Normal { mean, lo, hi, .. } => vec![*mean, *lo, *hi],
@@ -272,7 +272,7 @@ impl<'a> Parser<'a> {
                 let vals: Option<Vec<f64>> = xs.iter().map(as_f64).collect();
                 match vals {
                     Some(vals) if !vals.is_empty() && vals.iter().all(|x| x.is_finite()) => {
-                        self.axes.push(Axis::Num {
+                        self.axes.push(GridAxis::Num {
                             key: key.to_string(),
                             values: vals,
                         });
@@ -389,7 +389,7 @@ impl<'a> Parser<'a> {
                     for s in &vals {
                         check(s)?;
                     }
-                    self.axes.push(Axis::Text {
+                    self.axes.push(GridAxis::Text {
                         key: key.to_string(),
                         values: vals,
                     });

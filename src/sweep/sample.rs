@@ -483,8 +483,8 @@ pub fn consensus_tolerance(s: &Sweep, g: usize) -> f64 {
         None => Tolerances::default().consensus,
         Some(Num::Fixed(x)) => *x,
         Some(Num::Grid(a)) => match &s.axes[*a] {
-            super::param::Axis::Num { values, .. } => values[s.coords(g)[*a]],
-            super::param::Axis::Text { .. } => Tolerances::default().consensus,
+            super::param::GridAxis::Num { values, .. } => values[s.coords(g)[*a]],
+            super::param::GridAxis::Text { .. } => Tolerances::default().consensus,
         },
         Some(_) => unreachable!("a drawn tolerance is refused at load"),
     }

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use super::{Drawn, Figure, Groups, NotDrawn, Panel, Stacked, panels, stack, stack_height};
+use super::{Drawing, Figure, Groups, NotDrawn, Panel, Stacked, panels, stack, stack_height};
 use crate::analysis::chart::{self, Area, Axis, DrawResult, INK, Mark, draw_markers};
 use crate::analysis::error::ReportError;
 use crate::stats::{KaplanMeier, Obs, Quantile, median, quantile_sorted};
@@ -81,7 +81,11 @@ fn binned(data: &[Vec<(f64, Obs)>], variants: usize) -> Binned {
 /// one panel per law family when there are more than [`super::MAX_PER_PANEL`] variants; not
 /// drawn when no run has a spectrum or no bin has a median (fewer than half its runs
 /// converged).
-pub fn consensus_vs_connectivity(t: &Table, g: &Groups, dir: &Path) -> Result<Drawn, ReportError> {
+pub fn consensus_vs_connectivity(
+    t: &Table,
+    g: &Groups,
+    dir: &Path,
+) -> Result<Drawing, ReportError> {
     let file = "consensus_vs_connectivity.svg";
     let title = "Consensus time against algebraic connectivity";
     let lam = t.f64("algebraic_connectivity")?;

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use super::{Drawn, Figure, Groups, NotDrawn, Stacked, panels, stack, stack_height};
+use super::{Drawing, Figure, Groups, NotDrawn, Stacked, panels, stack, stack_height};
 use crate::analysis::chart::{self, Area, Axis, DrawResult, INK, Mark, Shape, draw_markers};
 use crate::analysis::error::ReportError;
 use crate::stats::{KaplanMeier, Obs};
@@ -35,7 +35,7 @@ pub fn consensus_time_km(
     g: &Groups,
     horizon: Option<f64>,
     dir: &Path,
-) -> Result<Drawn, ReportError> {
+) -> Result<Drawing, ReportError> {
     let file = "consensus_time_km.svg";
     let title = "Consensus time per variant (Kaplan–Meier)";
     let obs = crate::analysis::summary::consensus_observations(t)?;

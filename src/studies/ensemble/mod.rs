@@ -89,7 +89,7 @@ impl EnsembleError {
 
 /// What to summarise.
 #[derive(Debug, Clone)]
-pub(crate) struct Options {
+pub(crate) struct EnsembleOptions {
     /// The variant's label.
     pub variant: String,
     /// Only the runs in this range (default: every run of the variant in the file).
@@ -367,7 +367,7 @@ fn reduce(
 }
 
 /// The ensemble summaries of `opts.variant`'s runs of the results file `file`.
-pub(crate) fn ensemble(file: &Path, opts: &Options) -> Result<Ensemble, EnsembleError> {
+pub(crate) fn ensemble(file: &Path, opts: &EnsembleOptions) -> Result<Ensemble, EnsembleError> {
     let s = embedded_sweep(file)?;
     let v = s
         .variant_index(&opts.variant)

@@ -81,12 +81,12 @@ pub const STATISTICS: [(&str, &str); 10] = [
 
 /// `max` or `min` of one statistic.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Term {
+pub struct ObjectiveTerm {
     pub maximize: bool,
     pub statistic: String,
 }
 
-impl Term {
+impl ObjectiveTerm {
     fn text(&self) -> String {
         format!(
             "{} {}",
@@ -97,7 +97,7 @@ impl Term {
 }
 
 /// Parses `tuning.objective`.
-pub fn objective(terms: &[String]) -> Result<Vec<Term>, SpecError> {
+pub fn objective(terms: &[String]) -> Result<Vec<ObjectiveTerm>, SpecError> {
     if terms.is_empty() {
         return Err(spec_err(
             "tuning.objective",
@@ -142,7 +142,7 @@ pub fn objective(terms: &[String]) -> Result<Vec<Term>, SpecError> {
                     format!("unknown statistic `{stat}` (known: {})", known()),
                 ));
             }
-            Ok(Term {
+            Ok(ObjectiveTerm {
                 maximize,
                 statistic: stat.to_string(),
             })
@@ -192,7 +192,7 @@ pub struct Arm {
 
 /// A checked `[tuning]` plan.
 #[derive(Debug, Clone)]
-pub struct Plan {
+pub struct TunePlan {
     pub path: PathBuf,
     pub name: String,
     pub seed: u64,
@@ -200,7 +200,7 @@ pub struct Plan {
     pub runs: usize,
     pub tuning_runs: usize,
     pub replicate_offset: u64,
-    pub objective: Vec<Term>,
+    pub objective: Vec<ObjectiveTerm>,
     pub velocity_bound: bool,
     pub arms: Vec<Arm>,
     /// `Some` for `tuning.method = "cmaes"` (its settings and ranges); `None`: the grid of
@@ -211,7 +211,7 @@ pub struct Plan {
     arm_specs: Vec<ArmSpec>,
 }
 
-impl Plan {
+impl TunePlan {
     /// The entries' labels (one law each).
     fn labels(&self) -> Vec<String> {
         self.entries
@@ -235,13 +235,13 @@ fn in_file(path: &Path) -> impl Fn(SpecError) -> InputError + '_ {
 }
 
 /// Reads and checks a sweep file with a `[tuning]` section.
-pub fn plan(path: &Path) -> Result<Plan, InputError> {
+pub fn plan(path: &Path) -> Result<TunePlan, InputError> {
     let text = InputError::read(path)?;
     plan_text(&text, path)
 }
 
 /// [`plan`] of sweep text (`path` for messages).
-pub fn plan_text(text: &str, path: &Path) -> Result<Plan, InputError> {
+pub fn plan_text(text: &str, path: &Path) -> Result<TunePlan, InputError> {
     let err = in_file(path);
     // `{ tune = [lo, hi] }` ranges are replaced by their centres before the sweep is read.
     let mut raw: toml::Table = match text.parse() {
@@ -367,7 +367,7 @@ pub fn plan_text(text: &str, path: &Path) -> Result<Plan, InputError> {
             search::check_proven_region(a, cma, &labels).map_err(&err)?;
         }
     }
-    Ok(Plan {
+    Ok(TunePlan {
         search,
         arm_specs: t.arms.clone(),
         path: path.to_path_buf(),
@@ -384,7 +384,7 @@ pub fn plan_text(text: &str, path: &Path) -> Result<Plan, InputError> {
 }
 
 /// What `validate` says of a plan searched by CMA-ES: arms, laws, budget, rows.
-pub fn plan_summary(p: &Plan) -> String {
+pub fn plan_summary(p: &TunePlan) -> String {
     let Some(c) = &p.search else {
         return String::new();
     };
@@ -593,7 +593,7 @@ pub struct ArmRecord {
 
 /// The tuning record (`OUT/tuning.json`; one arm's part in each evaluation file).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Record {
+pub struct TuningRecord {
     pub sweep: String,
     /// `grid` or `cmaes` (absent in records written before it: grid).
     #[serde(default = "grid")]
@@ -701,7 +701,7 @@ fn claims_bound(v: &crate::sweep::Variant) -> bool {
 }
 
 /// `a` better than `b` under the objective (undefined values rank last).
-fn better(obj: &[Term], a: &Candidate, b: &Candidate) -> std::cmp::Ordering {
+fn better(obj: &[ObjectiveTerm], a: &Candidate, b: &Candidate) -> std::cmp::Ordering {
     use std::cmp::Ordering;
     if a.admissible != b.admissible {
         return if a.admissible {
@@ -735,7 +735,7 @@ fn better(obj: &[Term], a: &Candidate, b: &Candidate) -> std::cmp::Ordering {
 /// Scores every candidate of a tuning table and chooses one per law (ties on the objective:
 /// `min iae_mean`, then `min t100_rmst`; a complete tie: the first candidate in the sweep's
 /// order).
-pub fn choose(plan: &Plan, tuning: &Sweep, t: &Table) -> Result<Vec<LawTuning>, TableError> {
+pub fn choose(plan: &TunePlan, tuning: &Sweep, t: &Table) -> Result<Vec<LawTuning>, TableError> {
     let groups = summarize(t, &["variant".to_string()])?;
     let by_label: BTreeMap<&str, &GroupSummary> = groups
         .iter()
@@ -806,7 +806,7 @@ fn chosen_entry(entry: &toml::Table, point: &[(String, f64)]) -> toml::Table {
 
 /// The evaluation sweep of one arm with each law at its chosen gains.
 fn evaluation_sweep(
-    plan: &Plan,
+    plan: &TunePlan,
     arm: &Arm,
     name: &str,
     laws: &[LawTuning],
@@ -850,7 +850,7 @@ fn write_json<T: Serialize>(path: &Path, x: &T) -> Result<(), OutputError> {
 /// Runs the whole protocol: per arm the tuning set, the choice, the evaluation. Writes
 /// `OUT/tuning-ARM.arrow`, `OUT/ARM.arrow`, `OUT/tuning.json`, `OUT/tuning.md` and
 /// `OUT/timing.json`.
-pub fn tune(plan: &Plan, opts: &TuneOptions) -> Result<Record, TuneError> {
+pub fn tune(plan: &TunePlan, opts: &TuneOptions) -> Result<TuningRecord, TuneError> {
     std::fs::create_dir_all(&opts.out).map_err(|source| OutputError::Io {
         path: opts.out.clone(),
         source,
@@ -924,7 +924,7 @@ pub fn tune(plan: &Plan, opts: &TuneOptions) -> Result<Record, TuneError> {
             arms.push(rec);
         }
     }
-    let record = Record {
+    let record = TuningRecord {
         sweep: plan.name.clone(),
         method: if plan.search.is_some() {
             "cmaes"
@@ -935,7 +935,7 @@ pub fn tune(plan: &Plan, opts: &TuneOptions) -> Result<Record, TuneError> {
         evaluations_per_law: plan.search.as_ref().map_or(0, |c| c.evaluations),
         population: plan.search.as_ref().map_or(0, |c| c.population),
         seed: plan.seed,
-        objective: plan.objective.iter().map(Term::text).collect(),
+        objective: plan.objective.iter().map(ObjectiveTerm::text).collect(),
         velocity_bound: plan.velocity_bound,
         tuning_runs: plan.tuning_runs,
         evaluation_runs: plan.runs,
@@ -992,7 +992,7 @@ fn file_name(p: &Path) -> String {
 }
 
 /// The tuning record of one arm as stored in its evaluation file (JSON).
-fn arm_metadata(plan: &Plan, rec: &ArmRecord) -> String {
+fn arm_metadata(plan: &TunePlan, rec: &ArmRecord) -> String {
     #[derive(Serialize)]
     struct M<'a> {
         sweep: &'a str,
@@ -1004,7 +1004,7 @@ fn arm_metadata(plan: &Plan, rec: &ArmRecord) -> String {
     }
     crate::json::to_string_pretty(&M {
         sweep: &plan.name,
-        objective: plan.objective.iter().map(Term::text).collect(),
+        objective: plan.objective.iter().map(ObjectiveTerm::text).collect(),
         velocity_bound: plan.velocity_bound,
         tuning_runs: plan.tuning_runs,
         replicate_offset: plan.replicate_offset,
@@ -1032,7 +1032,7 @@ fn stat_cell(x: Option<f64>) -> String {
 }
 
 /// The chosen gains per arm and law, and every candidate's scores, as Markdown.
-pub(crate) fn tuning_markdown(r: &Record) -> String {
+pub(crate) fn tuning_markdown(r: &TuningRecord) -> String {
     let cmaes = r.method == "cmaes";
     let objective = r
         .objective
@@ -1100,7 +1100,7 @@ fn value_text(v: f64) -> String {
     }
 }
 
-fn chosen_table(r: &Record) -> String {
+fn chosen_table(r: &TuningRecord) -> String {
     let mut s = String::from("### Chosen gains\n\n| law | candidates | admissible |");
     for a in &r.arms {
         s.push_str(&format!(" {} |", cell(&a.name)));
@@ -1153,7 +1153,7 @@ fn chosen_table(r: &Record) -> String {
     s
 }
 
-fn ranges_table(r: &Record) -> String {
+fn ranges_table(r: &TuningRecord) -> String {
     let mut s = String::from(
         "\n### Ranges searched\n\n\"On the edge\" above: the chosen value lies within 1 % of the range's width (in ln for a log range) of an end, so the optimum may lie beyond the range.\n\n| law | key | range | scale |\n|---|---|---|---|\n",
     );
@@ -1174,7 +1174,7 @@ fn ranges_table(r: &Record) -> String {
     s
 }
 
-fn candidates_table(r: &Record, a: &ArmRecord, top: Option<usize>) -> String {
+fn candidates_table(r: &TuningRecord, a: &ArmRecord, top: Option<usize>) -> String {
     let which = match top {
         Some(k) => {
             format!("the {k} best of each law's candidates (every candidate is in `tuning.json`)")
@@ -1217,7 +1217,7 @@ fn candidates_table(r: &Record, a: &ArmRecord, top: Option<usize>) -> String {
 }
 
 /// Reads `OUT/tuning.json`.
-pub fn read_record(out: &Path) -> Result<Record, InputError> {
+pub fn read_record(out: &Path) -> Result<TuningRecord, InputError> {
     let path = out.join("tuning.json");
     let text = std::fs::read_to_string(&path).map_err(|source| InputError::Read {
         path: path.clone(),
@@ -1277,7 +1277,7 @@ pub(crate) fn arm_markdown(s: &[GroupSummary]) -> String {
 
 /// Under `cmaes`, every law tuned free and under the bound, side by side on each arm's
 /// evaluation runs (the same scenarios; two evaluation files).
-fn bound_cost_markdown(record: &Record, reports: &[ArmReport]) -> String {
+fn bound_cost_markdown(record: &TuningRecord, reports: &[ArmReport]) -> String {
     let mut s = String::from(
         "## What the velocity bound costs\n\nEach law tuned twice on the same tuning set with the same budget: `free` (no constraint) and `bound` (ranked first by its velocity violations, for every law), then each evaluated at its chosen gains on the same held-out runs. The two rows of a law differ only in the constraint of the search. Rates with Wilson 95 % intervals, RMST ± SE.\n\n| arm | law | tuning | chosen gains | consensus (95 % CI) | RMST ± SE (s) | v > allow. (95 % CI) |\n|---|---|---|---|---:|---:|---:|\n",
     );

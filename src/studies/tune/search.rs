@@ -13,7 +13,7 @@
 use std::collections::BTreeMap;
 
 use super::{
-    Arm, Candidate, LawTuning, Plan, STATISTICS, Term, TuneError, TuneOptions, better,
+    Arm, Candidate, LawTuning, ObjectiveTerm, STATISTICS, TuneError, TuneOptions, TunePlan, better,
     chosen_entry, claims_bound, parse_arm, run_or_keep, spec_err, statistic,
 };
 use crate::analysis::summary::{GroupSummary, summarize};
@@ -281,10 +281,10 @@ pub(super) fn check_proven_region(
 
 /// The ranking terms of a constraint: under `bound` the violation rate first, then the
 /// objective, then IAE and t100 (unless the objective names them already).
-pub(super) fn terms(objective: &[Term], c: Option<Constraint>) -> Vec<Term> {
+pub(super) fn terms(objective: &[ObjectiveTerm], c: Option<Constraint>) -> Vec<ObjectiveTerm> {
     let mut t = Vec::new();
     if c == Some(Constraint::Bound) {
-        t.push(Term {
+        t.push(ObjectiveTerm {
             maximize: false,
             statistic: "violation_rate".into(),
         });
@@ -292,7 +292,7 @@ pub(super) fn terms(objective: &[Term], c: Option<Constraint>) -> Vec<Term> {
     t.extend(objective.iter().cloned());
     for s in TIE_BREAK {
         if !t.iter().any(|x| x.statistic == s) {
-            t.push(Term {
+            t.push(ObjectiveTerm {
                 maximize: false,
                 statistic: s.into(),
             });
@@ -322,7 +322,7 @@ pub(super) struct Searched {
 
 /// Searches every law's ranges on `arm`'s tuning set under `constraint`.
 pub(super) fn search_arm(
-    plan: &Plan,
+    plan: &TunePlan,
     cma: &Cma,
     arm: &Arm,
     arm_index: usize,
@@ -430,7 +430,7 @@ fn law_tuning(
     arm: &Arm,
     l: usize,
     label: &str,
-    terms: &[Term],
+    terms: &[ObjectiveTerm],
     mut candidates: Vec<Candidate>,
 ) -> LawTuning {
     let claims = arm
@@ -486,7 +486,7 @@ fn law_tuning(
 
 /// The tuning sweep of one generation: every law's samples as variants, on the tuning set.
 fn generation_sweep(
-    plan: &Plan,
+    plan: &TunePlan,
     cma: &Cma,
     arm: &Arm,
     arm_index: usize,
