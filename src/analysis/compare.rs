@@ -24,7 +24,7 @@ pub(crate) const BOOTSTRAP_SEED: u64 = 0x00C0_FFEE;
 pub(crate) const RESAMPLES: usize = 2000;
 
 /// One variant against the baseline.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct Comparison {
     pub variant: String,
     pub baseline: String,
@@ -99,6 +99,41 @@ struct Rec {
 
 /// Compares every variant with `baseline`.
 pub fn compare(t: &Table, baseline: &str) -> Result<Vec<Comparison>, TableError> {
+    let (order, by) = records(t)?;
+    let Some(base) = by.get(baseline) else {
+        return Err(TableError::Argument {
+            path: t.path.clone(),
+            arg: format!("--baseline {baseline}"),
+            reason: format!(
+                "no variant has this label; the file's variants: {}",
+                order.join(", ")
+            ),
+        });
+    };
+    let restriction = restriction_time(t);
+    let mut out: Vec<Comparison> = order
+        .iter()
+        .filter(|v| *v != baseline)
+        .map(|v| compare_one(v, baseline, &by[v], base, &restriction))
+        .collect();
+    // Each column of tests is one family: every variant against the same baseline.
+    let adjust = |get: fn(&Comparison) -> Option<f64>, out: &[Comparison]| {
+        holm(&out.iter().map(get).collect::<Vec<_>>())
+    };
+    let sign = adjust(|c| c.sign_test_p, &out);
+    let conv = adjust(|c| c.consensus_mcnemar_p, &out);
+    let viol = adjust(|c| c.violation_mcnemar_p, &out);
+    for (i, c) in out.iter_mut().enumerate() {
+        c.sign_test_p_holm = sign[i];
+        c.consensus_mcnemar_p_holm = conv[i];
+        c.violation_mcnemar_p_holm = viol[i];
+    }
+    Ok(out)
+}
+
+/// The variants in order of first appearance, and each variant's rows by run.
+#[allow(clippy::type_complexity)]
+fn records(t: &Table) -> Result<(Vec<String>, BTreeMap<String, BTreeMap<u64, Rec>>), TableError> {
     let run = t.u64("run")?;
     let variant = t.str("variant")?;
     let outcome = t.str("outcome")?;
@@ -108,7 +143,6 @@ pub fn compare(t: &Table, baseline: &str) -> Result<Vec<Comparison>, TableError>
     let chat = t.f64("chattering")?;
     let energy = t.f64("control_energy")?;
     let obs = consensus_observations(t)?;
-    let restriction = restriction_time(t);
     let mut order = Vec::new();
     let mut by: BTreeMap<String, BTreeMap<u64, Rec>> = BTreeMap::new();
     for i in 0..t.rows {
@@ -129,157 +163,129 @@ pub fn compare(t: &Table, baseline: &str) -> Result<Vec<Comparison>, TableError>
             },
         );
     }
-    let Some(base) = by.get(baseline) else {
-        return Err(TableError::Argument {
-            path: t.path.clone(),
-            arg: format!("--baseline {baseline}"),
-            reason: format!(
-                "no variant has this label; the file's variants: {}",
-                order.join(", ")
-            ),
-        });
-    };
-    let mut out = Vec::new();
-    for v in order.iter().filter(|v| *v != baseline) {
-        let rows = &by[v];
-        let mut c = Comparison {
-            variant: v.clone(),
-            baseline: baseline.into(),
-            pairs: 0,
-            both_converged: 0,
-            only_variant_converged: 0,
-            only_baseline_converged: 0,
-            neither_converged: 0,
-            time_diff_median: None,
-            time_diff_ci: None,
-            time_ratio_median: None,
-            time_ratio_ci: None,
-            share_faster: None,
-            violation_rate_diff: 0.0,
-            chattering_diff_median: None,
-            energy_diff_median: None,
-            censored_pairs: 0,
-            rmst_variant: None,
-            rmst_baseline: None,
-            rmst_diff: None,
-            rmst_diff_se: None,
-            rmst_diff_ci: None,
-            variant_first: 0,
-            baseline_first: 0,
-            first_ties: 0,
-            sign_test_p: None,
-            sign_test_p_holm: None,
-            consensus_rate_diff: None,
-            consensus_rate_diff_ci: None,
-            consensus_mcnemar_p: None,
-            consensus_mcnemar_p_holm: None,
-            violation_only_variant: 0,
-            violation_only_baseline: 0,
-            violation_rate_diff_ci: None,
-            violation_mcnemar_p: None,
-            violation_mcnemar_p_holm: None,
-        };
-        let mut viol_both = 0usize;
-        let (mut diffs, mut ratios, mut chat_d, mut en_d) = (vec![], vec![], vec![], vec![]);
-        let (mut faster, mut viol) = (0usize, 0i64);
-        let (mut obs_v, mut obs_b, mut pair_rows) = (vec![], vec![], vec![]);
-        for (r, a) in rows {
-            let Some(b) = base.get(r) else { continue };
-            c.pairs += 1;
-            if let (Some(x), Some(y)) = (a.obs, b.obs) {
-                obs_v.push(x);
-                obs_b.push(y);
-                pair_rows.extend([a.row, b.row]);
-            }
-            viol += a.violation as i64 - b.violation as i64;
-            match (a.violation, b.violation) {
-                (true, true) => viol_both += 1,
-                (true, false) => c.violation_only_variant += 1,
-                (false, true) => c.violation_only_baseline += 1,
-                (false, false) => {}
-            }
-            match (a.converged, b.converged) {
-                (true, true) => {
-                    c.both_converged += 1;
-                    if let (Some(ta), Some(tb)) = (a.time, b.time) {
-                        diffs.push(ta - tb);
-                        if tb > 0.0 {
-                            ratios.push(ta / tb);
-                        }
-                        faster += (ta < tb) as usize;
+    Ok((order, by))
+}
+
+/// What the pairs of one variant and the baseline give, before the statistics.
+#[derive(Default)]
+struct Pairs {
+    viol_both: usize,
+    /// Differences and ratios of the consensus times where both converged.
+    diffs: Vec<f64>,
+    ratios: Vec<f64>,
+    faster: usize,
+    chat_d: Vec<f64>,
+    en_d: Vec<f64>,
+    /// Violations of the variant minus those of the baseline.
+    viol: i64,
+    obs_v: Vec<Obs>,
+    obs_b: Vec<Obs>,
+    pair_rows: Vec<usize>,
+}
+
+/// Walks the runs both have, counting into `c` the concordant and discordant pairs.
+fn pairs_of(c: &mut Comparison, rows: &BTreeMap<u64, Rec>, base: &BTreeMap<u64, Rec>) -> Pairs {
+    let mut p = Pairs::default();
+    for (r, a) in rows {
+        let Some(b) = base.get(r) else { continue };
+        c.pairs += 1;
+        if let (Some(x), Some(y)) = (a.obs, b.obs) {
+            p.obs_v.push(x);
+            p.obs_b.push(y);
+            p.pair_rows.extend([a.row, b.row]);
+        }
+        p.viol += a.violation as i64 - b.violation as i64;
+        match (a.violation, b.violation) {
+            (true, true) => p.viol_both += 1,
+            (true, false) => c.violation_only_variant += 1,
+            (false, true) => c.violation_only_baseline += 1,
+            (false, false) => {}
+        }
+        match (a.converged, b.converged) {
+            (true, true) => {
+                c.both_converged += 1;
+                if let (Some(ta), Some(tb)) = (a.time, b.time) {
+                    p.diffs.push(ta - tb);
+                    if tb > 0.0 {
+                        p.ratios.push(ta / tb);
                     }
+                    p.faster += (ta < tb) as usize;
                 }
-                (true, false) => c.only_variant_converged += 1,
-                (false, true) => c.only_baseline_converged += 1,
-                (false, false) => c.neither_converged += 1,
             }
-            if let (Some(x), Some(y)) = (a.chattering, b.chattering) {
-                chat_d.push(x - y);
-            }
-            if let (Some(x), Some(y)) = (a.energy, b.energy) {
-                en_d.push(x - y);
-            }
+            (true, false) => c.only_variant_converged += 1,
+            (false, true) => c.only_baseline_converged += 1,
+            (false, false) => c.neither_converged += 1,
         }
-        c.time_diff_median = median(&diffs);
-        c.time_diff_ci = bootstrap_ci(&diffs, median, RESAMPLES, BOOTSTRAP_SEED);
-        c.time_ratio_median = median(&ratios);
-        c.time_ratio_ci = bootstrap_ci(&ratios, median, RESAMPLES, BOOTSTRAP_SEED);
-        c.share_faster = (c.both_converged > 0).then(|| faster as f64 / c.both_converged as f64);
-        c.violation_rate_diff = if c.pairs > 0 {
-            viol as f64 / c.pairs as f64
-        } else {
-            0.0
-        };
-        c.chattering_diff_median = median(&chat_d);
-        c.energy_diff_median = median(&en_d);
-        let tau = restriction(&pair_rows);
-        if let Some(p) =
-            tau.and_then(|tau| paired_censored(&obs_v, &obs_b, tau, RESAMPLES, BOOTSTRAP_SEED))
-        {
-            c.censored_pairs = p.pairs;
-            c.rmst_variant = Some(p.rmst_a);
-            c.rmst_baseline = Some(p.rmst_b);
-            c.rmst_diff = Some(p.diff);
-            c.rmst_diff_se = p.diff_se;
-            c.rmst_diff_ci = p.diff_ci;
-            c.variant_first = p.a_first;
-            c.baseline_first = p.b_first;
-            c.first_ties = p.ties;
-            c.sign_test_p = Some(p.sign_p);
+        if let (Some(x), Some(y)) = (a.chattering, b.chattering) {
+            p.chat_d.push(x - y);
         }
-        let conv = newcombe_paired(
-            c.both_converged,
+        if let (Some(x), Some(y)) = (a.energy, b.energy) {
+            p.en_d.push(x - y);
+        }
+    }
+    p
+}
+
+/// One variant against the baseline, on the runs both have (Holm's adjustment is the caller's).
+fn compare_one(
+    v: &str,
+    baseline: &str,
+    rows: &BTreeMap<u64, Rec>,
+    base: &BTreeMap<u64, Rec>,
+    restriction: &impl Fn(&[usize]) -> Option<f64>,
+) -> Comparison {
+    let mut c = Comparison {
+        variant: v.to_string(),
+        baseline: baseline.into(),
+        ..Comparison::default()
+    };
+    let p = pairs_of(&mut c, rows, base);
+    c.time_diff_median = median(&p.diffs);
+    c.time_diff_ci = bootstrap_ci(&p.diffs, median, RESAMPLES, BOOTSTRAP_SEED);
+    c.time_ratio_median = median(&p.ratios);
+    c.time_ratio_ci = bootstrap_ci(&p.ratios, median, RESAMPLES, BOOTSTRAP_SEED);
+    c.share_faster = (c.both_converged > 0).then(|| p.faster as f64 / c.both_converged as f64);
+    c.violation_rate_diff = if c.pairs > 0 {
+        p.viol as f64 / c.pairs as f64
+    } else {
+        0.0
+    };
+    c.chattering_diff_median = median(&p.chat_d);
+    c.energy_diff_median = median(&p.en_d);
+    let tau = restriction(&p.pair_rows);
+    if let Some(pc) =
+        tau.and_then(|tau| paired_censored(&p.obs_v, &p.obs_b, tau, RESAMPLES, BOOTSTRAP_SEED))
+    {
+        c.censored_pairs = pc.pairs;
+        c.rmst_variant = Some(pc.rmst_a);
+        c.rmst_baseline = Some(pc.rmst_b);
+        c.rmst_diff = Some(pc.diff);
+        c.rmst_diff_se = pc.diff_se;
+        c.rmst_diff_ci = pc.diff_ci;
+        c.variant_first = pc.a_first;
+        c.baseline_first = pc.b_first;
+        c.first_ties = pc.ties;
+        c.sign_test_p = Some(pc.sign_p);
+    }
+    let conv = newcombe_paired(
+        c.both_converged,
+        c.only_variant_converged,
+        c.only_baseline_converged,
+        c.neither_converged,
+    );
+    c.consensus_rate_diff = conv.map(|d| d.diff);
+    c.consensus_rate_diff_ci = conv.map(|d| (d.lo, d.hi));
+    let (vv, vb) = (c.violation_only_variant, c.violation_only_baseline);
+    c.violation_rate_diff_ci =
+        newcombe_paired(p.viol_both, vv, vb, c.pairs - p.viol_both - vv - vb).map(|d| (d.lo, d.hi));
+    if c.pairs > 0 {
+        c.consensus_mcnemar_p = Some(mcnemar_exact_p(
             c.only_variant_converged,
             c.only_baseline_converged,
-            c.neither_converged,
-        );
-        c.consensus_rate_diff = conv.map(|d| d.diff);
-        c.consensus_rate_diff_ci = conv.map(|d| (d.lo, d.hi));
-        let (vv, vb) = (c.violation_only_variant, c.violation_only_baseline);
-        c.violation_rate_diff_ci =
-            newcombe_paired(viol_both, vv, vb, c.pairs - viol_both - vv - vb).map(|d| (d.lo, d.hi));
-        if c.pairs > 0 {
-            c.consensus_mcnemar_p = Some(mcnemar_exact_p(
-                c.only_variant_converged,
-                c.only_baseline_converged,
-            ));
-            c.violation_mcnemar_p = Some(mcnemar_exact_p(vv, vb));
-        }
-        out.push(c);
+        ));
+        c.violation_mcnemar_p = Some(mcnemar_exact_p(vv, vb));
     }
-    // Each column of tests is one family: every variant against the same baseline.
-    let adjust = |get: fn(&Comparison) -> Option<f64>, out: &[Comparison]| {
-        holm(&out.iter().map(get).collect::<Vec<_>>())
-    };
-    let sign = adjust(|c| c.sign_test_p, &out);
-    let conv = adjust(|c| c.consensus_mcnemar_p, &out);
-    let viol = adjust(|c| c.violation_mcnemar_p, &out);
-    for (i, c) in out.iter_mut().enumerate() {
-        c.sign_test_p_holm = sign[i];
-        c.consensus_mcnemar_p_holm = conv[i];
-        c.violation_mcnemar_p_holm = viol[i];
-    }
-    Ok(out)
+    c
 }
 
 /// A p-value in a table: three significant digits, or `<1e-16`.

@@ -121,115 +121,7 @@ fn graph(c: &Ctx, spec: &SweepSpec, s: &Sweep) -> Result<(), SpecError> {
     let n_top = int(ceil(&g.n, axes));
     let families = g.family.values(axes);
     for family in &families {
-        let min = min_agents(family);
-        if *family == "paper7" {
-            let ok = values(&g.n, axes).is_some_and(|xs| xs.iter().all(|&x| int(x) == 7.0));
-            if !ok {
-                return Err(c.err(
-                    "graph.n",
-                    Some(&gs.n),
-                    "paper7 is the paper's 7-agent graph: n must be 7 for every run".into(),
-                ));
-            }
-            continue;
-        }
-        if n_top < min {
-            return Err(c.err(
-                "graph.n",
-                Some(&gs.n),
-                format!(
-                    "{family} needs n >= {min}, and n can be {} at most{}",
-                    fmt(n_top),
-                    if families.len() > 1 {
-                        " (graph.family can draw it)"
-                    } else {
-                        ""
-                    }
-                ),
-            ));
-        }
-        if *family == "spanning_tree" {
-            let (lo, hi) = (
-                int(floor(&g.root_size, axes)),
-                int(ceil(&g.root_size, axes)),
-            );
-            if hi < 1.0 || lo >= n_top {
-                return Err(c.err(
-                    "graph.root_size",
-                    gs.root_size.as_ref(),
-                    format!(
-                        "spanning_tree needs 1 <= root_size < n (n up to {}), root_size is {}",
-                        fmt(n_top),
-                        if lo == hi {
-                            fmt(lo)
-                        } else {
-                            format!("{}..{}", fmt(lo), fmt(hi))
-                        }
-                    ),
-                ));
-            }
-        }
-        if *family == "no_spanning_tree" {
-            let (lo, hi) = (int(floor(&g.sources, axes)), int(ceil(&g.sources, axes)));
-            if hi < 2.0 || lo > n_top {
-                return Err(c.err(
-                    "graph.sources",
-                    gs.sources.as_ref(),
-                    format!(
-                        "no_spanning_tree needs 2 <= sources <= n (n up to {}), sources is {}",
-                        fmt(n_top),
-                        if lo == hi {
-                            fmt(lo)
-                        } else {
-                            format!("{}..{}", fmt(lo), fmt(hi))
-                        }
-                    ),
-                ));
-            }
-        }
-        if let (Some(e), Some(ev)) = (&g.extra, &gs.extra) {
-            let free = free_pairs(
-                family,
-                n_top,
-                int(ceil(&g.root_size, axes)),
-                int(floor(&g.sources, axes)),
-            );
-            let want = int(floor(e, axes));
-            if want > free {
-                return Err(c.err(
-                    "graph.extra",
-                    Some(ev),
-                    format!(
-                        "{family} with n = {} has room for {} extra edges, extra asks for {}",
-                        fmt(n_top),
-                        fmt(free.max(0.0)),
-                        fmt(want)
-                    ),
-                ));
-            }
-        }
-        if *family == "circulant" {
-            if g.offsets.contains(&0) {
-                return Err(c.err(
-                    "graph.offsets",
-                    None,
-                    "an offset of 0 would be a self loop".into(),
-                ));
-            }
-            if let Some(ns) = values(&g.n, axes) {
-                for n in ns.iter().map(|&x| int(x) as i64) {
-                    if n > 0 && g.offsets.iter().all(|o| o.rem_euclid(n) == 0) {
-                        return Err(c.err(
-                            "graph.offsets",
-                            None,
-                            format!(
-                                "with n = {n} every offset is a multiple of n: the graph has no edge"
-                            ),
-                        ));
-                    }
-                }
-            }
-        }
+        graph_family(c, spec, s, family, n_top, families.len() > 1)?;
     }
     if !families.contains(&"circulant") && !g.offsets.is_empty() {
         return Err(c.err(
@@ -263,6 +155,129 @@ fn graph(c: &Ctx, spec: &SweepSpec, s: &Sweep) -> Result<(), SpecError> {
         };
         if !ok {
             return Err(c.err(key, v, "must be an integer".into()));
+        }
+    }
+    Ok(())
+}
+
+/// The keys of one family the sweep can draw (`n_top`: the largest `n`; `several`: the family
+/// is one of several `graph.family` can draw).
+fn graph_family(
+    c: &Ctx,
+    spec: &SweepSpec,
+    s: &Sweep,
+    family: &str,
+    n_top: f64,
+    several: bool,
+) -> Result<(), SpecError> {
+    let (g, gs, axes) = (&s.graph, &spec.graph, c.axes);
+    let min = min_agents(family);
+    if family == "paper7" {
+        let ok = values(&g.n, axes).is_some_and(|xs| xs.iter().all(|&x| int(x) == 7.0));
+        if !ok {
+            return Err(c.err(
+                "graph.n",
+                Some(&gs.n),
+                "paper7 is the paper's 7-agent graph: n must be 7 for every run".into(),
+            ));
+        }
+        return Ok(());
+    }
+    if n_top < min {
+        return Err(c.err(
+            "graph.n",
+            Some(&gs.n),
+            format!(
+                "{family} needs n >= {min}, and n can be {} at most{}",
+                fmt(n_top),
+                if several {
+                    " (graph.family can draw it)"
+                } else {
+                    ""
+                }
+            ),
+        ));
+    }
+    if family == "spanning_tree" {
+        let (lo, hi) = (
+            int(floor(&g.root_size, axes)),
+            int(ceil(&g.root_size, axes)),
+        );
+        if hi < 1.0 || lo >= n_top {
+            return Err(c.err(
+                "graph.root_size",
+                gs.root_size.as_ref(),
+                format!(
+                    "spanning_tree needs 1 <= root_size < n (n up to {}), root_size is {}",
+                    fmt(n_top),
+                    if lo == hi {
+                        fmt(lo)
+                    } else {
+                        format!("{}..{}", fmt(lo), fmt(hi))
+                    }
+                ),
+            ));
+        }
+    }
+    if family == "no_spanning_tree" {
+        let (lo, hi) = (int(floor(&g.sources, axes)), int(ceil(&g.sources, axes)));
+        if hi < 2.0 || lo > n_top {
+            return Err(c.err(
+                "graph.sources",
+                gs.sources.as_ref(),
+                format!(
+                    "no_spanning_tree needs 2 <= sources <= n (n up to {}), sources is {}",
+                    fmt(n_top),
+                    if lo == hi {
+                        fmt(lo)
+                    } else {
+                        format!("{}..{}", fmt(lo), fmt(hi))
+                    }
+                ),
+            ));
+        }
+    }
+    if let (Some(e), Some(ev)) = (&g.extra, &gs.extra) {
+        let free = free_pairs(
+            family,
+            n_top,
+            int(ceil(&g.root_size, axes)),
+            int(floor(&g.sources, axes)),
+        );
+        let want = int(floor(e, axes));
+        if want > free {
+            return Err(c.err(
+                "graph.extra",
+                Some(ev),
+                format!(
+                    "{family} with n = {} has room for {} extra edges, extra asks for {}",
+                    fmt(n_top),
+                    fmt(free.max(0.0)),
+                    fmt(want)
+                ),
+            ));
+        }
+    }
+    if family == "circulant" {
+        if g.offsets.contains(&0) {
+            return Err(c.err(
+                "graph.offsets",
+                None,
+                "an offset of 0 would be a self loop".into(),
+            ));
+        }
+        if let Some(ns) = values(&g.n, axes) {
+            for n in ns.iter().map(|&x| int(x) as i64) {
+                if n > 0 && g.offsets.iter().all(|o| o.rem_euclid(n) == 0) {
+                    return Err(c.err(
+                        "graph.offsets",
+                        None,
+                        format!(
+                            "with n = {n} every offset is a multiple of n: the graph has no edge"
+                        ),
+                    ));
+                }
+            }
         }
     }
     Ok(())

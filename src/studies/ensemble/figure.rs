@@ -19,20 +19,8 @@ pub(crate) fn ensemble(
     path: &Path,
     e: &crate::studies::ensemble::Ensemble,
 ) -> Result<(), OutputError> {
-    use crate::studies::ensemble::Bounds;
-    // Quantiles per quantity, over the prefix of times at which some run contributes.
-    let live = (0..e.t.len())
-        .take_while(|&k| e.sketches[k].iter().all(|s| s.count() > 0))
-        .count();
+    let (live, q) = quantile_series(e);
     let t = &e.t[..live];
-    let q: Vec<[Vec<f64>; 5]> = (0..3)
-        .map(|j| {
-            let rows: Vec<[f64; 5]> = (0..live)
-                .map(|k| e.quantiles(k, j).unwrap_or([f64::NAN; 5]))
-                .collect();
-            std::array::from_fn(|l| rows.iter().map(|r| r[l]).collect())
-        })
-        .collect();
     let last = t.last().copied().unwrap_or(1.0).max(1e-9);
     let unit = 10f64.powf(last.log10().floor()) / 2.0;
     let t_end = (last / unit).ceil() * unit;
@@ -57,37 +45,7 @@ pub(crate) fn ensemble(
     .without_minor();
     let [ux, uv, uu] = e.units;
     let col = color(0);
-    let bounds_text = |b: &Bounds| {
-        let v: Vec<String> = b.values.iter().map(|v| chart::tick_label(*v)).collect();
-        if b.many {
-            format!("{} to {}", v[0], v[v.len() - 1])
-        } else {
-            v.join(", ")
-        }
-    };
-    let entries: Vec<(Mark, String)> = vec![
-        (Mark::Line(col), "median over the runs".into()),
-        (
-            Mark::Box(col),
-            "shaded: 25–75 % (darker), 5–95 % of runs".into(),
-        ),
-        (
-            Mark::Bound(chart::INK),
-            format!(
-                "bounds v_max, |v_min|: {}; u_max: {}",
-                bounds_text(&e.v_bounds),
-                bounds_text(&e.u_bounds)
-            ),
-        ),
-        (
-            Mark::Text,
-            format!(
-                "{} runs; {} stop early (non-finite)",
-                e.runs.len() - e.skipped.len(),
-                e.non_finite.len()
-            ),
-        ),
-    ];
+    let entries = legend_entries(e, col);
     let legend_h = chart::legend_height(&entries, chart::WIDTH as i32 - 20);
     let panel_h = 300;
     let height = (40 + 3 * panel_h + legend_h) as u32;
@@ -149,6 +107,59 @@ pub(crate) fn ensemble(
         }
         chart::legend(&bottom.margin(0, 6, 10, 10), &entries)
     })
+}
+
+/// The number of leading times at which every quantity has a run contributing, and per
+/// quantity the 5, 25, 50, 75 and 95 % quantiles over those times.
+fn quantile_series(e: &crate::studies::ensemble::Ensemble) -> (usize, Vec<[Vec<f64>; 5]>) {
+    let live = (0..e.t.len())
+        .take_while(|&k| e.sketches[k].iter().all(|s| s.count() > 0))
+        .count();
+    let q = (0..3)
+        .map(|j| {
+            let rows: Vec<[f64; 5]> = (0..live)
+                .map(|k| e.quantiles(k, j).unwrap_or([f64::NAN; 5]))
+                .collect();
+            std::array::from_fn(|l| rows.iter().map(|r| r[l]).collect())
+        })
+        .collect();
+    (live, q)
+}
+
+/// The legend: the median, the bands, the bounds and how many runs contribute.
+fn legend_entries(e: &crate::studies::ensemble::Ensemble, col: RGBColor) -> Vec<(Mark, String)> {
+    use crate::studies::ensemble::Bounds;
+    let bounds_text = |b: &Bounds| {
+        let v: Vec<String> = b.values.iter().map(|v| chart::tick_label(*v)).collect();
+        if b.many {
+            format!("{} to {}", v[0], v[v.len() - 1])
+        } else {
+            v.join(", ")
+        }
+    };
+    vec![
+        (Mark::Line(col), "median over the runs".into()),
+        (
+            Mark::Box(col),
+            "shaded: 25–75 % (darker), 5–95 % of runs".into(),
+        ),
+        (
+            Mark::Bound(chart::INK),
+            format!(
+                "bounds v_max, |v_min|: {}; u_max: {}",
+                bounds_text(&e.v_bounds),
+                bounds_text(&e.u_bounds)
+            ),
+        ),
+        (
+            Mark::Text,
+            format!(
+                "{} runs; {} stop early (non-finite)",
+                e.runs.len() - e.skipped.len(),
+                e.non_finite.len()
+            ),
+        ),
+    ]
 }
 
 /// Writes `ensemble.csv`, `ensemble.svg` and `ensemble.png` of `e` into `dir` (created if

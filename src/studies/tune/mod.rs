@@ -296,63 +296,9 @@ pub fn plan_text(text: &str, path: &Path) -> Result<TunePlan, InputError> {
             )));
         }
     }
-    let search = match t.method.as_deref() {
-        None | Some("grid") => {
-            if has_ranges {
-                return Err(err(spec_err(
-                    "tuning.method",
-                    "a { tune = [lo, hi] } range is searched by CMA-ES: set tuning.method = \"cmaes\" (the grid method takes lists)",
-                )));
-            }
-            None
-        }
-        Some("cmaes") => {
-            if let Some(v) = sweep.variants.iter().find(|v| !v.point.is_empty()) {
-                return Err(err(spec_err(
-                    "variants",
-                    format!(
-                        "`{}`: a list is a grid of candidates, which `cmaes` does not take: give its key a range {{ tune = [lo, hi] }} or one value",
-                        v.base
-                    ),
-                )));
-            }
-            if t.velocity_bound.is_some() {
-                return Err(err(spec_err(
-                    "tuning.velocity_bound",
-                    "`cmaes` tunes every law under the constraints of tuning.constraints (\"free\", \"bound\"), for every law alike: leave velocity_bound out",
-                )));
-            }
-            Some(search::settings(&t, ranges).map_err(&err)?)
-        }
-        Some(m) => {
-            return Err(err(spec_err(
-                "tuning.method",
-                format!("`{m}`: expected \"grid\" (each entry's lists) or \"cmaes\" (its ranges)"),
-            )));
-        }
-    };
+    let search = search_of(&t, &sweep, ranges, has_ranges).map_err(&err)?;
     let offset = t.replicate_offset.unwrap_or(DEFAULT_REPLICATE_OFFSET);
-    let mut arms = Vec::new();
-    for (i, a) in t.arms.iter().enumerate() {
-        let table = arm_table(&root, a);
-        let mut tt = table.clone();
-        tt.insert("runs".into(), toml::Value::Integer(t.runs as i64));
-        tt.insert(
-            "replicate_offset".into(),
-            toml::Value::Integer(offset as i64),
-        );
-        tt.insert(
-            "name".into(),
-            toml::Value::String(format!("{}-tune-{}", sweep.name, a.name)),
-        );
-        let tuning = parse_arm(&tt, path, i, a)?;
-        arms.push(Arm {
-            name: a.name.clone(),
-            description: a.description.clone().unwrap_or_default(),
-            tuning,
-            table,
-        });
-    }
+    let arms = arms_of(&t, &sweep, &root, path, offset)?;
     if let Some(cma) = &search {
         let labels: Vec<String> = entries
             .iter()
@@ -381,6 +327,82 @@ pub fn plan_text(text: &str, path: &Path) -> Result<TunePlan, InputError> {
         arms,
         entries,
     })
+}
+
+/// The method of `[tuning]`: `None` for the grid (each entry's lists), the CMA-ES settings for
+/// `cmaes` (each entry's `{ tune = [lo, hi] }` ranges); a sweep that mixes them is refused.
+fn search_of(
+    t: &TuningSpec,
+    sweep: &Sweep,
+    ranges: Vec<Vec<search::Range>>,
+    has_ranges: bool,
+) -> Result<Option<Cma>, SpecError> {
+    match t.method.as_deref() {
+        None | Some("grid") => {
+            if has_ranges {
+                return Err(spec_err(
+                    "tuning.method",
+                    "a { tune = [lo, hi] } range is searched by CMA-ES: set tuning.method = \"cmaes\" (the grid method takes lists)",
+                ));
+            }
+            Ok(None)
+        }
+        Some("cmaes") => {
+            if let Some(v) = sweep.variants.iter().find(|v| !v.point.is_empty()) {
+                return Err(spec_err(
+                    "variants",
+                    format!(
+                        "`{}`: a list is a grid of candidates, which `cmaes` does not take: give its key a range {{ tune = [lo, hi] }} or one value",
+                        v.base
+                    ),
+                ));
+            }
+            if t.velocity_bound.is_some() {
+                return Err(spec_err(
+                    "tuning.velocity_bound",
+                    "`cmaes` tunes every law under the constraints of tuning.constraints (\"free\", \"bound\"), for every law alike: leave velocity_bound out",
+                ));
+            }
+            search::settings(t, ranges).map(Some)
+        }
+        Some(m) => Err(spec_err(
+            "tuning.method",
+            format!("`{m}`: expected \"grid\" (each entry's lists) or \"cmaes\" (its ranges)"),
+        )),
+    }
+}
+
+/// The arms of `[[tuning.arms]]`, each its tuning sweep (on replicates of its own, from
+/// `offset`) and its table.
+fn arms_of(
+    t: &TuningSpec,
+    sweep: &Sweep,
+    root: &toml::Table,
+    path: &Path,
+    offset: u64,
+) -> Result<Vec<Arm>, InputError> {
+    let mut arms = Vec::new();
+    for (i, a) in t.arms.iter().enumerate() {
+        let table = arm_table(root, a);
+        let mut tt = table.clone();
+        tt.insert("runs".into(), toml::Value::Integer(t.runs as i64));
+        tt.insert(
+            "replicate_offset".into(),
+            toml::Value::Integer(offset as i64),
+        );
+        tt.insert(
+            "name".into(),
+            toml::Value::String(format!("{}-tune-{}", sweep.name, a.name)),
+        );
+        let tuning = parse_arm(&tt, path, i, a)?;
+        arms.push(Arm {
+            name: a.name.clone(),
+            description: a.description.clone().unwrap_or_default(),
+            tuning,
+            table,
+        });
+    }
+    Ok(arms)
 }
 
 /// What `validate` says of a plan searched by CMA-ES: arms, laws, budget, rows.
