@@ -114,6 +114,59 @@ fn slot<'a>(v: &'a mut serde_json::Value, path: &str) -> Option<&'a mut serde_js
     x.is_number().then_some(x)
 }
 
+/// The search's settings checked, and its free parameters as `(path, lo, hi)`, each a number
+/// of the scenario `base` (read from `sc_path`).
+fn checked_free(
+    path: &Path,
+    spec: &Spec,
+    base: &serde_json::Value,
+    sc_path: &Path,
+) -> Result<Vec<(String, f64, f64)>, InputError> {
+    if spec.population < 4 {
+        return Err(bad(path, "population", "at least 4"));
+    }
+    if spec.evaluations == 0 || spec.evaluations % spec.population != 0 {
+        return Err(bad(
+            path,
+            "evaluations",
+            format!(
+                "{}: a positive multiple of population ({})",
+                spec.evaluations, spec.population
+            ),
+        ));
+    }
+    if spec.free.is_empty() {
+        return Err(bad(
+            path,
+            "free",
+            "no free parameter: give at least one path = [lo, hi]",
+        ));
+    }
+    let free: Vec<(String, f64, f64)> = spec
+        .free
+        .iter()
+        .map(|(k, [lo, hi])| (k.clone(), *lo, *hi))
+        .collect();
+    for (k, lo, hi) in &free {
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            return Err(bad(
+                path,
+                &format!("free.\"{k}\""),
+                format!("[{lo}, {hi}]: finite ends with lo < hi"),
+            ));
+        }
+        let mut probe = base.clone();
+        if slot(&mut probe, k).is_none() {
+            return Err(bad(
+                path,
+                &format!("free.\"{k}\""),
+                format!("no number at `{k}` in {}", sc_path.display()),
+            ));
+        }
+    }
+    Ok(free)
+}
+
 /// Runs the search of the falsification file `path`; writes `out/falsify.json`,
 /// `out/worst.json` (the worst candidate as a scenario) and `out/README.md`.
 pub fn falsify(
@@ -137,52 +190,7 @@ pub fn falsify(
             ),
         )
     })?;
-    if spec.population < 4 {
-        return Err(bad(path, "population", "at least 4").into());
-    }
-    if spec.evaluations == 0 || spec.evaluations % spec.population != 0 {
-        return Err(bad(
-            path,
-            "evaluations",
-            format!(
-                "{}: a positive multiple of population ({})",
-                spec.evaluations, spec.population
-            ),
-        )
-        .into());
-    }
-    if spec.free.is_empty() {
-        return Err(bad(
-            path,
-            "free",
-            "no free parameter: give at least one path = [lo, hi]",
-        )
-        .into());
-    }
-    let free: Vec<(String, f64, f64)> = spec
-        .free
-        .iter()
-        .map(|(k, [lo, hi])| (k.clone(), *lo, *hi))
-        .collect();
-    for (k, lo, hi) in &free {
-        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-            return Err(bad(
-                path,
-                &format!("free.\"{k}\""),
-                format!("[{lo}, {hi}]: finite ends with lo < hi"),
-            )
-            .into());
-        }
-        let mut probe = base.clone();
-        if slot(&mut probe, k).is_none() {
-            return Err(bad(
-                path,
-                &format!("free.\"{k}\""),
-                format!("no number at `{k}` in {}", sc_path.display()),
-            )
-            .into());
-        }
-    }
+    let free = checked_free(path, &spec, &base, &sc_path)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
         .build()?;

@@ -414,23 +414,7 @@ pub fn variants(
     let mut written = std::collections::HashSet::new();
     for (i, v) in specs.iter().enumerate() {
         let entry = format!("variants[{i}]");
-        if v.label.is_empty() || !written.insert(v.label.clone()) {
-            return Err(SpecError::new(
-                format!("{entry}.label"),
-                format!("`{}` must be non-empty and unique", v.label),
-            ));
-        }
-        // A label is printed in tables, hints and file names: no line breaks, tabs or
-        // terminal escape codes.
-        if let Some(c) = v.label.chars().find(|c| c.is_control()) {
-            return Err(SpecError::new(
-                format!("{entry}.label"),
-                format!(
-                    "{:?} holds the control character {:?}: a label is one line of printable text",
-                    v.label, c
-                ),
-            ));
-        }
+        check_label(&entry, &v.label, &mut written)?;
         check_one_form(p, &entry, &v.design, &v.gains)?;
         let mut axes: Vec<VariantAxis> = Vec::new();
         table_axes(p, &entry, "law", &v.law, &mut axes)?;
@@ -439,45 +423,12 @@ pub fn variants(
         let mut scratch = Parser::new(p.src);
         let mut design = super::design_of(&mut scratch, &format!("{entry}.design"), &v.design)?;
         let mut gains = gains_of(&mut scratch, &format!("{entry}.gains"), &v.gains)?;
-        {
-            let sc = std::mem::take(&mut scratch.axes);
-            let DesignDraw {
-                alpha,
-                m,
-                z,
-                k,
-                gamma,
-            } = &mut design;
-            let d: Vec<(&str, &mut Num)> = [
-                ("alpha", alpha.as_mut()),
-                ("m", m.as_mut()),
-                ("z", z.as_mut()),
-                ("k", k.as_mut()),
-                ("gamma", gamma.as_mut()),
-            ]
-            .into_iter()
-            .filter_map(|(n, x)| x.map(|x| (n, x)))
-            .collect();
-            lift_axes(&sc, "design", d, &mut axes);
-            let GainsDraw {
-                alpha,
-                m,
-                z,
-                k,
-                gamma,
-            } = &mut gains;
-            let g: Vec<(&str, &mut Num)> = [
-                ("alpha", alpha.as_mut()),
-                ("m", m.as_mut()),
-                ("z", z.as_mut()),
-                ("k", k.as_mut()),
-                ("gamma", gamma.as_mut()),
-            ]
-            .into_iter()
-            .filter_map(|(n, x)| x.map(|x| (n, &mut x.num)))
-            .collect();
-            lift_axes(&sc, "gains", g, &mut axes);
-        }
+        lift_design_and_gains(
+            std::mem::take(&mut scratch.axes),
+            &mut design,
+            &mut gains,
+            &mut axes,
+        );
         let points: usize = axes.iter().map(|a| a.values.len()).product();
         for point in 0..points {
             let mut coords = vec![0; axes.len()];
@@ -548,6 +499,78 @@ pub fn variants(
         }
     }
     Ok(out)
+}
+
+/// An entry's label is non-empty, unique among the entries, and one line of printable text.
+fn check_label(
+    entry: &str,
+    label: &str,
+    written: &mut std::collections::HashSet<String>,
+) -> Result<(), SpecError> {
+    if label.is_empty() || !written.insert(label.to_string()) {
+        return Err(SpecError::new(
+            format!("{entry}.label"),
+            format!("`{}` must be non-empty and unique", label),
+        ));
+    }
+    // A label is printed in tables, hints and file names: no line breaks, tabs or
+    // terminal escape codes.
+    if let Some(c) = label.chars().find(|c| c.is_control()) {
+        return Err(SpecError::new(
+            format!("{entry}.label"),
+            format!(
+                "{:?} holds the control character {:?}: a label is one line of printable text",
+                label, c
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The grid axes of an entry's `design` and `gains` lists (`sc`, read by a scratch parser)
+/// lifted into the entry's axes, each value of the lists then read by its coordinate.
+fn lift_design_and_gains(
+    sc: Vec<GridAxis>,
+    design: &mut DesignDraw,
+    gains: &mut GainsDraw,
+    axes: &mut Vec<VariantAxis>,
+) {
+    let DesignDraw {
+        alpha,
+        m,
+        z,
+        k,
+        gamma,
+    } = design;
+    let d: Vec<(&str, &mut Num)> = [
+        ("alpha", alpha.as_mut()),
+        ("m", m.as_mut()),
+        ("z", z.as_mut()),
+        ("k", k.as_mut()),
+        ("gamma", gamma.as_mut()),
+    ]
+    .into_iter()
+    .filter_map(|(n, x)| x.map(|x| (n, x)))
+    .collect();
+    lift_axes(&sc, "design", d, axes);
+    let GainsDraw {
+        alpha,
+        m,
+        z,
+        k,
+        gamma,
+    } = gains;
+    let g: Vec<(&str, &mut Num)> = [
+        ("alpha", alpha.as_mut()),
+        ("m", m.as_mut()),
+        ("z", z.as_mut()),
+        ("k", k.as_mut()),
+        ("gamma", gamma.as_mut()),
+    ]
+    .into_iter()
+    .filter_map(|(n, x)| x.map(|x| (n, &mut x.num)))
+    .collect();
+    lift_axes(&sc, "gains", g, axes);
 }
 
 /// One variant's checks (the key names the entry and, for an expanded one, its label).

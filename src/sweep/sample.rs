@@ -343,41 +343,13 @@ pub fn draw(s: &Sweep, run: usize) -> Result<Drawn, String> {
         coords: &coords,
     };
 
-    let mut rng = stream(s.seed, replicate, Stream::Limits as u64);
-    let l = &s.limits;
-    let mut d = |n: &Num| n.draw(&point, &mut rng);
-    let limits = Limits {
-        v_min: d(&l.v_min),
-        v_max: d(&l.v_max),
-        u_max: d(&l.u_max),
-        b_min: d(&l.b_min),
-        b_max: d(&l.b_max),
-        tau_max: d(&l.tau_max),
-        phi_max: l.phi_max.as_ref().map(&mut d),
-        g_max: l.g_max.as_ref().map(&mut d),
-    };
+    let limits = draw_limits(s, &point, replicate);
 
     let mut rng = stream(s.seed, replicate, Stream::Graph as u64);
     let (family, graph, graph_p, graph_extra) = build_graph(s, &point, &mut rng)?;
     let n = graph.n();
 
-    let mut rng = stream(s.seed, replicate, Stream::Plant as u64);
-    let plant = if let Some(e) = s.plant_ext {
-        PlantSpec::External(e)
-    } else if s.manipulator {
-        let (phi, g) = (
-            s.phi.as_ref().expect("validated"),
-            s.g.as_ref().expect("validated"),
-        );
-        let phi: Vec<f64> = (0..n).map(|_| phi.draw(&point, &mut rng)).collect();
-        let g: Vec<f64> = (0..n).map(|_| g.draw(&point, &mut rng)).collect();
-        PlantSpec::Manipulator {
-            phi: PerAgent::Each(phi),
-            g: PerAgent::Each(g),
-        }
-    } else {
-        PlantSpec::DoubleIntegrator
-    };
+    let plant = draw_plant(s, n, &point, replicate);
 
     let mut rng = stream(s.seed, replicate, Stream::Uncertainty as u64);
     let (b, b_kinds) = realisations(&s.b, n, true, s.horizon, &point, &mut rng);
@@ -394,30 +366,7 @@ pub fn draw(s: &Sweep, run: usize) -> Result<Drawn, String> {
     let mut rng = stream(s.seed, replicate, Stream::Design as u64);
     let fr = fractions(&s.design, &point, &mut rng, &Fractions::default());
 
-    let mut rng = stream(s.seed, replicate, Stream::Initial as u64);
-    let spread = s.x_spread.draw(&point, &mut rng);
-    let velocity = s.velocity.draw(&point, &mut rng);
-    let x: Vec<f64> = (0..n)
-        .map(|_| {
-            if spread > 0.0 {
-                rng.random_range(-spread..=spread)
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    let v: Vec<f64> = (0..n)
-        .map(|_| match velocity.as_str() {
-            "at_bounds" => {
-                if rng.random_bool(0.5) {
-                    limits.v_max
-                } else {
-                    limits.v_min
-                }
-            }
-            _ => rng.random_range(limits.v_min..=limits.v_max),
-        })
-        .collect();
+    let (x, v) = draw_initial(s, &limits, n, &point, replicate);
 
     let initial_disagreement = x.iter().copied().fold(f64::NEG_INFINITY, f64::max)
         - x.iter().copied().fold(f64::INFINITY, f64::min);
@@ -474,6 +423,80 @@ pub fn draw(s: &Sweep, run: usize) -> Result<Drawn, String> {
         gains,
         base,
     })
+}
+
+/// The limits of a run (its own stream).
+fn draw_limits(s: &Sweep, point: &Point, replicate: usize) -> Limits {
+    let mut rng = stream(s.seed, replicate, Stream::Limits as u64);
+    let l = &s.limits;
+    let mut d = |n: &Num| n.draw(point, &mut rng);
+    Limits {
+        v_min: d(&l.v_min),
+        v_max: d(&l.v_max),
+        u_max: d(&l.u_max),
+        b_min: d(&l.b_min),
+        b_max: d(&l.b_max),
+        tau_max: d(&l.tau_max),
+        phi_max: l.phi_max.as_ref().map(&mut d),
+        g_max: l.g_max.as_ref().map(&mut d),
+    }
+}
+
+/// The plant of a run of `n` agents (its own stream): a manipulator's `phi_i` and `g_i` drawn
+/// per agent.
+fn draw_plant(s: &Sweep, n: usize, point: &Point, replicate: usize) -> PlantSpec {
+    let mut rng = stream(s.seed, replicate, Stream::Plant as u64);
+    if let Some(e) = s.plant_ext {
+        PlantSpec::External(e)
+    } else if s.manipulator {
+        let (phi, g) = (
+            s.phi.as_ref().expect("validated"),
+            s.g.as_ref().expect("validated"),
+        );
+        let phi: Vec<f64> = (0..n).map(|_| phi.draw(point, &mut rng)).collect();
+        let g: Vec<f64> = (0..n).map(|_| g.draw(point, &mut rng)).collect();
+        PlantSpec::Manipulator {
+            phi: PerAgent::Each(phi),
+            g: PerAgent::Each(g),
+        }
+    } else {
+        PlantSpec::DoubleIntegrator
+    }
+}
+
+/// The initial positions and velocities of a run of `n` agents (its own stream).
+fn draw_initial(
+    s: &Sweep,
+    limits: &Limits,
+    n: usize,
+    point: &Point,
+    replicate: usize,
+) -> (Vec<f64>, Vec<f64>) {
+    let mut rng = stream(s.seed, replicate, Stream::Initial as u64);
+    let spread = s.x_spread.draw(point, &mut rng);
+    let velocity = s.velocity.draw(point, &mut rng);
+    let x: Vec<f64> = (0..n)
+        .map(|_| {
+            if spread > 0.0 {
+                rng.random_range(-spread..=spread)
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let v: Vec<f64> = (0..n)
+        .map(|_| match velocity.as_str() {
+            "at_bounds" => {
+                if rng.random_bool(0.5) {
+                    limits.v_max
+                } else {
+                    limits.v_min
+                }
+            }
+            _ => rng.random_range(limits.v_min..=limits.v_max),
+        })
+        .collect();
+    (x, v)
 }
 
 /// `eps` of the runs of grid point `g`: the sweep's fixed value or its grid value (never
