@@ -153,8 +153,6 @@ pub fn evaluate(p: &Problem) -> Conditions {
 fn paper(p: &Problem) -> Conditions {
     let l = &p.limits;
     let d = &p.derived;
-    let g = &p.gains;
-    let n = p.n();
     let manipulator = matches!(p.plant, PlantParams::Manipulator { .. });
     let symmetric = p.symmetric();
     let mut notes = Vec::new();
@@ -179,8 +177,35 @@ fn paper(p: &Problem) -> Conditions {
         GraphNeed::StronglyConnected => conn.strongly_connected,
     };
 
+    let inequalities = inequalities(p, manipulator, facts.graph_free, theorem);
+    let fixed_time = fixed_time(p);
+
+    Conditions {
+        result,
+        equations,
+        proven,
+        theorem,
+        notes,
+        graph_requirement,
+        graph_holds,
+        inequalities,
+        fixed_time,
+        a_max: d.a_max,
+        allowance: d.allowance,
+    }
+}
+
+/// The inequalities of the paper's conditions for `p`, in the order the report lists them:
+/// Assumption 1 (or 3), the margin `m`, then each agent's; for the ablation that no theorem
+/// covers (`theorem` false), the linear reference's `k_i |eta_i(0)| <= m` too.
+fn inequalities(
+    p: &Problem,
+    manipulator: bool,
+    graph_free: bool,
+    theorem: bool,
+) -> Vec<Inequality> {
+    let (l, d, g, n) = (&p.limits, &p.derived, &p.gains, p.n());
     let delta = d.delta;
-    let graph_free = facts.graph_free;
     let mut q = Vec::new();
     if manipulator {
         q.push(Inequality::new(
@@ -264,22 +289,7 @@ fn paper(p: &Problem) -> Conditions {
             ));
         }
     }
-
-    let fixed_time = fixed_time(p);
-
-    Conditions {
-        result,
-        equations,
-        proven,
-        theorem,
-        notes,
-        graph_requirement,
-        graph_holds,
-        inequalities: q,
-        fixed_time,
-        a_max: d.a_max,
-        allowance: d.allowance,
-    }
+    q
 }
 
 /// A baseline law: no theorem of the paper. Only Assumption 1 (or 3) and "has a spanning

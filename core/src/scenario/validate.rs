@@ -449,19 +449,7 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
         ));
     };
 
-    // `graph.n` comes from the file: compare it with the per-agent lists before anything is
-    // allocated for it (n = 10^12 is an error, not an aborted allocation).
-    for (name, len) in [
-        ("initial.x", sc.initial.x.len()),
-        ("initial.v", sc.initial.v.len()),
-    ] {
-        if len != sc.graph.n {
-            return Err(FieldError::new(
-                name,
-                format!("has {len} values, the graph has {} agents", sc.graph.n),
-            ));
-        }
-    }
+    check_lengths(sc)?;
     let graph = Digraph::from_edges(sc.graph.n, &sc.graph.edges, "graph")?;
     let n = graph.n();
 
@@ -488,19 +476,7 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
     }
     let (reference, params) = check_law(c)?;
     let (m, alpha, z, k, gamma) = gains_from(&params, reference, &graph, l, &derived)?;
-    let lambda: Vec<f64> = z.iter().zip(&gamma).map(|(z, g)| z.powf(*g)).collect();
-    let gains = Gains {
-        m,
-        v_r,
-        c1: alpha.iter().map(|a| l.u_max - a).collect(),
-        c2: lambda.iter().zip(&alpha).map(|(lam, a)| lam * a).collect(),
-        kap: k.iter().map(|k| k / m).collect(),
-        lambda,
-        alpha,
-        z,
-        k,
-        gamma,
-    };
+    let gains = compiled_gains(l, m, v_r, alpha, z, k, gamma);
 
     let filter_state = reference::facts(reference).filter_state && c.law.is_paper();
     let (x0, v0, xhat0) = initial_of(&sc.initial, l, filter_state, n)?;
@@ -521,6 +497,51 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
         Some(e) => Some(super::effects::compile(e, &graph, h)?),
         None => None,
     };
+    check_registered_plant(sc)?;
+    Ok(Problem {
+        name: sc.name.clone(),
+        graph,
+        plant,
+        limits: l.clone(),
+        b,
+        tau,
+        law: c.law,
+        reference,
+        switching: c.switching,
+        gains,
+        x0,
+        v0,
+        xhat0,
+        h,
+        steps,
+        consensus_tol,
+        derived,
+        lyapunov: None,
+        math: sc.math,
+        effects,
+    })
+}
+
+/// `graph.n` comes from the file: it is compared with the per-agent lists before anything is
+/// allocated for it (n = 10^12 is an error, not an aborted allocation).
+fn check_lengths(sc: &Scenario) -> Result<(), FieldError> {
+    for (name, len) in [
+        ("initial.x", sc.initial.x.len()),
+        ("initial.v", sc.initial.v.len()),
+    ] {
+        if len != sc.graph.n {
+            return Err(FieldError::new(
+                name,
+                format!("has {len} values, the graph has {} agents", sc.graph.n),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A registered plant runs the built-in laws, in the held world only.
+fn check_registered_plant(sc: &Scenario) -> Result<(), FieldError> {
+    let c = &sc.controller;
     if let PlantSpec::External(e) = &sc.plant {
         if c.law.is_external() {
             return Err(FieldError::new(
@@ -546,28 +567,34 @@ pub fn validate(sc: &Scenario) -> Result<Problem, FieldError> {
             ));
         }
     }
-    Ok(Problem {
-        name: sc.name.clone(),
-        graph,
-        plant,
-        limits: l.clone(),
-        b,
-        tau,
-        law: c.law,
-        reference,
-        switching: c.switching,
-        gains,
-        x0,
-        v0,
-        xhat0,
-        h,
-        steps,
-        consensus_tol,
-        derived,
-        lyapunov: None,
-        math: sc.math,
-        effects,
-    })
+    Ok(())
+}
+
+/// The gains as the step loop reads them: the paper's `m`, `v_r`, per agent `alpha_i`, `z_i`,
+/// `k_i`, `gamma_i` and what the law computes from them (`c1 = u_max - alpha`, `lambda =
+/// z^gamma`, `c2 = lambda alpha`, `kap = k / m`).
+fn compiled_gains(
+    l: &Limits,
+    m: f64,
+    v_r: f64,
+    alpha: Vec<f64>,
+    z: Vec<f64>,
+    k: Vec<f64>,
+    gamma: Vec<f64>,
+) -> Gains {
+    let lambda: Vec<f64> = z.iter().zip(&gamma).map(|(z, g)| z.powf(*g)).collect();
+    Gains {
+        m,
+        v_r,
+        c1: alpha.iter().map(|a| l.u_max - a).collect(),
+        c2: lambda.iter().zip(&alpha).map(|(lam, a)| lam * a).collect(),
+        kap: k.iter().map(|k| k / m).collect(),
+        lambda,
+        alpha,
+        z,
+        k,
+        gamma,
+    }
 }
 
 /// The plant's parameters: the manipulator's `phi_i` in `[0, phi_max]` and `g_i` in
