@@ -625,3 +625,39 @@ fn a_long_variant_list_expands_into_one_variant_per_value() {
         );
     }
 }
+
+/// A value of `graph.n` that a choice names is drawn as it is: one that cannot hold the
+/// family's extra edges, or is below the family's size, is refused at load (every run that drew
+/// it would be an invalid scenario), not only the largest value.
+#[test]
+fn every_named_value_of_n_must_fit_the_family() {
+    let base = sweep_text(
+        "alpha = 0.5\nm = 0.5\nz = 1.0\nk = 0.5\ngamma = 1.5",
+        "",
+        TANH,
+    )
+    .replace(
+        "family = \"erdos_renyi\"\nn = 6\np = { uniform = [0.3, 0.6] }",
+        "family = \"strongly_connected\"\nn = { choice = [5, 2, 7] }\nextra = 3",
+    );
+    assert_err(
+        &base,
+        &[
+            "graph.extra",
+            "strongly_connected with n = 2 has room for 0 extra edges, extra asks for 3",
+        ],
+    );
+    // Without the 2, every value fits.
+    ok(&base.replace("[5, 2, 7]", "[5, 6, 7]"));
+    // A value below the family's size.
+    assert_err(
+        &base
+            .replace(
+                "family = \"strongly_connected\"",
+                "family = \"directed_ring\"",
+            )
+            .replace("extra = 3\n", "")
+            .replace("[5, 2, 7]", "[5, 1, 7]"),
+        &["graph.n", "directed_ring needs n >= 2, and n can be 1"],
+    );
+}

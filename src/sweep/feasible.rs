@@ -237,25 +237,52 @@ fn graph_family(
             ));
         }
     }
+    // A value of n that the sweep names (fixed, a grid value or one of a choice) is drawn for
+    // some runs as it is: each must fit the family, not only the largest.
+    if let Some(small) = values(&g.n, axes)
+        .into_iter()
+        .flatten()
+        .map(int)
+        .find(|&n| n < min)
+    {
+        return Err(c.err(
+            "graph.n",
+            Some(&gs.n),
+            format!(
+                "{family} needs n >= {min}, and n can be {}{}: every run that draws it would be invalid",
+                fmt(small),
+                if several {
+                    " (graph.family can draw it)"
+                } else {
+                    ""
+                }
+            ),
+        ));
+    }
     if let (Some(e), Some(ev)) = (&g.extra, &gs.extra) {
-        let free = free_pairs(
-            family,
-            n_top,
-            int(ceil(&g.root_size, axes)),
-            int(floor(&g.sources, axes)),
-        );
         let want = int(floor(e, axes));
-        if want > free {
-            return Err(c.err(
-                "graph.extra",
-                Some(ev),
-                format!(
-                    "{family} with n = {} has room for {} extra edges, extra asks for {}",
-                    fmt(n_top),
-                    fmt(free.max(0.0)),
-                    fmt(want)
-                ),
-            ));
+        // The largest n a distribution can draw, and every n the sweep names.
+        let mut ns = vec![n_top];
+        ns.extend(values(&g.n, axes).into_iter().flatten().map(int));
+        for n in ns {
+            let free = free_pairs(
+                family,
+                n,
+                int(ceil(&g.root_size, axes)),
+                int(floor(&g.sources, axes)),
+            );
+            if want > free {
+                return Err(c.err(
+                    "graph.extra",
+                    Some(ev),
+                    format!(
+                        "{family} with n = {} has room for {} extra edges, extra asks for {}",
+                        fmt(n),
+                        fmt(free.max(0.0)),
+                        fmt(want)
+                    ),
+                ));
+            }
         }
     }
     if family == "circulant" {
