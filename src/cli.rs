@@ -62,6 +62,10 @@ enum Command {
     Summarize(SummarizeArgs),
     /// Every variant against a baseline, paired by run index.
     Compare(CompareArgs),
+    /// Consensus time regressed on graph covariates with censoring as censoring: a Cox model
+    /// (Efron ties, Wald intervals) and bootstrap intervals of Spearman's and the partial
+    /// Spearman correlation (docs/commands.md).
+    Regress(RegressArgs),
     /// Check a results file against a reference summary (exit 1 if anything got worse).
     Check(CheckArgs),
     /// Search a scenario's free parameters for a counterexample to the theorem that covers
@@ -351,6 +355,55 @@ struct CompareArgs {
 }
 
 #[derive(Args)]
+struct RegressArgs {
+    /// Results file (Arrow IPC or Parquet).
+    file: PathBuf,
+    /// The variant whose runs are fitted (default: the file's only variant).
+    #[arg(long)]
+    variant: Option<String>,
+    /// Terms, comma-separated: `log(COLUMN)`, a numeric `COLUMN`, or a text or boolean column
+    /// (one indicator per level beside the first); `mean_edge_weight` is derived.
+    #[arg(long, value_delimiter = ',', default_value = analysis::regress::DEFAULT_COVARIATES)]
+    covariates: Vec<String>,
+    /// Keep the runs whose conditions do not hold (default: fitted runs are inside them).
+    #[arg(long)]
+    all_rows: bool,
+    /// The rank correlations' covariate and the one the partial correlation is given.
+    #[arg(long, default_value = "algebraic_connectivity")]
+    x: String,
+    #[arg(long, default_value = "min_in_degree")]
+    given: String,
+    /// Column whose values are the strata of the per-stratum rank correlation of x with
+    /// given (default: grid_point when the file has several).
+    #[arg(long)]
+    strata: Option<String>,
+    /// Bootstrap resamples of the rank correlations' intervals.
+    #[arg(long, default_value_t = 2000)]
+    resamples: usize,
+    /// Seed of the bootstrap (ChaCha8).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Print the fit as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+impl RegressArgs {
+    fn options(&self) -> analysis::regress::Options {
+        analysis::regress::Options {
+            variant: self.variant.clone(),
+            covariates: self.covariates.clone(),
+            all_rows: self.all_rows,
+            x: self.x.clone(),
+            given: self.given.clone(),
+            strata: self.strata.clone(),
+            resamples: self.resamples,
+            seed: self.seed,
+        }
+    }
+}
+
+#[derive(Args)]
 struct CheckArgs {
     /// Results file (Arrow IPC or Parquet).
     file: PathBuf,
@@ -568,6 +621,7 @@ pub fn main_with(build: Build, registry: crate::extension::Registry) -> ExitCode
         Command::Ensemble(a) => ensemble(a),
         Command::Summarize(a) => summarize(a),
         Command::Compare(a) => compare(a),
+        Command::Regress(a) => regress(a),
         Command::Check(a) => check(a),
         Command::Claims(a) => claims(a),
         Command::Falsify(a) => falsify(a),
@@ -889,6 +943,17 @@ fn compare(a: CompareArgs) -> anyhow::Result<Done> {
         json(&c)?;
     } else {
         out(&analysis::compare::render(&c))?;
+    }
+    Ok(Done::Ok)
+}
+
+fn regress(a: RegressArgs) -> anyhow::Result<Done> {
+    let t = analysis::table::Table::read(&a.file)?;
+    let r = analysis::regress::regress(&t, &a.options())?;
+    if a.json {
+        json(&r)?;
+    } else {
+        out(&analysis::regress::markdown(&r))?;
     }
     Ok(Done::Ok)
 }

@@ -2,8 +2,9 @@
 //! files (`docs/claims.md`).
 //!
 //! A claims file (TOML) lists statements. Each names a results file, what is computed from it
-//! (`summary` of one variant, as `summarize --json` gives it, or `compare` of a variant with a
-//! baseline, as `compare --json` gives it), the values it reads (JSON paths into that object:
+//! (`summary` of one variant, as `summarize --json` gives it, `compare` of a variant with a
+//! baseline, as `compare --json` gives it, or `regress`, the censored regression of
+//! consensus time on covariates as `regress --json` gives it), the values it reads (JSON paths into that object:
 //! `rmst_diff`, `rmst_diff_ci.1`, `consensus.lo`), the condition that makes it hold (`hi < 0
 //! and d < -0.1`) and the text that quotes it, with `{name}` (or `{name:N}` for N decimals,
 //! `{name:%N}` for a percentage) where a value goes. The check recomputes every value, says
@@ -17,6 +18,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::analysis::compare;
+use crate::analysis::regress;
 use crate::analysis::summary::summarize;
 use crate::analysis::table::Table;
 use crate::error::InputError;
@@ -42,7 +44,9 @@ struct Spec {
     summary: Option<Variant>,
     #[serde(default)]
     compare: Option<Pair>,
-    /// Name -> JSON path into the summary or comparison object.
+    #[serde(default)]
+    regress: Option<Regress>,
+    /// Name -> JSON path into the summary, comparison or regression object.
     values: BTreeMap<String, String>,
     /// Decimals of `{name}` (default 3).
     #[serde(default)]
@@ -73,6 +77,47 @@ struct Variant {
 struct Pair {
     variant: String,
     baseline: String,
+}
+
+/// The object `consensus-mc regress FILE --json` prints with these options (each left out
+/// takes `regress`'s default; `covariates` comma-separated as on the command line).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Regress {
+    #[serde(default)]
+    variant: Option<String>,
+    #[serde(default)]
+    covariates: Option<String>,
+    #[serde(default)]
+    all_rows: Option<bool>,
+    #[serde(default)]
+    x: Option<String>,
+    #[serde(default)]
+    given: Option<String>,
+    #[serde(default)]
+    strata: Option<String>,
+    #[serde(default)]
+    resamples: Option<usize>,
+    #[serde(default)]
+    seed: Option<u64>,
+}
+
+impl Regress {
+    fn options(&self) -> regress::Options {
+        let d = regress::Options::default();
+        regress::Options {
+            variant: self.variant.clone(),
+            covariates: self.covariates.as_ref().map_or(d.covariates, |c| {
+                c.split(',').map(|t| t.trim().to_string()).collect()
+            }),
+            all_rows: self.all_rows.unwrap_or(d.all_rows),
+            x: self.x.clone().unwrap_or(d.x),
+            given: self.given.clone().unwrap_or(d.given),
+            strata: self.strata.clone().or(d.strata),
+            resamples: self.resamples.unwrap_or(d.resamples),
+            seed: self.seed.unwrap_or(d.seed),
+        }
+    }
 }
 
 /// One claim recomputed.
@@ -188,6 +233,8 @@ struct Objects {
     table: Table,
     summary: BTreeMap<String, Vec<serde_json::Value>>,
     compare: BTreeMap<String, Vec<serde_json::Value>>,
+    /// By the options' `Debug` text.
+    regress: BTreeMap<String, serde_json::Value>,
 }
 
 impl Objects {
@@ -200,6 +247,7 @@ impl Objects {
             table,
             summary: BTreeMap::new(),
             compare: BTreeMap::new(),
+            regress: BTreeMap::new(),
         })
     }
 
@@ -210,8 +258,23 @@ impl Objects {
         key: &str,
     ) -> Result<serde_json::Value, InputError> {
         let other = |e: crate::analysis::table::TableError| bad(path, key, e.to_string());
-        match (&c.summary, &c.compare) {
-            (Some(s), None) => {
+        match (&c.summary, &c.compare, &c.regress) {
+            (None, None, Some(r)) => {
+                let opts = r.options();
+                let k = format!("{opts:?}");
+                if !self.regress.contains_key(&k) {
+                    let fit = regress::regress(&self.table, &opts).map_err(|e| {
+                        bad(
+                            path,
+                            &format!("{key}.regress"),
+                            format!("claim `{}`: {e}", c.id),
+                        )
+                    })?;
+                    self.regress.insert(k.clone(), to_value(&fit));
+                }
+                Ok(self.regress[&k].clone())
+            }
+            (Some(s), None, None) => {
                 let by = s.by.clone().unwrap_or_else(|| "variant".into());
                 let want = match (&s.group, &s.variant) {
                     (Some(g), _) => g.clone(),
@@ -251,7 +314,7 @@ impl Objects {
                         )
                     })
             }
-            (None, Some(p)) => {
+            (None, Some(p), None) => {
                 if !self.compare.contains_key(&p.baseline) {
                     let cs = compare::compare(&self.table, &p.baseline).map_err(other)?;
                     self.compare
@@ -275,7 +338,7 @@ impl Objects {
             _ => Err(bad(
                 path,
                 key,
-                "give exactly one of summary = { variant = ... } and compare = { variant = ..., baseline = ... }",
+                "give exactly one of summary = { variant = ... }, compare = { variant = ..., baseline = ... } and regress = { covariates = ... }",
             )),
         }
     }

@@ -6,6 +6,7 @@ pub mod claims;
 pub mod compare;
 pub mod error;
 pub mod figures;
+pub mod regress;
 pub mod report;
 pub mod robustness;
 pub mod sensitivity;

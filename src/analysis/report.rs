@@ -200,6 +200,31 @@ fn page(
         );
         s.push_str(&km_markdown(&by));
     }
+    if let Some(terms) = super::regress::report_terms(t) {
+        s.push_str("\n## Consensus time against connectivity and degree\n\n");
+        s.push_str(&format!(
+            "Consensus time regressed on the graph, per variant, with the runs that did not \
+             converge censored at the horizon (`consensus-mc regress FILE --variant V \
+             --covariates {}`; docs/statistics.md): the terms that vary in this file among \
+             log algebraic connectivity, log minimum in-degree, log n, log mean edge weight and \
+             the graph family. The coefficient of `log(algebraic_connectivity)` is its effect \
+             with the degree (and the rest) held fixed; the partial Spearman correlation says \
+             the same without a model.\n",
+            terms.join(",")
+        ));
+        for v in &groups.names {
+            s.push_str(&format!("\n### `{}`\n\n", cell(v)));
+            let opts = super::regress::Options {
+                variant: Some(v.clone()),
+                covariates: terms.clone(),
+                ..Default::default()
+            };
+            match super::regress::regress(t, &opts) {
+                Ok(r) => s.push_str(&super::regress::markdown(&r)),
+                Err(e) => s.push_str(&format!("Not fitted: {e}.\n")),
+            }
+        }
+    }
     s.push_str(
         "\n## Figures\n\nEach figure is an SVG with a PNG beside it (300 dpi at one column, \
          3.5 in, wide).\n",
