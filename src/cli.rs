@@ -368,6 +368,10 @@ struct RegressArgs {
     /// Keep the runs whose conditions do not hold (default: fitted runs are inside them).
     #[arg(long)]
     all_rows: bool,
+    /// Fit only the runs whose column has one of these values: `COLUMN=V1|V2`
+    /// (e.g. `graph_family=erdos_renyi|strongly_connected`).
+    #[arg(long, value_parser = parse_only)]
+    only: Option<(String, Vec<String>)>,
     /// The rank correlations' covariate and the one the partial correlation is given.
     #[arg(long, default_value = "algebraic_connectivity")]
     x: String,
@@ -388,12 +392,18 @@ struct RegressArgs {
     json: bool,
 }
 
+fn parse_only(s: &str) -> Result<(String, Vec<String>), String> {
+    analysis::regress::parse_only(s)
+        .ok_or_else(|| format!("`{s}`: expected COLUMN=VALUE or COLUMN=V1|V2"))
+}
+
 impl RegressArgs {
     fn options(&self) -> analysis::regress::Options {
         analysis::regress::Options {
             variant: self.variant.clone(),
             covariates: self.covariates.clone(),
             all_rows: self.all_rows,
+            only: self.only.clone(),
             x: self.x.clone(),
             given: self.given.clone(),
             strata: self.strata.clone(),

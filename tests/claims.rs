@@ -1,8 +1,8 @@
 //! `consensus-mc claims`: a claim's values are the ones `summarize --json` and `compare --json`
 //! give for the same file, a true claim passes and a false one fails (exit 1), a quote that
 //! does not match the recomputed text fails, `--resolve-only` does not fail on either, a path
-//! that gives no number is an input error naming the claim (exit 2), and the committed
-//! comparison study's claims hold on its committed results.
+//! that gives no number is an input error naming the claim (exit 2), a claim reads the
+//! `regress --json` object, and the committed studies' claims hold on their committed results.
 
 mod common;
 
@@ -171,10 +171,114 @@ holds = "d <= hi"
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A claim reads the object `regress --json` prints: the same numbers, a condition that fails
+/// fails, and a term the file cannot give is an input error naming the claim.
+#[test]
+fn a_claim_reads_the_regression_object() {
+    let dir = tmpdir("claims_regress");
+    let sweep = dir.join("s.toml");
+    std::fs::write(
+        &sweep,
+        r#"name = "claims_regress_test"
+seed = 5
+runs = 40
+step = 1e-3
+horizon = 30.0
+[plant]
+kind = "double_integrator"
+[limits]
+v_min = -1.0
+v_max = 1.0
+u_max = 2.0
+b_min = 0.8
+b_max = 1.2
+tau_max = 0.3
+[graph]
+family = "strongly_connected"
+n = 5
+p = { uniform = [0.1, 0.9] }
+weights = "uniform"
+w_lo = 0.1
+w_hi = 0.35
+[uncertainty]
+b = { kind = "sines" }
+tau = { kind = "sines" }
+[gains]
+alpha = 1.8
+m = 0.9
+z = 0.05
+k = 0.3
+gamma = 1.5
+[initial]
+x_spread = 1.0
+velocity = "uniform"
+[[variants]]
+label = "tanh_sign"
+reference = "tanh"
+"#,
+    )
+    .unwrap();
+    let out = dir.join("data").join("r.arrow");
+    let st = bin()
+        .args(["run", sweep.to_str().unwrap(), "--quiet", "--out"])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let terms = "log(algebraic_connectivity),log(min_in_degree),log(mean_edge_weight)";
+    let fit = json(&[
+        "regress",
+        out.to_str().unwrap(),
+        "--covariates",
+        terms,
+        "--seed",
+        "9",
+        "--json",
+    ]);
+    let lam = &fit["cox"]["coefficients"]["log(algebraic_connectivity)"];
+    let (b, hi) = (
+        lam["estimate"].as_f64().unwrap(),
+        lam["ci"][1].as_f64().unwrap(),
+    );
+    let partial = fit["association"]["partial"]["estimate"].as_f64().unwrap();
+    let body = format!(
+        r#"[[claims]]
+id = "lambda_given_degree"
+statement = "coefficient {{b:4}} (upper {{hi:4}}), partial Spearman {{r:4}} over {{n:0}} runs"
+file = "r.arrow"
+regress = {{ covariates = "{terms}", seed = 9 }}
+values = {{ b = "cox.coefficients.log(algebraic_connectivity).estimate", hi = "cox.coefficients.log(algebraic_connectivity).ci.1", r = "association.partial.estimate", n = "fitted" }}
+holds = "b < hi"
+"#
+    );
+    let (code, out_, err) = claims(&dir, &body, &["--json"]);
+    assert_eq!(code, 0, "{out_}{err}");
+    let v: serde_json::Value = serde_json::from_str(&out_).unwrap();
+    let got = &v["claims"][0]["values"];
+    assert_eq!(got["b"].as_f64(), Some(b));
+    assert_eq!(got["hi"].as_f64(), Some(hi));
+    assert_eq!(got["r"].as_f64(), Some(partial));
+    assert_eq!(got["n"].as_f64(), fit["fitted"].as_f64());
+    // The same claim with its condition reversed fails.
+    let (code, out_, _) = claims(&dir, &body.replace("b < hi", "b > hi"), &[]);
+    assert_eq!(code, 1, "{out_}");
+    // A term the file cannot give names the claim and the regression key.
+    let bad = body.replace("log(mean_edge_weight)", "log(no_such_column)");
+    let (code, _, err) = claims(&dir, &bad, &[]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("claims[0].regress")
+            && err.contains("lambda_given_degree")
+            && err.contains("no_such_column"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn the_committed_studies_claims_hold_on_the_committed_results() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    for study in ["comparison", "theorems_edge"] {
+    for study in ["comparison", "theorems_edge", "connectivity"] {
         let f = root.join(format!("results/studies/{study}/claims.toml"));
         let o = bin().arg("claims").arg(&f).output().unwrap();
         assert!(

@@ -20,7 +20,16 @@ case "$study" in
     mkdir -p results/studies/comparison/data
     cp results/comparison/*-free.arrow results/comparison/*-bound.arrow results/studies/comparison/data/
     ;;
-  default | connectivity | theorems_scale)
+  connectivity)
+    # The results the claims read are committed (data/, zstd Arrow, under 1 MB) and the report
+    # is drawn from that copy; the findings and the claims are written by hand: kept.
+    cmc run sweeps/connectivity.toml --out results/connectivity.arrow --force --quiet
+    mkdir -p results/studies/connectivity/data
+    cp results/connectivity.arrow results/studies/connectivity/data/connectivity.arrow
+    rm -f results/studies/connectivity/*.svg results/studies/connectivity/*.png
+    cmc report results/studies/connectivity/data/connectivity.arrow --out results/studies/connectivity --force
+    ;;
+  default | theorems_scale)
     cmc run "sweeps/$study.toml" --out "results/$study.arrow" --force --quiet
     rm -rf "results/studies/$study.new"
     cmc report "results/$study.arrow" --out "results/studies/$study.new"

@@ -90,6 +90,9 @@ struct Regress {
     covariates: Option<String>,
     #[serde(default)]
     all_rows: Option<bool>,
+    /// `COLUMN=V1|V2`.
+    #[serde(default)]
+    only: Option<String>,
     #[serde(default)]
     x: Option<String>,
     #[serde(default)]
@@ -103,20 +106,31 @@ struct Regress {
 }
 
 impl Regress {
-    fn options(&self) -> regress::Options {
+    fn options(&self, path: &Path, key: &str) -> Result<regress::Options, InputError> {
         let d = regress::Options::default();
-        regress::Options {
+        let only = match &self.only {
+            Some(o) => Some(regress::parse_only(o).ok_or_else(|| {
+                bad(
+                    path,
+                    &format!("{key}.regress.only"),
+                    format!("`{o}`: expected COLUMN=VALUE or COLUMN=V1|V2"),
+                )
+            })?),
+            None => None,
+        };
+        Ok(regress::Options {
             variant: self.variant.clone(),
             covariates: self.covariates.as_ref().map_or(d.covariates, |c| {
                 c.split(',').map(|t| t.trim().to_string()).collect()
             }),
             all_rows: self.all_rows.unwrap_or(d.all_rows),
+            only,
             x: self.x.clone().unwrap_or(d.x),
             given: self.given.clone().unwrap_or(d.given),
             strata: self.strata.clone().or(d.strata),
             resamples: self.resamples.unwrap_or(d.resamples),
             seed: self.seed.unwrap_or(d.seed),
-        }
+        })
     }
 }
 
@@ -260,7 +274,7 @@ impl Objects {
         let other = |e: crate::analysis::table::TableError| bad(path, key, e.to_string());
         match (&c.summary, &c.compare, &c.regress) {
             (None, None, Some(r)) => {
-                let opts = r.options();
+                let opts = r.options(path, key)?;
                 let k = format!("{opts:?}");
                 if !self.regress.contains_key(&k) {
                     let fit = regress::regress(&self.table, &opts).map_err(|e| {

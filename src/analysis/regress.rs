@@ -53,6 +53,9 @@ pub struct Options {
     pub covariates: Vec<String>,
     /// Keep rows whose conditions do not hold (default: fitted rows are inside them).
     pub all_rows: bool,
+    /// Fit only the rows whose column has one of these values (`graph_family`,
+    /// `["erdos_renyi", "strongly_connected"]`), as `summarize` prints them.
+    pub only: Option<(String, Vec<String>)>,
     /// The rank correlations' covariate and the one it is taken given.
     pub x: String,
     pub given: String,
@@ -70,6 +73,7 @@ impl Default for Options {
             variant: None,
             covariates: DEFAULT_COVARIATES.split(',').map(String::from).collect(),
             all_rows: false,
+            only: None,
             x: "algebraic_connectivity".into(),
             given: "min_in_degree".into(),
             strata: None,
@@ -175,6 +179,8 @@ pub struct Excluded {
     pub conditions_fail: usize,
     /// A term undefined (a null column, `log` of a value that is not positive).
     pub missing_covariate: usize,
+    /// Outside `only`.
+    pub not_selected: usize,
 }
 
 /// Everything `regress` computes for one variant.
@@ -190,6 +196,8 @@ pub struct Regression {
     pub censored: usize,
     pub horizon: Option<f64>,
     pub excluded: Excluded,
+    /// The rows selected (`COLUMN=V1|V2`), when not all.
+    pub only: Option<String>,
     /// Per text/boolean term: its reference level.
     pub reference_levels: BTreeMap<String, String>,
     pub cox: Cox,
@@ -265,6 +273,14 @@ struct Data {
     rows: Vec<usize>,
 }
 
+/// `COLUMN=V1|V2|...` as [`Options::only`] reads it.
+pub fn parse_only(s: &str) -> Option<(String, Vec<String>)> {
+    let (c, v) = s.split_once('=')?;
+    let values: Vec<String> = v.split('|').map(|x| x.trim().to_string()).collect();
+    (!c.trim().is_empty() && values.iter().all(|x| !x.is_empty()))
+        .then(|| (c.trim().to_string(), values))
+}
+
 /// Fits the model and the rank correlations of `opts` on `t`.
 pub fn regress(t: &Table, opts: &Options) -> Result<Regression, TableError> {
     if t.rows == 0 {
@@ -307,6 +323,21 @@ pub fn regress(t: &Table, opts: &Options) -> Result<Regression, TableError> {
         .iter()
         .map(|s| parse_term(t, s))
         .collect::<Result<_, _>>()?;
+    if let Some((c, values)) = &opts.only {
+        let present: BTreeSet<String> = (0..t.rows)
+            .map(|i| t.text(c, i))
+            .collect::<Result<_, _>>()?;
+        if let Some(v) = values.iter().find(|v| !present.contains(*v)) {
+            return Err(arg(
+                t,
+                &format!("--only {c}"),
+                format!(
+                    "no row has `{v}` (values: {})",
+                    present.into_iter().collect::<Vec<_>>().join(", ")
+                ),
+            ));
+        }
+    }
     let obs = consensus_observations(t)?;
     let hold = t.bool("conditions_hold").ok();
     let mut excluded = Excluded::default();
@@ -317,6 +348,12 @@ pub fn regress(t: &Table, opts: &Options) -> Result<Regression, TableError> {
             continue;
         }
         of_variant += 1;
+        if let Some((c, values)) = &opts.only {
+            if !values.contains(&t.text(c, i)?) {
+                excluded.not_selected += 1;
+                continue;
+            }
+        }
         let Some(o) = obs[i] else {
             excluded.no_observation += 1;
             continue;
@@ -484,6 +521,10 @@ pub fn regress(t: &Table, opts: &Options) -> Result<Regression, TableError> {
         censored: n - events,
         horizon: super::summary::horizon(t),
         excluded,
+        only: opts
+            .only
+            .as_ref()
+            .map(|(c, v)| format!("{c}={}", v.join("|"))),
         reference_levels,
         cox,
         association,
@@ -978,11 +1019,24 @@ fn fmt(x: f64, d: usize) -> String {
     super::report::num(Some(x), d)
 }
 
+/// A p-value; below 1e-16 (beyond what the double-precision tails resolve) as `<1e-16`.
+fn pval(p: f64) -> String {
+    if p < 1e-16 {
+        "<1e-16".into()
+    } else {
+        super::report::sci(p)
+    }
+}
+
 /// The fit as Markdown: the coefficients' table, the rank correlations and the strata.
 pub fn markdown(r: &Regression) -> String {
     let mut s = format!(
-        "Cox proportional-hazards model of reaching consensus, `{}`: {} runs fitted ({} reached consensus, {} censored at the horizon{}); left out: {} whose conditions do not hold, {} with a covariate undefined, {} without an observation. Efron's ties, Newton–Raphson ({} iterations); Wald 95 % intervals from the observed information. A positive coefficient means sooner consensus: the hazard ratio is per unit of the term (per e-fold of a `log(...)` term), with the other terms held fixed{}. Likelihood-ratio test against no covariate: χ² = {} on {} df, p = {}; concordance {}.\n\n",
+        "Cox proportional-hazards model of reaching consensus, `{}`{}: {} runs fitted ({} reached consensus, {} censored at the horizon{}); left out: {} whose conditions do not hold, {} with a covariate undefined, {} without an observation. Efron's ties, Newton–Raphson ({} iterations); Wald 95 % intervals from the observed information. A positive coefficient means sooner consensus: the hazard ratio is per unit of the term (per e-fold of a `log(...)` term), with the other terms held fixed{}. Likelihood-ratio test against no covariate: χ² = {} on {} df, p = {}; concordance {}.\n\n",
         super::report::cell(&r.variant),
+        r.only
+            .as_ref()
+            .map(|o| format!(" (only `{o}`)"))
+            .unwrap_or_default(),
         r.fitted,
         r.events,
         r.censored,
@@ -1005,7 +1059,7 @@ pub fn markdown(r: &Regression) -> String {
         },
         fmt(r.cox.lr_stat, 1),
         r.cox.lr_df,
-        super::report::sci(r.cox.lr_p),
+        pval(r.cox.lr_p),
         fmt(r.cox.concordance, 3),
     );
     s.push_str(
@@ -1021,7 +1075,7 @@ pub fn markdown(r: &Regression) -> String {
             fmt(c.ci.1, 3),
             fmt(c.se, 3),
             fmt(c.z, 2),
-            super::report::sci(c.p),
+            pval(c.p),
             fmt(c.hazard_ratio, 3),
             fmt(c.hazard_ratio_ci.0, 3),
             fmt(c.hazard_ratio_ci.1, 3),
