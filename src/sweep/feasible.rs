@@ -35,6 +35,17 @@ fn ceil(n: &Num, axes: &[Axis]) -> f64 {
     }
 }
 
+/// The smallest value a draw can give at any grid point.
+fn lowest(n: &Num, axes: &[Axis]) -> f64 {
+    match n {
+        Num::Grid(a) => match &axes[*a] {
+            Axis::Num { values, .. } => values.iter().copied().fold(f64::INFINITY, f64::min),
+            Axis::Text { .. } => f64::NAN,
+        },
+        other => bounds(other, axes).0,
+    }
+}
+
 /// Every value a parameter can take (for deterministic ones: fixed, grid, choice).
 fn values(n: &Num, axes: &[Axis]) -> Option<Vec<f64>> {
     match n {
@@ -185,10 +196,14 @@ fn graph(c: &Ctx, spec: &SweepSpec, s: &Sweep) -> Result<(), SpecError> {
                 ));
             }
         }
+        // `extra` is a count, not a share of the pairs: it must fit in the graph of every
+        // size the sweep can draw (the smallest), or the runs drawn at that size cannot be
+        // drawn at all (tests/fuzz.rs found `n = { choice = [2, ...] }` with `extra = 3`).
         if let (Some(e), Some(ev)) = (&g.extra, &gs.extra) {
+            let n_low = int(lowest(&g.n, axes)).max(min);
             let free = free_pairs(
                 family,
-                n_top,
+                n_low,
                 int(ceil(&g.root_size, axes)),
                 int(floor(&g.sources, axes)),
             );
@@ -198,8 +213,8 @@ fn graph(c: &Ctx, spec: &SweepSpec, s: &Sweep) -> Result<(), SpecError> {
                     "graph.extra",
                     Some(ev),
                     format!(
-                        "{family} with n = {} has room for {} extra edges, extra asks for {}",
-                        fmt(n_top),
+                        "{family} with n = {} (the smallest n the sweep can draw) has room for {} extra edges, extra asks for {}",
+                        fmt(n_low),
                         fmt(free.max(0.0)),
                         fmt(want)
                     ),
