@@ -177,7 +177,11 @@ pub(super) fn fit_cox(
             break;
         }
         if iterations >= 100 {
-            return Err("Newton–Raphson did not converge in 100 iterations".into());
+            return Err(
+                "Newton–Raphson did not converge in 100 iterations (a term that separates the \
+                 runs that reached consensus from the others drives its coefficient to infinity)"
+                    .into(),
+            );
         }
         if beta.iter().any(|b| !b.is_finite() || b.abs() > 1e3) {
             return Err(

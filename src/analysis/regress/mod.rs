@@ -363,7 +363,11 @@ pub fn regress(t: &Table, opts: &Options) -> Result<Regression, TableError> {
             }
         }
     }
+    let mut seen = BTreeSet::new();
     for (name, v) in &columns {
+        if !seen.insert(name.as_str()) {
+            return Err(arg(t, name, "is given twice"));
+        }
         if v.windows(2).all(|w| w[0] == w[1]) {
             return Err(arg(
                 t,
@@ -676,4 +680,115 @@ pub fn markdown(r: &Regression) -> String {
         }
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A hand-made table: 12 runs of one variant, a converged run's time falling with its
+    /// connectivity (not in order), two runs not converged (censored at the 50 s horizon), one run outside its
+    /// conditions and one without a connectivity.
+    fn table() -> Table {
+        let n = 12;
+        let lam: Vec<Option<f64>> = (0..n)
+            .map(|i| (i != 11).then(|| 0.1 + 0.05 * i as f64))
+            .collect();
+        let deg: Vec<Option<f64>> = (0..n)
+            .map(|i| Some(0.5 + 0.1 * ((i * 7) % 5) as f64))
+            .collect();
+        // Falling with the connectivity, not in order (no term separates the events).
+        let times = [40.0, 22.0, 35.0, 18.0, 30.0, 26.0, 12.0, 20.0, 9.0, 15.0];
+        let ct: Vec<Option<f64>> = (0..n).map(|i| (i >= 2).then(|| times[i - 2])).collect();
+        let outcome = (0..n)
+            .map(|i| Some(if i >= 2 { "converged" } else { "not_converged" }.to_string()))
+            .collect();
+        let mut t = Table {
+            path: "t.arrow".into(),
+            rows: n,
+            ..Default::default()
+        };
+        let cols = [
+            ("variant", Col::Str(vec![Some("v".to_string()); n])),
+            ("outcome", Col::Str(outcome)),
+            ("consensus_time", Col::F64(ct)),
+            ("horizon", Col::F64(vec![Some(50.0); n])),
+            (
+                "conditions_hold",
+                Col::Bool((0..n).map(|i| Some(i != 5)).collect()),
+            ),
+            ("algebraic_connectivity", Col::F64(lam)),
+            ("min_in_degree", Col::F64(deg)),
+            (
+                "graph_family",
+                Col::Str(
+                    (0..n)
+                        .map(|i| Some(["b", "a"][i % 2].to_string()))
+                        .collect(),
+                ),
+            ),
+        ];
+        for (k, c) in cols {
+            t.columns.insert(k.to_string(), c);
+        }
+        t
+    }
+
+    fn opts(terms: &str) -> Options {
+        Options {
+            covariates: terms.split(',').map(String::from).collect(),
+            resamples: 50,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn rows_are_counted_apart_and_censoring_stays_censoring() {
+        let r = regress(&table(), &opts("log(algebraic_connectivity),graph_family")).unwrap();
+        assert_eq!((r.rows, r.fitted), (12, 10));
+        assert_eq!(r.excluded.conditions_fail, 1);
+        assert_eq!(r.excluded.missing_covariate, 1);
+        assert_eq!((r.events, r.censored), (8, 2));
+        assert_eq!(r.reference_levels["graph_family"], "a");
+        assert_eq!(
+            r.cox.terms,
+            ["log(algebraic_connectivity)", "graph_family=b"]
+        );
+        // More connected runs converge sooner here: the coefficient is positive.
+        assert!(r.cox.coefficients["log(algebraic_connectivity)"].estimate > 0.0);
+        // Kept with all_rows.
+        let all = Options {
+            all_rows: true,
+            ..opts("log(algebraic_connectivity)")
+        };
+        assert_eq!(regress(&table(), &all).unwrap().fitted, 11);
+    }
+
+    #[test]
+    fn bad_terms_are_errors_naming_the_term() {
+        let e = |terms: &str| regress(&table(), &opts(terms)).unwrap_err().to_string();
+        assert!(
+            e("log(nope)").contains("`nope`: no such column"),
+            "{}",
+            e("log(nope)")
+        );
+        assert!(e("horizon").contains("`horizon`: is constant"));
+        let twice = e("log(min_in_degree),log(min_in_degree)");
+        assert!(twice.contains("is given twice"), "{twice}");
+        let v = regress(
+            &table(),
+            &Options {
+                variant: Some("w".into()),
+                ..opts("log(min_in_degree)")
+            },
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(v.contains("no variant `w` (variants: v)"), "{v}");
+        assert_eq!(
+            parse_only("graph_family=a|b"),
+            Some(("graph_family".into(), vec!["a".into(), "b".into()]))
+        );
+        assert_eq!(parse_only("graph_family"), None);
+    }
 }
