@@ -174,7 +174,7 @@ holds = "d <= hi"
 #[test]
 fn the_committed_studies_claims_hold_on_the_committed_results() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    for study in ["comparison", "theorems_edge"] {
+    for study in ["comparison", "theorems_edge", "robustness"] {
         let f = root.join(format!("results/studies/{study}/claims.toml"));
         let o = bin().arg("claims").arg(&f).output().unwrap();
         assert!(

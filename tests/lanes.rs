@@ -370,8 +370,8 @@ fn heterogeneous_lanes_are_the_scalar_loop_bit_for_bit() {
 #[test]
 fn effects_in_lanes_are_the_scalar_loop_bit_for_bit() {
     use consensus_mc::scenario::{
-        DelayPerEdge, DelaySpec, EffectsSpec, LawSpec, NoiseKind, NoiseSpec, QuantSpec,
-        ReferenceKind, SwitchingSpec, World, compile_effects,
+        DelayPerEdge, DelaySpec, EffectsSpec, GilbertElliottSpec, LawSpec, NoiseKind, NoiseScale,
+        NoiseSpec, QuantSpec, ReferenceKind, SwitchingSpec, World, compile_effects,
     };
     let effects = |l: u64| EffectsSpec {
         seed: 100 + l,
@@ -385,6 +385,17 @@ fn effects_in_lanes_are_the_scalar_loop_bit_for_bit() {
             },
         }),
         p_loss: (!l.is_multiple_of(3)).then_some(0.1 * l as f64),
+        gilbert_elliott: l.is_multiple_of(3).then_some(GilbertElliottSpec {
+            p_good_bad: 0.02 * (l + 1) as f64,
+            p_bad_good: 0.1,
+            loss_good: 0.05,
+            loss_bad: 0.9,
+        }),
+        noise_scale: if l % 4 == 3 {
+            NoiseScale::Density
+        } else {
+            NoiseScale::Sample
+        },
         noise: (l % 2 == 1).then_some(NoiseSpec {
             kind: if l % 4 == 1 {
                 NoiseKind::Gaussian

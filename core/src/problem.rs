@@ -136,6 +136,8 @@ pub struct Effects {
     pub delays: Vec<u32>,
     /// Loss probability per edge and sample (0 = none).
     pub p_loss: f64,
+    /// A Gilbert–Elliott channel per edge in place of `p_loss` (then 0).
+    pub burst: Option<crate::spec::GilbertElliottSpec>,
     /// Noise kind and levels of own position, own velocity and received positions.
     pub noise: Option<(NoiseKind, [f64; 3])>,
     pub quantiser: Option<QuantSpec>,
@@ -153,6 +155,7 @@ impl Effects {
     pub(crate) fn any_on(&self) -> bool {
         self.max_delay() > 0
             || self.p_loss > 0.0
+            || self.burst.is_some_and(|g| g.mean_loss() > 0.0)
             || self
                 .noise
                 .is_some_and(|(_, levels)| levels.iter().any(|&l| l > 0.0))
@@ -176,13 +179,28 @@ impl Effects {
         if let Some(p) = s.p_loss {
             parts.push(format!("packet loss {p}"));
         }
+        if let Some(g) = &s.gilbert_elliott {
+            parts.push(format!(
+                "gilbert-elliott loss (good->bad {}, bad->good {}, loss {} / {}: mean {})",
+                g.p_good_bad,
+                g.p_bad_good,
+                g.loss_good,
+                g.loss_bad,
+                g.mean_loss()
+            ));
+        }
         if let Some(n) = &s.noise {
             parts.push(format!(
-                "{} noise ({}, {}, {})",
+                "{} noise ({}, {}, {}){}",
                 n.kind.name(),
                 n.position,
                 n.velocity,
-                n.received
+                n.received,
+                if s.noise_scale.is_sample() {
+                    ""
+                } else {
+                    " per sqrt(s)"
+                }
             ));
         }
         if let Some(q) = &s.quantisation {

@@ -643,9 +643,18 @@ pub struct EffectsSpec {
     /// that has delivered nothing yet adds nothing to the receiver's sums.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub p_loss: Option<f64>,
+    /// Bursty loss in place of `p_loss`: a Gilbert–Elliott two-state channel on every edge
+    /// (`docs/effects.md`). Not given with a `p_loss` above 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gilbert_elliott: Option<GilbertElliottSpec>,
     /// Measurement noise on the agent's own position and velocity and on what it receives.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise: Option<NoiseSpec>,
+    /// What a noise level is: `sample` (the default: the standard deviation or half-width of
+    /// each sample's draw) or `density` (units per square root of a second: each sample's
+    /// level is `level / sqrt(h)`, so that the noise's effect does not depend on `h`).
+    #[serde(default, skip_serializing_if = "NoiseScale::is_sample")]
+    pub noise_scale: NoiseScale,
     /// Quantisation of the transmitted positions.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub quantisation: Option<QuantSpec>,
@@ -688,6 +697,44 @@ impl World {
     }
 }
 
+/// A Gilbert–Elliott channel, one per edge: a Markov chain over a good and a bad state, each
+/// with its own loss probability. At each sample the edge's state moves first (from good to
+/// bad with probability `p_good_bad`, from bad to good with `p_bad_good`; at sample 0 it is
+/// drawn from the chain's stationary law, bad with probability `pi_bad = p_good_bad /
+/// (p_good_bad + p_bad_good)`), then the message is lost with the state's probability. The
+/// long-run loss rate is `pi_bad loss_bad + (1 - pi_bad) loss_good`, and a bad spell lasts
+/// `1 / p_bad_good` samples on average.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GilbertElliottSpec {
+    /// Probability per sample of going from the good state to the bad one, in `[0, 1]`.
+    pub p_good_bad: f64,
+    /// Probability per sample of going from the bad state to the good one, in `(0, 1]`.
+    pub p_bad_good: f64,
+    /// Loss probability in the good state, in `[0, 1]` (default 0).
+    #[serde(default)]
+    pub loss_good: f64,
+    /// Loss probability in the bad state, in `[0, 1]` (default 1).
+    #[serde(default = "one")]
+    pub loss_bad: f64,
+}
+
+impl GilbertElliottSpec {
+    /// The stationary probability of the bad state.
+    pub fn pi_bad(&self) -> f64 {
+        self.p_good_bad / (self.p_good_bad + self.p_bad_good)
+    }
+    /// The long-run loss rate, `pi_bad loss_bad + (1 - pi_bad) loss_good`.
+    pub fn mean_loss(&self) -> f64 {
+        let pb = self.pi_bad();
+        pb * self.loss_bad + (1.0 - pb) * self.loss_good
+    }
+    /// The mean length of a bad spell, `1 / p_bad_good` samples.
+    pub fn mean_burst(&self) -> f64 {
+        1.0 / self.p_bad_good
+    }
+}
+
 /// A communication delay in whole samples.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -723,6 +770,29 @@ pub struct NoiseSpec {
     pub velocity: f64,
     #[serde(default)]
     pub received: f64,
+}
+
+/// How a noise level is read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NoiseScale {
+    /// Each sample's standard deviation (half-width).
+    #[default]
+    Sample,
+    /// A density: each sample's level is `level / sqrt(h)`.
+    Density,
+}
+
+impl NoiseScale {
+    pub(crate) fn is_sample(&self) -> bool {
+        *self == NoiseScale::Sample
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            NoiseScale::Sample => "sample",
+            NoiseScale::Density => "density",
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -36,6 +36,11 @@ case "$study" in
     ;;
   robustness)
     CONSENSUS_MC="$CONSENSUS_MC" bash sweeps/robustness/run.sh
+    # The claims read these results (Parquet, zstd: a few MB).
+    mkdir -p results/studies/robustness/data
+    for f in results/robustness/*.arrow; do
+      cmc convert "$f" --to parquet --out "results/studies/robustness/data/$(basename "$f" .arrow).parquet" --force
+    done
     ;;
   falsifier)
     # Exit 1 from falsify means a counterexample was found: reported, not an error here.

@@ -10,16 +10,22 @@
 //!   `h a_max`, with its Wilson interval, and the largest excess;
 //! - the median chattering.
 //!
-//! For each effect and variant it states two levels, in order of severity:
-//! - where the velocity bound first fails in more than 1 % of runs (point estimate, with the
-//!   interval at that level);
-//! - where consensus is lost: the consensus rate first falls below 50 % (and, earlier, below
-//!   95 %).
+//! For each effect and variant it states where the guarantees break, judged by the Wilson
+//! 95 % intervals and not by point estimates ([`break_level`]): the first level, in order of
+//! severity, whose interval lies wholly beyond the threshold (the velocity-violation rate
+//! above 5 %; the consensus rate below 95 % and below 50 %). Where no level is wholly beyond
+//! and one straddles the threshold, the report says "not resolved at N runs" instead of naming
+//! a level.
+//!
+//! The steady-state disagreement `disagreement_tail` (the mean of `D` over the last tenth of
+//! the horizon) is given per level beside the consensus rate: its median with the
+//! order-statistic 95 % interval.
 //!
 //! Each effect also gets a figure, `robustness_<effect>.svg` (and its PNG), of both rates
 //! against the level.
 //!
-//! "None up to L" means that no level of the grid, up to the most severe one `L`, got there.
+//! "None up to L" means that at every level of the grid, up to the most severe one `L`, the
+//! interval lies wholly on the safe side of the threshold.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -28,14 +34,15 @@ use std::path::{Path, PathBuf};
 use super::error::ReportError;
 use super::report::{cell, km_time, rate_ci, sci};
 use super::summary::{GroupSummary, rmst_text, summarize};
+use super::stats::Rate;
 use super::table::{Table, TableError};
 use crate::error::OutputError;
 use crate::mc::store::keys;
 use crate::sweep::Sweep;
 use crate::sweep::param::Axis;
 
-/// The velocity-violation rate above which the bound counts as failing.
-pub(crate) const VELOCITY_FAILS_ABOVE: f64 = 0.01;
+/// The velocity-violation rate above which the bound counts as broken.
+pub(crate) const VELOCITY_BREAKS_ABOVE: f64 = 0.05;
 /// The consensus rate below which consensus counts as lost.
 pub(crate) const CONSENSUS_LOST_BELOW: f64 = 0.5;
 /// The consensus rate below which consensus counts as degraded.
@@ -57,23 +64,98 @@ pub struct Curve {
     pub levels: Vec<Level>,
 }
 
-/// The first level, in order of severity, at which `hit` holds (`None`: at no level).
-pub(crate) fn first_level(c: &Curve, hit: impl Fn(&GroupSummary) -> bool) -> Option<&Level> {
-    c.levels.iter().find(|l| hit(&l.summary))
+/// Which way a rate breaks its threshold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Side {
+    /// A rate that must stay low (violations): broken when the interval is wholly above.
+    Above,
+    /// A rate that must stay high (consensus): broken when the interval is wholly below.
+    Below,
+}
+
+/// Where a rate breaks its threshold over a curve's levels, judged by Wilson 95 % intervals,
+/// never by the point estimate alone.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Verdict<'a> {
+    /// `at`: the first level, in order of severity, whose interval lies wholly beyond the
+    /// threshold; `unresolved_from`: an earlier level whose interval straddles it (the
+    /// break may start there).
+    Breaks {
+        at: &'a Level,
+        unresolved_from: Option<&'a Level>,
+    },
+    /// Every level's interval lies wholly on the safe side.
+    Holds,
+    /// No level's interval is wholly beyond the threshold, and `first`'s (the first of them)
+    /// straddles it: the runs do not tell.
+    NotResolved { first: &'a Level },
+}
+
+/// [`Verdict`] by level index over `rates`, in order of severity: `Ok(Some((at,
+/// straddling)))` breaks at `at`, `Ok(None)` holds, `Err(first)` is not resolved. A level
+/// without a rate (no simulated row) counts as straddling.
+pub(crate) fn break_index(
+    rates: &[Option<Rate>],
+    threshold: f64,
+    side: Side,
+) -> Result<Option<(usize, Option<usize>)>, usize> {
+    let mut straddles = None;
+    for (i, r) in rates.iter().enumerate() {
+        let (beyond, safe) = match (r, side) {
+            (None, _) => (false, false),
+            (Some(r), Side::Above) => (r.lo > threshold, r.hi <= threshold),
+            (Some(r), Side::Below) => (r.hi < threshold, r.lo >= threshold),
+        };
+        if beyond {
+            return Ok(Some((i, straddles)));
+        }
+        if !safe && straddles.is_none() {
+            straddles = Some(i);
+        }
+    }
+    match straddles {
+        Some(first) => Err(first),
+        None => Ok(None),
+    }
+}
+
+/// The break level of `rate` against `threshold` over `c`'s levels ([`Verdict`]).
+pub(crate) fn break_level<'a>(
+    c: &'a Curve,
+    rate: impl Fn(&GroupSummary) -> Option<Rate>,
+    threshold: f64,
+    side: Side,
+) -> Verdict<'a> {
+    let rates: Vec<Option<Rate>> = c.levels.iter().map(|l| rate(&l.summary)).collect();
+    match break_index(&rates, threshold, side) {
+        Ok(Some((at, from))) => Verdict::Breaks {
+            at: &c.levels[at],
+            unresolved_from: from.map(|i| &c.levels[i]),
+        },
+        Ok(None) => Verdict::Holds,
+        Err(first) => Verdict::NotResolved {
+            first: &c.levels[first],
+        },
+    }
 }
 
 impl Curve {
-    /// Where the velocity bound first fails in more than 1 % of runs.
-    pub(crate) fn velocity_fails(&self) -> Option<&Level> {
-        first_level(self, |s| s.v_beyond_allowance_rate > VELOCITY_FAILS_ABOVE)
+    /// Where the velocity bound breaks: the violation rate wholly above 5 %.
+    pub(crate) fn velocity_breaks(&self) -> Verdict<'_> {
+        break_level(
+            self,
+            |s| s.v_beyond_allowance,
+            VELOCITY_BREAKS_ABOVE,
+            Side::Above,
+        )
     }
-    /// Where the consensus rate first falls below 50 %.
-    pub(crate) fn consensus_lost(&self) -> Option<&Level> {
-        first_level(self, |s| s.consensus_rate < CONSENSUS_LOST_BELOW)
+    /// Where consensus is lost: the consensus rate wholly below 50 %.
+    pub(crate) fn consensus_lost(&self) -> Verdict<'_> {
+        break_level(self, |s| s.consensus, CONSENSUS_LOST_BELOW, Side::Below)
     }
-    /// Where the consensus rate first falls below 95 %.
-    pub(crate) fn consensus_degraded(&self) -> Option<&Level> {
-        first_level(self, |s| s.consensus_rate < CONSENSUS_DEGRADED_BELOW)
+    /// Where consensus degrades: the consensus rate wholly below 95 %.
+    pub(crate) fn consensus_degraded(&self) -> Verdict<'_> {
+        break_level(self, |s| s.consensus, CONSENSUS_DEGRADED_BELOW, Side::Below)
     }
 }
 
@@ -96,6 +178,8 @@ pub struct EffectStudy {
     pub paired: Option<String>,
     /// The figure's x axis description: the effect, what its level is, and its unit.
     pub axis: String,
+    /// Set by [`write`] when two studies share a key: the sweep's name without `robustness_`.
+    pub id: Option<String>,
 }
 
 /// What the level of effect `key` is and its unit, for the figure's axis (the sweep's
@@ -106,18 +190,32 @@ fn level_axis(key: &str, text: &str, step: f64) -> String {
         .ok()
         .and_then(|v| Some(v.get("effects")?.get("noise")?.as_str()?.to_string()))
         .unwrap_or_else(|| "gaussian".into());
+    let density = text
+        .parse::<toml::Table>()
+        .ok()
+        .and_then(|v| Some(v.get("effects")?.get("noise_scale")?.as_str()? == "density"))
+        .unwrap_or(false);
     let spread = if noise == "uniform" {
         "half-width"
     } else {
         "std. dev."
     };
     let h = crate::analysis::chart::tick_label(step * 1e3);
+    // A density's unit is the quantity's per sqrt(s); a sample's level its own.
+    let noise_axis = |what: &str, unit: &str| {
+        if density {
+            format!("{what} noise density ({unit} / sqrt(s), h = {h} ms)")
+        } else {
+            format!("{what} noise, {noise} {spread} ({unit}, h = {h} ms)")
+        }
+    };
     match key.trim_start_matches("effects.") {
         "delay" => format!("delay (control samples, h = {h} ms)"),
         "p_loss" => "packet-loss probability (–)".into(),
-        "noise_velocity" => format!("velocity noise, {noise} {spread} (units of v)"),
-        "noise_position" => format!("position noise, {noise} {spread} (units of x)"),
-        "noise_received" => format!("received-x noise, {noise} {spread} (units of x)"),
+        "noise_velocity" => noise_axis("velocity", "v"),
+        "noise_position" => noise_axis("position", "x"),
+        "noise_received" => noise_axis("received-x", "x"),
+        "design.m" => "margin m, fraction of (v_max - v_min)/2 (–)".into(),
         "quantisation_step" => "quantisation step q (units of x)".into(),
         "rate_limit" => "rate limit of u (units of u per s)".into(),
         "actuator_lag" => "actuator lag T_a (s)".into(),
@@ -190,6 +288,7 @@ pub fn study(path: &Path) -> Result<EffectStudy, ReportError> {
         });
     }
     Ok(EffectStudy {
+        id: None,
         axis: level_axis(key, text, sweep.step),
         path: path.to_path_buf(),
         sweep: sweep.name.clone(),
@@ -215,6 +314,17 @@ pub fn study(path: &Path) -> Result<EffectStudy, ReportError> {
     })
 }
 
+/// The median steady-state disagreement with its interval, `2.1e-3 (1.9e-3 – 2.4e-3)`.
+fn tail_text(g: &GroupSummary) -> String {
+    match &g.disagreement_tail {
+        Some(m) => match (m.lo, m.hi) {
+            (Some(lo), Some(hi)) => format!("{} ({} – {})", sci(m.median), sci(lo), sci(hi)),
+            _ => sci(m.median),
+        },
+        None => "–".into(),
+    }
+}
+
 fn value(x: f64) -> String {
     let s = format!("{x}");
     if s.len() > 8 { format!("{x:e}") } else { s }
@@ -235,6 +345,13 @@ impl EffectStudy {
         self.key.trim_start_matches("effects.")
     }
 
+    /// The study's name in the report and its figure's file: the effect's
+    /// ([`EffectStudy::name`]), `.` written `_`, unless another study of the report has the
+    /// same key; then the sweep's name without `robustness_`.
+    pub fn id(&self) -> String {
+        self.id.clone().unwrap_or_else(|| self.name().replace('.', "_"))
+    }
+
     fn last(&self, c: &Curve) -> String {
         c.levels
             .last()
@@ -242,25 +359,41 @@ impl EffectStudy {
             .unwrap_or_else(|| "–".into())
     }
 
-    /// The threshold cell: the level and the statistic there, or "none up to L".
+    /// The threshold cell: the break level and the rate there, "none up to L", or "not
+    /// resolved at N runs".
     fn threshold(
         &self,
         c: &Curve,
-        l: Option<&Level>,
+        v: Verdict<'_>,
         stat: impl Fn(&GroupSummary) -> String,
     ) -> String {
-        match l {
-            Some(l) => format!("{} ({})", l.label, stat(&l.summary)),
-            None => format!("none up to {}", self.last(c)),
+        match v {
+            Verdict::Breaks {
+                at,
+                unresolved_from,
+            } => {
+                let mut s = format!("{} ({})", at.label, stat(&at.summary));
+                if let Some(u) = unresolved_from {
+                    let _ = write!(s, "; not resolved from {} ({})", u.label, stat(&u.summary));
+                }
+                s
+            }
+            Verdict::Holds => format!("none up to {}", self.last(c)),
+            Verdict::NotResolved { first } => format!(
+                "not resolved at {} runs (from {}: {})",
+                first.summary.runs,
+                first.label,
+                stat(&first.summary)
+            ),
         }
     }
 
     fn thresholds_row(&self, c: &Curve) -> String {
         format!(
             "| `{}` | `{}` | {} | {} | {} |\n",
-            self.name(),
+            self.id(),
             cell(&c.variant),
-            self.threshold(c, c.velocity_fails(), |s| rate_ci(&s.v_beyond_allowance)),
+            self.threshold(c, c.velocity_breaks(), |s| rate_ci(&s.v_beyond_allowance)),
             self.threshold(c, c.consensus_degraded(), |s| rate_ci(&s.consensus)),
             self.threshold(c, c.consensus_lost(), |s| rate_ci(&s.consensus)),
         )
@@ -270,10 +403,10 @@ impl EffectStudy {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "| variant | {} | consensus (95 % CI) | KM median ct (s) (95 % CI) | RMST ± SE (s) | v > allow. (95 % CI) | max v excess | chattering median (1/s) |",
+            "| variant | {} | consensus (95 % CI) | D tail median (95 % CI) | KM median ct (s) (95 % CI) | RMST ± SE (s) | v > allow. (95 % CI) | max v excess | chattering median (1/s) |",
             self.name()
         );
-        s.push_str("|---|---:|---:|---:|---:|---:|---:|---:|\n");
+        s.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
         for c in &self.curves {
             for l in &c.levels {
                 let g = &l.summary;
@@ -287,10 +420,11 @@ impl EffectStudy {
                 );
                 let _ = writeln!(
                     s,
-                    "| `{}` | {} | {} | {} | {} | {} | {} | {} |",
+                    "| `{}` | {} | {} | {} | {} | {} | {} | {} | {} |",
                     cell(&c.variant),
                     l.label,
                     rate_ci(&g.consensus),
+                    tail_text(g),
                     ct,
                     rmst_text(km, 2),
                     rate_ci(&g.v_beyond_allowance),
@@ -313,7 +447,21 @@ pub struct RobustnessReport {
 
 /// Writes `out/README.md` for the effect studies in `paths`.
 pub fn write(paths: &[PathBuf], out: &Path) -> Result<RobustnessReport, ReportError> {
-    let studies: Vec<EffectStudy> = paths.iter().map(|p| study(p)).collect::<Result<_, _>>()?;
+    let mut studies: Vec<EffectStudy> =
+        paths.iter().map(|p| study(p)).collect::<Result<_, _>>()?;
+    // Two studies of one key (i.i.d. and bursty loss, two quantisation set-ups) go by their
+    // sweeps' names.
+    let keys: Vec<String> = studies.iter().map(|st| st.key.clone()).collect();
+    for st in &mut studies {
+        if keys.iter().filter(|k| **k == st.key).count() > 1 {
+            st.id = Some(
+                st.sweep
+                    .strip_prefix("robustness_")
+                    .unwrap_or(&st.sweep)
+                    .to_string(),
+            );
+        }
+    }
     std::fs::create_dir_all(out).map_err(|source| OutputError::Io {
         path: out.to_path_buf(),
         source,
@@ -327,7 +475,7 @@ the horizon (Kaplan–Meier median with its 95 % interval, restricted mean ± SE
 intervals; a velocity violation is a run whose velocity left `[v_min, v_max]` by more than the sampling \
 allowance `h a_max` (`docs/theory.md`). Consensus means `D = max x - min x <= eps` (the sweep's \
 `tolerances.consensus`, 0.01 by default) from some sample to the horizon: noise of the order of `eps` keeps `D` \
-above it although the agents do not drift apart. Definitions: `docs/statistics.md`.\n\n",
+above it although the agents do not drift apart, so each level also gives the steady-state disagreement `disagreement_tail`, the mean of `D` over the last tenth of the horizon (its median over the runs, with the order-statistic 95 % interval). Definitions: `docs/statistics.md`.\n\n",
     );
     s.push_str("| effect | sweep | runs per level | levels | commit |\n|---|---|---:|---|---|\n");
     for st in &studies {
@@ -339,7 +487,7 @@ above it although the agents do not drift apart. Definitions: `docs/statistics.m
         let _ = writeln!(
             s,
             "| `{}` | `{}` | {} | {} | `{}` |",
-            st.name(),
+            st.id(),
             st.sweep,
             st.runs,
             levels.join(", "),
@@ -349,11 +497,18 @@ above it although the agents do not drift apart. Definitions: `docs/statistics.m
     let _ = write!(
         s,
         "\n## Where the guarantees break\n\nFor each effect and law, in order of severity (the rate limit from large to small, every \
-other effect from small to large): the first level at which the velocity bound fails in more than \
-{:.0} % of runs (the violation rate there), and the first levels at which the consensus rate falls below \
-{:.0} % and below {:.0} % (the rate there). \"none up to L\": at no level of the grid, up to its most severe \
-one L.\n\n| effect | law | velocity bound fails in > 1 % | consensus < 95 % | consensus lost (< 50 %) |\n|---|---|---|---|---|\n",
-        100.0 * VELOCITY_FAILS_ABOVE,
+other effect from small to large), judged by the Wilson 95 % intervals and not by the point estimates: the \
+velocity bound breaks at the first level whose violation rate's interval lies wholly above {:.0} % (its \
+lower end above), and consensus degrades, or is lost, at the first level whose consensus rate's interval \
+lies wholly below {:.0} %, or below {:.0} % (its upper end below). \"none up to L\": at every level up to the \
+most severe one L the interval lies wholly on the safe side. \"not resolved at N runs\": no level's interval \
+lies wholly beyond the threshold and one (the first named) straddles it, so N runs per level do not tell; \
+\"not resolved from L\" beside a break level: an earlier level L straddles the threshold, and the break may \
+start there.\n\n| effect | law | velocity bound broken (> {:.0} %) | consensus degraded (< {:.0} %) | consensus lost (< {:.0} %) |\n|---|---|---|---|---|\n",
+        100.0 * VELOCITY_BREAKS_ABOVE,
+        100.0 * CONSENSUS_DEGRADED_BELOW,
+        100.0 * CONSENSUS_LOST_BELOW,
+        100.0 * VELOCITY_BREAKS_ABOVE,
         100.0 * CONSENSUS_DEGRADED_BELOW,
         100.0 * CONSENSUS_LOST_BELOW,
     );
@@ -366,7 +521,7 @@ one L.\n\n| effect | law | velocity bound fails in > 1 % | consensus < 95 % | co
         let _ = write!(
             s,
             "\n## `{}`\n\n{}\n\n{} runs per level, horizon {} s (`{}`).\n\n",
-            st.name(),
+            st.id(),
             st.title,
             st.runs,
             st.horizon
@@ -374,7 +529,7 @@ one L.\n\n| effect | law | velocity bound fails in > 1 % | consensus < 95 % | co
                 .unwrap_or_else(|| "–".into()),
             st.path.display()
         );
-        let _ = write!(s, "<!-- figure {} -->\n\n", st.name());
+        let _ = write!(s, "<!-- figure {} -->\n\n", st.id());
         s.push_str(&st.table());
         if let Some(p) = &st.paired {
             s.push('\n');
@@ -385,7 +540,7 @@ one L.\n\n| effect | law | velocity bound fails in > 1 % | consensus < 95 % | co
     for st in &studies {
         let f = figure(st, out)?;
         s = s.replace(
-            &format!("<!-- figure {} -->", st.name()),
+            &format!("<!-- figure {} -->", st.id()),
             &format!("![{}]({})\n\n{}", f.title, f.file, f.caption),
         );
         figures.push(out.join(&f.file));
@@ -431,7 +586,7 @@ fn figure(st: &EffectStudy, out: &Path) -> Result<super::figures::Figure, Report
         })
         .collect();
     super::figures::robustness_curves(
-        st.name(),
+        &st.id(),
         &super::figures::Levels {
             labels: &levels,
             axis: &st.axis,
@@ -536,4 +691,74 @@ Each cell is the median of `continuous - held` over the pairs, then the largest 
         s.push('\n');
     }
     Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::stats::wilson;
+
+    fn rates(counts: &[(usize, usize)]) -> Vec<Option<Rate>> {
+        counts.iter().map(|&(k, n)| wilson(k, n)).collect()
+    }
+
+    #[test]
+    fn two_violations_in_a_hundred_are_not_a_break() {
+        // 2/100: Wilson 0.55 % to 7.0 %, which straddles 5 %.
+        let r = rates(&[(0, 100), (2, 100)]);
+        assert_eq!(break_index(&r, VELOCITY_BREAKS_ABOVE, Side::Above), Err(1));
+    }
+
+    #[test]
+    fn sixty_violations_in_a_hundred_are_a_break() {
+        // 60/100: Wilson 50.2 % to 69.1 %, wholly above 5 %.
+        let r = rates(&[(0, 100), (60, 100)]);
+        assert_eq!(
+            break_index(&r, VELOCITY_BREAKS_ABOVE, Side::Above),
+            Ok(Some((1, None)))
+        );
+        // After a straddling level the break is named with it.
+        let r = rates(&[(0, 100), (2, 100), (60, 100)]);
+        assert_eq!(
+            break_index(&r, VELOCITY_BREAKS_ABOVE, Side::Above),
+            Ok(Some((2, Some(1))))
+        );
+    }
+
+    #[test]
+    fn no_violation_in_a_hundred_holds_but_not_in_twenty() {
+        // 0/100: upper end 3.7 % <= 5 %; 0/20: upper end 16.1 %, which straddles 5 %.
+        assert_eq!(
+            break_index(&rates(&[(0, 100)]), VELOCITY_BREAKS_ABOVE, Side::Above),
+            Ok(None)
+        );
+        assert_eq!(
+            break_index(&rates(&[(0, 20)]), VELOCITY_BREAKS_ABOVE, Side::Above),
+            Err(0)
+        );
+    }
+
+    #[test]
+    fn consensus_is_lost_only_when_the_interval_is_wholly_below() {
+        // 45/100 (35.6 % to 54.8 %) straddles 50 %; 30/100 (22.0 % to 39.5 %) is below it.
+        let r = rates(&[(100, 100), (45, 100), (30, 100)]);
+        assert_eq!(
+            break_index(&r, CONSENSUS_LOST_BELOW, Side::Below),
+            Ok(Some((2, Some(1))))
+        );
+        assert_eq!(
+            break_index(&rates(&[(100, 100), (45, 100)]), CONSENSUS_LOST_BELOW, Side::Below),
+            Err(1)
+        );
+        // 100/100 (96.3 % to 100 %) is above 95 %: degraded at no level.
+        assert_eq!(
+            break_index(&rates(&[(100, 100)]), CONSENSUS_DEGRADED_BELOW, Side::Below),
+            Ok(None)
+        );
+        // A level without runs tells nothing.
+        assert_eq!(
+            break_index(&[None], CONSENSUS_DEGRADED_BELOW, Side::Below),
+            Err(0)
+        );
+    }
 }

@@ -37,6 +37,59 @@ pub fn median(xs: &[f64]) -> Option<f64> {
     quantile(xs, 0.5)
 }
 
+/// A sample median with its distribution-free 95 % interval from order statistics.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MedianCi {
+    /// Finite values.
+    pub n: usize,
+    /// The median ([`median`], type 7).
+    pub median: f64,
+    /// `x_(j)` and `x_(n + 1 - j)` of the sorted sample, `j` the largest rank with
+    /// `P(B <= j - 1) <= 0.025` for `B ~ Binomial(n, 1/2)`: the interval covers the population
+    /// median with probability at least 95 % (`None` for `n < 6`, where no `j >= 1` does).
+    pub lo: Option<f64>,
+    pub hi: Option<f64>,
+}
+
+/// [`MedianCi`] of the finite values of `xs`; `None` if there are none.
+///
+/// ```
+/// use consensus_mc::analysis::stats::median_ci;
+/// // n = 10: j = 2 (P(B <= 1) = 11/1024 <= 0.025 < P(B <= 2) = 56/1024).
+/// let m = median_ci(&[10.0, 1.0, 9.0, 2.0, 8.0, 3.0, 7.0, 4.0, 6.0, 5.0]).unwrap();
+/// assert_eq!((m.median, m.lo, m.hi), (5.5, Some(2.0), Some(9.0)));
+/// ```
+pub fn median_ci(xs: &[f64]) -> Option<MedianCi> {
+    let mut v: Vec<f64> = xs.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    // P(B <= i) for B ~ Binomial(n, 1/2), summed in log space (n may be thousands).
+    let ln_half_n = n as f64 * 0.5f64.ln();
+    let mut ln_c = 0.0f64; // ln C(n, i)
+    let mut cdf = 0.0f64;
+    let mut j = 0usize; // the largest rank j with P(B <= j - 1) <= 0.025
+    for i in 0..n {
+        if i > 0 {
+            ln_c += ((n - i + 1) as f64).ln() - (i as f64).ln();
+        }
+        cdf += (ln_c + ln_half_n).exp();
+        if cdf <= 0.025 {
+            j = i + 1;
+        } else {
+            break;
+        }
+    }
+    Some(MedianCi {
+        n,
+        median: quantile_sorted(&v, 0.5),
+        lo: (j >= 1).then(|| v[j - 1]),
+        hi: (j >= 1).then(|| v[n - j]),
+    })
+}
+
 /// Percentile bootstrap 95 % interval of `stat` over `resamples` resamples with replacement,
 /// from a ChaCha8 generator seeded with `seed` (so the interval is reproducible).
 pub(crate) fn bootstrap_ci(

@@ -9,7 +9,8 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use super::stats::{
-    CensoredSummary, Mean, Obs, Quantile, Rate, censor_time, mean_se, median, quantile, wilson,
+    CensoredSummary, Mean, MedianCi, Obs, Quantile, Rate, censor_time, mean_se, median, median_ci,
+    quantile, wilson,
 };
 use super::table::{Table, TableError};
 use crate::mc::store::keys;
@@ -73,6 +74,10 @@ pub struct GroupSummary {
     pub iae: Option<Mean>,
     /// Median `control_energy` (`h sum_k sum_i u^2`).
     pub control_energy_median: Option<f64>,
+    /// The steady-state disagreement `disagreement_tail` (the mean of `D` over the last tenth
+    /// of the horizon): its median over the rows with a value, with the order-statistic 95 %
+    /// interval; `None` for a table without the column.
+    pub disagreement_tail: Option<MedianCi>,
 }
 
 /// A "first time that ..." column as censored observations (see
@@ -277,6 +282,7 @@ pub fn summarize(t: &Table, by: &[String]) -> Result<Vec<GroupSummary>, TableErr
     let t100 = time_observations(t, "t100")?;
     let iae = t.f64("iae").ok();
     let energy = t.f64("control_energy").ok();
+    let tail = t.f64("disagreement_tail").ok();
 
     let mut order: Vec<String> = Vec::new();
     let mut rows: BTreeMap<String, Vec<usize>> = BTreeMap::new();
@@ -374,6 +380,7 @@ pub fn summarize(t: &Table, by: &[String]) -> Result<Vec<GroupSummary>, TableErr
             t100_km: t100.as_ref().map(|o| censored_of(o, idx, restriction(idx))),
             iae: iae.and_then(|c| mean_se(&vals(c))),
             control_energy_median: energy.and_then(|c| median(&vals(c))),
+            disagreement_tail: tail.and_then(|c| median_ci(&vals(c))),
         });
     }
     Ok(out)

@@ -234,6 +234,7 @@ columns! {
     d_quarter: OF64 = |r| m(r, |m| m.d_quarter).flatten(), "D at the state sample floor(K/4), t = T/4 to one step; null if the run stopped before";
     d_half: OF64 = |r| m(r, |m| m.d_half).flatten(), "D at the state sample floor(K/2); null if the run stopped before";
     d_three_quarters: OF64 = |r| m(r, |m| m.d_three_quarters).flatten(), "D at the state sample floor(3K/4); null if the run stopped before";
+    disagreement_tail: OF64 = |r| m(r, |m| m.disagreement_tail).flatten(), "steady-state disagreement: the mean of D over the last tenth of the horizon, state samples K - floor(K/10) to K; null if the run went non-finite or stopped before K";
     v_lo: OF64 = |r| m(r, |m| m.v_lo), "smallest sampled velocity";
     v_hi: OF64 = |r| m(r, |m| m.v_hi), "largest sampled velocity";
     peak_abs_v: OF64 = |r| m(r, |m| m.peak_abs_v), "max |v|";
@@ -263,11 +264,14 @@ columns! { effects:
     delay_per_edge: OStr = |r| fx(r, |e| e.spec.delay.as_ref().map(|d| if d.per_edge == crate::spec::DelayPerEdge::Uniform { "uniform".to_string() } else { "constant".to_string() })), "constant (every edge the delay) or uniform (each edge drawn in 0..=delay)";
     mean_delay: OF64 = |r| fx(r, |e| Some(e.mean_delay)), "mean delay over the run's edges, samples (0 without a delay)";
     max_delay: OU64 = |r| fx(r, |e| Some(e.max_delay as u64)), "largest delay over the run's edges, samples";
-    p_loss: OF64 = |r| fx(r, |e| e.spec.p_loss), "probability that a message is lost, per edge and sample (null: none)";
+    p_loss: OF64 = |r| fx(r, |e| e.spec.p_loss.or(e.spec.gilbert_elliott.map(|g| g.mean_loss()))), "probability that a message is lost, per edge and sample (with loss_model = gilbert_elliott its long-run rate; null: none)";
+    loss_model: OStr = |r| fx(r, |e| if e.spec.gilbert_elliott.is_some() { Some("gilbert_elliott".to_string()) } else { e.spec.p_loss.map(|_| "iid".to_string()) }), "iid (each message lost independently with p_loss) or gilbert_elliott (a two-state channel per edge); null: no loss";
+    loss_burst: OF64 = |r| fx(r, |e| e.spec.gilbert_elliott.map(|g| g.mean_burst())), "mean length of a Gilbert-Elliott bad spell, 1 / p_bad_good, samples (null: i.i.d. or no loss)";
     noise_kind: OStr = |r| fx(r, |e| e.spec.noise.as_ref().map(|n| n.kind.name().to_string())), "gaussian (levels are standard deviations) or uniform (half-widths); null: no noise";
     noise_position: OF64 = |r| fx(r, |e| e.spec.noise.as_ref().map(|n| n.position)), "noise level on the agent's own position";
     noise_velocity: OF64 = |r| fx(r, |e| e.spec.noise.as_ref().map(|n| n.velocity)), "noise level on the agent's own velocity";
     noise_received: OF64 = |r| fx(r, |e| e.spec.noise.as_ref().map(|n| n.received)), "noise level on each received position";
+    noise_scale: OStr = |r| fx(r, |e| e.spec.noise.as_ref().map(|_| e.spec.noise_scale.name().to_string())), "sample (the noise levels are each sample's standard deviation or half-width) or density (levels per sqrt(s): each sample's level is level / sqrt(h))";
     quantiser: OStr = |r| fx(r, |e| e.spec.quantisation.map(|q| q.name().to_string())), "quantiser of transmitted positions: uniform or logarithmic (null: none)";
     quantisation_level: OF64 = |r| fx(r, |e| e.spec.quantisation.map(|q| q.level())), "the uniform quantiser's step or the logarithmic quantiser's ratio";
     rate_limit: OF64 = |r| fx(r, |e| e.spec.rate_limit), "actuator rate limit |du/dt| <= rate_limit, per second (null: none)";

@@ -8,7 +8,8 @@ use super::param::{Num, Parser, Point, Text};
 use super::spec::{EffectsSweep, V};
 use super::{EffectsDraw, SpecError, bounds};
 use crate::spec::{
-    DelayPerEdge, DelaySpec, EffectsSpec, MAX_DELAY, NoiseKind, NoiseSpec, QuantSpec, World,
+    DelayPerEdge, DelaySpec, EffectsSpec, GilbertElliottSpec, MAX_DELAY, NoiseKind, NoiseScale,
+    NoiseSpec, QuantSpec, World,
 };
 
 /// Checks that every value `n` can take lies in `[lo, hi]` (`open` excludes the ends).
@@ -86,7 +87,59 @@ pub fn compile(p: &mut Parser, e: &EffectsSweep) -> Result<EffectsDraw, SpecErro
         &["constant", "uniform"],
     )?;
     let p_loss = level(p, "effects.p_loss", &e.p_loss, (0.0, 1.0), false)?;
+    let loss_model = text(
+        p,
+        "effects.loss_model",
+        &e.loss_model,
+        &["iid", "gilbert_elliott"],
+    )?;
+    let loss_burst = level(p, "effects.loss_burst", &e.loss_burst, (1.0, inf), false)?;
+    let ge = match (&loss_model, &e.loss_model) {
+        (Text::Fixed(m), _) => m == "gilbert_elliott",
+        (_, Some(v)) => {
+            return Err(p.err(
+                "effects.loss_model",
+                v,
+                "must be one loss model (compare them in two sweeps at the same p_loss)",
+            ));
+        }
+        (_, None) => unreachable!("the default loss model is a fixed word"),
+    };
+    match (ge, &loss_burst, &e.loss_burst, &e.p_loss) {
+        (false, Some(_), Some(v), _) => {
+            return Err(p.err(
+                "effects.loss_burst",
+                v,
+                "is the Gilbert–Elliott channel's mean bad spell: it needs loss_model = \"gilbert_elliott\"",
+            ));
+        }
+        (true, None, _, _) => {
+            let v = e.loss_model.as_ref().expect("given");
+            return Err(p.err(
+                "effects.loss_model",
+                v,
+                "gilbert_elliott needs loss_burst, the mean bad spell in samples (>= 1)",
+            ));
+        }
+        (true, Some(b), _, Some(v)) => {
+            // p_good_bad = p / (1 - p) / B must be a probability: p <= B / (B + 1).
+            let (b_lo, _) = bounds(b, &p.axes);
+            let (_, p_hi) = p_loss.as_ref().map_or((0.0, 0.0), |n| bounds(n, &p.axes));
+            if p_hi > b_lo / (b_lo + 1.0) {
+                return Err(p.err(
+                    "effects.p_loss",
+                    v,
+                    format!(
+                        "under loss_model = \"gilbert_elliott\" a long-run loss rate of {p_hi} needs bad spells of at least {} samples, and loss_burst can be {b_lo}: p_loss <= loss_burst / (loss_burst + 1)",
+                        p_hi / (1.0 - p_hi)
+                    ),
+                ));
+            }
+        }
+        _ => {}
+    }
     let noise = text(p, "effects.noise", &e.noise, &["gaussian", "uniform"])?;
+    let noise_scale = text(p, "effects.noise_scale", &e.noise_scale, &["sample", "density"])?;
     let noise_levels = [
         level(
             p,
@@ -179,7 +232,10 @@ pub fn compile(p: &mut Parser, e: &EffectsSweep) -> Result<EffectsDraw, SpecErro
         delay,
         delay_per_edge,
         p_loss,
+        loss_model,
+        loss_burst,
         noise,
+        noise_scale,
         noise_levels,
         quantisation,
         rate_limit,
@@ -226,6 +282,23 @@ pub fn draw(
     } else {
         World::Held
     };
+    // After the world, for the same reason: the loss model and the noise scale.
+    let burst = e.loss_burst.as_ref().map(|n| n.draw(point, rng));
+    let gilbert_elliott = (e.loss_model.draw(point, rng) == "gilbert_elliott")
+        .then(|| {
+            let (p, b) = (p_loss.unwrap_or(0.0), burst.unwrap_or(1.0));
+            GilbertElliottSpec {
+                p_good_bad: p / (1.0 - p) / b,
+                p_bad_good: 1.0 / b,
+                loss_good: 0.0,
+                loss_bad: 1.0,
+            }
+        });
+    let noise_scale = if e.noise_scale.draw(point, rng) == "density" {
+        NoiseScale::Density
+    } else {
+        NoiseScale::Sample
+    };
     EffectsSpec {
         world,
         seed,
@@ -238,7 +311,13 @@ pub fn draw(
                 DelayPerEdge::Constant
             },
         }),
-        p_loss,
+        p_loss: if gilbert_elliott.is_some() {
+            None
+        } else {
+            p_loss
+        },
+        gilbert_elliott,
+        noise_scale,
         noise: lv.iter().any(Option::is_some).then(|| NoiseSpec {
             kind: if noise_kind == "uniform" {
                 NoiseKind::Uniform

@@ -113,7 +113,12 @@ pub struct EffectsDraw {
     pub delay: Option<Num>,
     pub delay_per_edge: Text,
     pub p_loss: Option<Num>,
+    /// `iid` or `gilbert_elliott`, with its mean bad spell in samples.
+    pub loss_model: Text,
+    pub loss_burst: Option<Num>,
     pub noise: Text,
+    /// `sample` or `density`.
+    pub noise_scale: Text,
     /// Own position, own velocity, received position.
     pub noise_levels: [Option<Num>; 3],
     /// `(kind, level)`: `uniform` with its step or `logarithmic` with its ratio.

@@ -309,8 +309,16 @@ pub struct EffectsSweep {
     /// `constant` (default: every edge the drawn delay) or `uniform` (each edge its own,
     /// uniform in `0..=delay`).
     pub delay_per_edge: Option<V>,
-    /// Probability that a message is lost, per edge and sample, in `[0, 1]`.
+    /// Probability that a message is lost, per edge and sample, in `[0, 1]` (with
+    /// `loss_model = "gilbert_elliott"`: the channel's long-run loss rate).
     pub p_loss: Option<V>,
+    /// `iid` (default: each message lost independently with `p_loss`) or `gilbert_elliott`
+    /// (a two-state channel per edge, lossless when good and losing every message when bad,
+    /// with long-run loss rate `p_loss` and mean bad spell `loss_burst` samples).
+    pub loss_model: Option<V>,
+    /// The mean length of a Gilbert–Elliott bad spell, samples, >= 1 (`loss_model =
+    /// "gilbert_elliott"` only).
+    pub loss_burst: Option<V>,
     /// `gaussian` (levels are standard deviations) or `uniform` (half-widths); default
     /// `gaussian`.
     pub noise: Option<V>,
@@ -318,6 +326,9 @@ pub struct EffectsSweep {
     pub noise_position: Option<V>,
     pub noise_velocity: Option<V>,
     pub noise_received: Option<V>,
+    /// `sample` (default: each level is a sample's standard deviation or half-width) or
+    /// `density` (levels per square root of a second, each sample's `level / sqrt(h)`).
+    pub noise_scale: Option<V>,
     /// `uniform` (with `quantisation_step`, >= 0, 0 = off) or `logarithmic` (with
     /// `quantisation_ratio`).
     pub quantisation: Option<V>,

@@ -5,7 +5,7 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::{DelayPerEdge, EffectsSpec, QuantSpec};
+use super::{DelayPerEdge, EffectsSpec, NoiseScale, QuantSpec};
 use crate::error::FieldError;
 use crate::graph::Digraph;
 use crate::problem::Effects;
@@ -82,14 +82,52 @@ pub fn compile(e: &EffectsSpec, g: &Digraph, h: f64) -> Result<Effects, FieldErr
             ));
         }
     };
+    let burst = match e.gilbert_elliott {
+        None => None,
+        Some(g) => {
+            if p_loss > 0.0 {
+                return Err(FieldError::new(
+                    "effects.gilbert_elliott",
+                    format!(
+                        "is a loss model of its own: give it or p_loss (here {p_loss}), not both"
+                    ),
+                ));
+            }
+            let x = g.p_bad_good;
+            if !(x > 0.0 && x <= 1.0) {
+                return Err(FieldError::new(
+                    "effects.gilbert_elliott.p_bad_good",
+                    format!("must be a probability in (0, 1] (a bad spell must end), got {x}"),
+                ));
+            }
+            for (field, x) in [
+                ("effects.gilbert_elliott.p_good_bad", g.p_good_bad),
+                ("effects.gilbert_elliott.loss_good", g.loss_good),
+                ("effects.gilbert_elliott.loss_bad", g.loss_bad),
+            ] {
+                if !(0.0..=1.0).contains(&x) {
+                    return Err(FieldError::new(
+                        field,
+                        format!("must be a probability in [0, 1], got {x}"),
+                    ));
+                }
+            }
+            Some(g)
+        }
+    };
+    // A density's level per sample is `level / sqrt(h)`.
+    let per_sample = match e.noise_scale {
+        NoiseScale::Sample => 1.0,
+        NoiseScale::Density => 1.0 / h.sqrt(),
+    };
     let noise = match &e.noise {
         None => None,
         Some(n) => Some((
             n.kind,
             [
-                level("effects.noise.position", n.position)?,
-                level("effects.noise.velocity", n.velocity)?,
-                level("effects.noise.received", n.received)?,
+                level("effects.noise.position", n.position)? * per_sample,
+                level("effects.noise.velocity", n.velocity)? * per_sample,
+                level("effects.noise.received", n.received)? * per_sample,
             ],
         )),
     };
@@ -120,6 +158,7 @@ pub fn compile(e: &EffectsSpec, g: &Digraph, h: f64) -> Result<Effects, FieldErr
         spec: e.clone(),
         delays,
         p_loss,
+        burst,
         noise,
         quantiser,
         rate_step,

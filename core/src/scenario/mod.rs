@@ -6,8 +6,8 @@ mod effects;
 mod validate;
 
 pub use crate::spec::{
-    DelayPerEdge, DelaySpec, EffectsSpec, LawSpec, Limits, NoiseKind, NoiseSpec, QuantSpec,
-    ReferenceKind, SwitchingSpec, World,
+    DelayPerEdge, DelaySpec, EffectsSpec, GilbertElliottSpec, LawSpec, Limits, NoiseKind,
+    NoiseScale, NoiseSpec, QuantSpec, ReferenceKind, SwitchingSpec, World,
 };
 pub use effects::{compile as compile_effects, effect_stream};
 pub use validate::{check_limits, check_limits_with, load, parse, validate};

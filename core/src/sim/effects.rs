@@ -16,7 +16,9 @@
 //! After the law, the actuator (lag, then rate limit) turns the computed input into the one
 //! the plant receives; the metrics of `u` are those of the computed input.
 //!
-//! Each agent draws its noise and its incoming edges' losses from its own ChaCha8 generator
+//! Each agent draws its noise and its incoming edges' losses (i.i.d., or a Gilbert–Elliott
+//! channel per edge whose state is run-time data of the [`Network`], not a type of the loop)
+//! from its own ChaCha8 generator
 //! (the run's effect stream at word `(i + 1) 2^48`), in a fixed order per sample, so a run is
 //! the same for any threads and shards. With every level at zero the stage hands the law
 //! exactly the ideal loop's values, and the run is the ideal run bit for bit
@@ -202,6 +204,8 @@ pub(crate) struct Network {
     /// The applied input of each agent.
     pub(super) ua: Vec<f64>,
     pub received: Vec<Cell<bool>>,
+    /// The Gilbert–Elliott state of each edge (true: bad), in CSR order; empty without one.
+    bad: Vec<bool>,
 }
 
 /// [`Network`] borrowed with the run's effects and graph: the stage of the step loop.
@@ -241,6 +245,10 @@ impl Network {
         self.ua.resize(n, 0.0);
         self.received.clear();
         self.received.resize(m, Cell::new(false));
+        self.bad.clear();
+        if e.burst.is_some() {
+            self.bad.resize(m, false);
+        }
     }
 }
 
@@ -265,6 +273,7 @@ impl Network {
             hist_v,
             depth,
             rngs,
+            bad,
             ..
         } = self;
         let (n, depth) = (*n, *depth);
@@ -297,7 +306,25 @@ impl Network {
         let (rp, cols) = (g.row_ptr(), g.cols32());
         for i in 0..n {
             for p in rp[i]..rp[i + 1] {
-                if e.p_loss > 0.0 && rngs[i].random::<f64>() < e.p_loss {
+                let lost = match &e.burst {
+                    None => e.p_loss > 0.0 && rngs[i].random::<f64>() < e.p_loss,
+                    Some(ge) => {
+                        // The edge's state moves (at sample 0: drawn from the stationary
+                        // law), then the message is lost with the state's probability.
+                        let u = rngs[i].random::<f64>();
+                        let b = if k == 0 {
+                            u < ge.pi_bad()
+                        } else if bad[p] {
+                            u >= ge.p_bad_good
+                        } else {
+                            u < ge.p_good_bad
+                        };
+                        bad[p] = b;
+                        let l = if b { ge.loss_bad } else { ge.loss_good };
+                        l > 0.0 && rngs[i].random::<f64>() < l
+                    }
+                };
+                if lost {
                     continue;
                 }
                 let s = (k + depth - e.delays[p] as usize) % depth;

@@ -54,6 +54,10 @@ pub struct RunMetrics {
     pub d_half: Option<f64>,
     /// `D` at the state sample `floor(3K/4)`.
     pub d_three_quarters: Option<f64>,
+    /// The steady-state disagreement: the mean of `D_k` over the last tenth of the horizon,
+    /// the state samples `k = K - floor(K/10), ..., K`; `None` for a run that went non-finite
+    /// or stopped before `K`.
+    pub disagreement_tail: Option<f64>,
     pub v_lo: f64,
     pub v_hi: f64,
     pub peak_abs_v: f64,
@@ -135,6 +139,7 @@ pub fn render(m: &RunMetrics) -> String {
             sci(m.d_three_quarters)
         ),
     );
+    row("disagreement_tail", sci(m.disagreement_tail));
     row("v_lo / v_hi", format!("{:.6} / {:.6}", m.v_lo, m.v_hi));
     row("peak_abs_v", format!("{:.6}", m.peak_abs_v));
     row(

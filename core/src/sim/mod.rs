@@ -456,6 +456,18 @@ pub(crate) struct Acc {
     pub d_sum: f64,
     /// `D` at the state samples of [`disagreement_marks`].
     pub d_marks: [Option<f64>; 3],
+    /// The first state sample of the tail ([`tail_from`]; `usize::MAX` until set).
+    pub tail_from: usize,
+    /// `sum_k D_k` and the number of state samples over the tail seen.
+    pub d_tail_sum: f64,
+    pub d_tail_n: usize,
+}
+
+/// The first state sample of the tail over which the steady-state disagreement is averaged:
+/// `K - floor(K / 10)`, so the tail is the last tenth of the horizon, `floor(K/10) + 1` state
+/// samples up to and including `K`.
+pub(crate) fn tail_from(steps: usize) -> usize {
+    steps - steps / 10
 }
 
 /// The state samples `floor(f K)` at which `D` is recorded, `f = 1/4, 1/2, 3/4`.
@@ -484,6 +496,9 @@ impl Acc {
             last_above: [None; 2],
             d_sum: 0.0,
             d_marks: [None; 3],
+            tail_from: usize::MAX,
+            d_tail_sum: 0.0,
+            d_tail_n: 0,
         }
     }
 
@@ -506,6 +521,10 @@ impl Acc {
             if k == mk {
                 *slot = Some(d);
             }
+        }
+        if k >= self.tail_from {
+            self.d_tail_sum += d;
+            self.d_tail_n += 1;
         }
     }
 }
@@ -530,6 +549,9 @@ pub(crate) fn finish(p: &Problem, a: &Acc, v_final: &[f64]) -> RunMetrics {
         last_above,
         d_sum,
         d_marks,
+        tail_from: _,
+        d_tail_sum,
+        d_tail_n,
     } = *a;
     let (h, l, g) = (p.h, &p.limits, &p.gains);
     let (band, u_max, lyap) = (p.derived.sliding_band, l.u_max, p.lyapunov.as_deref());
@@ -585,6 +607,9 @@ pub(crate) fn finish(p: &Problem, a: &Acc, v_final: &[f64]) -> RunMetrics {
         d_quarter: d_marks[0],
         d_half: d_marks[1],
         d_three_quarters: d_marks[2],
+        // Only for a run that reached the horizon: a stopped run has no whole tail.
+        disagreement_tail: (finite && steps_done == p.steps && d_tail_n > 0)
+            .then(|| d_tail_sum / d_tail_n as f64),
         v_lo,
         v_hi,
         peak_abs_v: v_hi.abs().max(v_lo.abs()),

@@ -67,7 +67,7 @@ pub(crate) fn robustness_curves(
                 if panel == 1 {
                     chart::dashed(
                         &mut c,
-                        vec![(x.lo, 1.0), (x.hi, 1.0)],
+                        vec![(x.lo, 5.0), (x.hi, 5.0)],
                         RGBColor(150, 150, 150).stroke_width(1),
                         5,
                     )?;
@@ -100,7 +100,7 @@ pub(crate) fn robustness_curves(
         caption: format!(
             "Top: the share of runs (%) that reached consensus at each level of {name}; bottom: \
              the share of runs (%) whose velocity left the bounds by more than the sampling \
-             allowance h a_max, a violation (dashed: 1 %). One colour and marker per law, side by side within a level, bars \
+             allowance h a_max, a violation (dashed: 5 %, the threshold of a broken bound). One colour and marker per law, side by side within a level, bars \
              the Wilson 95 % intervals. {}",
             if levels.ordered {
                 "The levels are categories in order of severity, evenly spaced (not to scale) \
