@@ -244,7 +244,9 @@ fn bad_channels_name_the_key() {
                 ..EffectsSpec::default()
             },
         );
-        let err = consensus_mc::scenario::validate(&sc).unwrap_err().to_string();
+        let err = consensus_mc::scenario::validate(&sc)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains(key), "{key}: {err}");
     }
 }
@@ -272,12 +274,20 @@ family = "strongly_connected"
 n = { choice = [5, 7] }
 p = 0.3
 
+[uncertainty]
+b = { kind = "sines" }
+tau = { kind = "sines" }
+
 [design]
 alpha = 0.8
 m = 0.9
 z = 1.0
 k = 1.0
 gamma = 1.5
+
+[initial]
+x_spread = 1.0
+velocity = "uniform"
 
 [effects]
 loss_model = "gilbert_elliott"
@@ -323,10 +333,7 @@ fn a_sweep_with_the_channel_is_the_same_on_any_thread_count() {
         assert!((burst[i].unwrap() - 50.0).abs() < 1e-12, "{:?}", burst[i]);
         // The row's p_loss is the channel's long-run rate, the grid's level.
         let p = p_loss[i].unwrap();
-        assert!(
-            [0.0, 0.5, 0.9].iter().any(|l| (p - l).abs() < 1e-12),
-            "{p}"
-        );
+        assert!([0.0, 0.5, 0.9].iter().any(|l| (p - l).abs() < 1e-12), "{p}");
     }
     // A rate the mean bad spell cannot give is refused with the key.
     let bad = SWEEP.replace("loss_burst = 50", "loss_burst = 2");
@@ -338,7 +345,10 @@ fn a_sweep_with_the_channel_is_the_same_on_any_thread_count() {
         .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("effects.p_loss") && err.contains("loss_burst"), "{err}");
+    assert!(
+        err.contains("effects.p_loss") && err.contains("loss_burst"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -405,7 +415,13 @@ fn the_tail_disagreement_is_the_mean_of_d_over_the_last_tenth() {
         "{got} vs {want}"
     );
     // Not the final disagreement alone, nor the whole run's mean: the check can tell.
-    let all: f64 = (0..steps).map(|k| d(&tr.x[k * n..(k + 1) * n])).sum::<f64>() / steps as f64;
-    assert!((got - all).abs() > 1e-6 * want, "{got} vs the run's mean {all}");
+    let all: f64 = (0..steps)
+        .map(|k| d(&tr.x[k * n..(k + 1) * n]))
+        .sum::<f64>()
+        / steps as f64;
+    assert!(
+        (got - all).abs() > 1e-6 * want,
+        "{got} vs the run's mean {all}"
+    );
     assert!((got - m.final_disagreement).abs() > 0.0);
 }

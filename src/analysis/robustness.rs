@@ -33,8 +33,8 @@ use std::path::{Path, PathBuf};
 
 use super::error::ReportError;
 use super::report::{cell, km_time, rate_ci, sci};
-use super::summary::{GroupSummary, rmst_text, summarize};
 use super::stats::Rate;
+use super::summary::{GroupSummary, rmst_text, summarize};
 use super::table::{Table, TableError};
 use crate::error::OutputError;
 use crate::mc::store::keys;
@@ -349,7 +349,9 @@ impl EffectStudy {
     /// ([`EffectStudy::name`]), `.` written `_`, unless another study of the report has the
     /// same key; then the sweep's name without `robustness_`.
     pub fn id(&self) -> String {
-        self.id.clone().unwrap_or_else(|| self.name().replace('.', "_"))
+        self.id
+            .clone()
+            .unwrap_or_else(|| self.name().replace('.', "_"))
     }
 
     fn last(&self, c: &Curve) -> String {
@@ -447,8 +449,7 @@ pub struct RobustnessReport {
 
 /// Writes `out/README.md` for the effect studies in `paths`.
 pub fn write(paths: &[PathBuf], out: &Path) -> Result<RobustnessReport, ReportError> {
-    let mut studies: Vec<EffectStudy> =
-        paths.iter().map(|p| study(p)).collect::<Result<_, _>>()?;
+    let mut studies: Vec<EffectStudy> = paths.iter().map(|p| study(p)).collect::<Result<_, _>>()?;
     // Two studies of one key (i.i.d. and bursty loss, two quantisation set-ups) go by their
     // sweeps' names.
     let keys: Vec<String> = studies.iter().map(|st| st.key.clone()).collect();
@@ -747,7 +748,11 @@ mod tests {
             Ok(Some((2, Some(1))))
         );
         assert_eq!(
-            break_index(&rates(&[(100, 100), (45, 100)]), CONSENSUS_LOST_BELOW, Side::Below),
+            break_index(
+                &rates(&[(100, 100), (45, 100)]),
+                CONSENSUS_LOST_BELOW,
+                Side::Below
+            ),
             Err(1)
         );
         // 100/100 (96.3 % to 100 %) is above 95 %: degraded at no level.

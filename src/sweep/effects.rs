@@ -139,7 +139,12 @@ pub fn compile(p: &mut Parser, e: &EffectsSweep) -> Result<EffectsDraw, SpecErro
         _ => {}
     }
     let noise = text(p, "effects.noise", &e.noise, &["gaussian", "uniform"])?;
-    let noise_scale = text(p, "effects.noise_scale", &e.noise_scale, &["sample", "density"])?;
+    let noise_scale = text(
+        p,
+        "effects.noise_scale",
+        &e.noise_scale,
+        &["sample", "density"],
+    )?;
     let noise_levels = [
         level(
             p,
@@ -284,16 +289,15 @@ pub fn draw(
     };
     // After the world, for the same reason: the loss model and the noise scale.
     let burst = e.loss_burst.as_ref().map(|n| n.draw(point, rng));
-    let gilbert_elliott = (e.loss_model.draw(point, rng) == "gilbert_elliott")
-        .then(|| {
-            let (p, b) = (p_loss.unwrap_or(0.0), burst.unwrap_or(1.0));
-            GilbertElliottSpec {
-                p_good_bad: p / (1.0 - p) / b,
-                p_bad_good: 1.0 / b,
-                loss_good: 0.0,
-                loss_bad: 1.0,
-            }
-        });
+    let gilbert_elliott = (e.loss_model.draw(point, rng) == "gilbert_elliott").then(|| {
+        let (p, b) = (p_loss.unwrap_or(0.0), burst.unwrap_or(1.0));
+        GilbertElliottSpec {
+            p_good_bad: p / (1.0 - p) / b,
+            p_bad_good: 1.0 / b,
+            loss_good: 0.0,
+            loss_bad: 1.0,
+        }
+    });
     let noise_scale = if e.noise_scale.draw(point, rng) == "density" {
         NoiseScale::Density
     } else {
