@@ -235,6 +235,19 @@ fn effects(c: &mut Criterion) {
             }),
         ),
         (
+            "loss_bursty_0.2",
+            Some(EffectsSpec {
+                // Long-run rate 0.2, bad spells of 20 samples.
+                gilbert_elliott: Some(scenario::GilbertElliottSpec {
+                    p_good_bad: 0.0125,
+                    p_bad_good: 0.05,
+                    loss_good: 0.0,
+                    loss_bad: 1.0,
+                }),
+                ..none.clone()
+            }),
+        ),
+        (
             "noise_gaussian",
             Some(EffectsSpec {
                 noise: Some(NoiseSpec {
