@@ -51,7 +51,7 @@ def main():
     base = doc.split("## Implementation effects")[0]
     expected = [line.split("`")[1] for line in base.splitlines() if line.startswith("| `")]
     effect_cols = [line.split("`")[1] for line in doc.split("## Implementation effects")[1].splitlines() if line.startswith("| `")]
-    check("effect columns documented", len(effect_cols) == 14 and "world" in effect_cols and not set(effect_cols) & set(expected), effect_cols)
+    check("effect columns documented", len(effect_cols) == 17 and "world" in effect_cols and "loss_model" in effect_cols and not set(effect_cols) & set(expected), effect_cols)
     types = {line.split("`")[1]: line.split("|")[2].strip() for line in doc.splitlines() if line.startswith("| `")}
 
     table = ipc.open_file(arrow_path).read_all()
