@@ -278,7 +278,7 @@ holds = "b < hi"
 #[test]
 fn the_committed_studies_claims_hold_on_the_committed_results() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    for study in ["comparison", "theorems_edge", "connectivity"] {
+    for study in ["comparison", "theorems_edge", "connectivity", "robustness"] {
         let f = root.join(format!("results/studies/{study}/claims.toml"));
         let o = bin().arg("claims").arg(&f).output().unwrap();
         assert!(
