@@ -54,7 +54,7 @@ pub struct MedianCi {
 /// [`MedianCi`] of the finite values of `xs`; `None` if there are none.
 ///
 /// ```
-/// use consensus_mc::analysis::stats::median_ci;
+/// use consensus_mc::stats::median_ci;
 /// // n = 10: j = 2 (P(B <= 1) = 11/1024 <= 0.025 < P(B <= 2) = 56/1024).
 /// let m = median_ci(&[10.0, 1.0, 9.0, 2.0, 8.0, 3.0, 7.0, 4.0, 6.0, 5.0]).unwrap();
 /// assert_eq!((m.median, m.lo, m.hi), (5.5, Some(2.0), Some(9.0)));

@@ -322,7 +322,7 @@ fn a_sweep_with_the_channel_is_the_same_on_any_thread_count() {
         files.push(std::fs::read(&out).unwrap());
     }
     assert_eq!(files[0], files[1]);
-    let t = consensus_mc::analysis::table::Table::read(&dir.join("t1.arrow")).unwrap();
+    let t = consensus_mc::store::table::Table::read(&dir.join("t1.arrow")).unwrap();
     let model = t.str("loss_model").unwrap();
     let burst = t.f64("loss_burst").unwrap();
     let p_loss = t.f64("p_loss").unwrap();

@@ -2,7 +2,7 @@
 //! commit and command, the summary and comparison tables) and SVG figures (`figures.rs`).
 //!
 //! ```no_run
-//! use consensus_mc::analysis::{report, table::Table};
+//! use consensus_mc::{analysis::report, store::table::Table};
 //! let t = Table::read("results/ci.arrow".as_ref())?;
 //! let r = report::write_report(&t, "results/ci-report".as_ref(), None)?;
 //! println!("{} and {} figures", r.readme.display(), r.figures.len());

@@ -35,7 +35,7 @@ pub(crate) fn default_out(input: &Path, to: Format) -> PathBuf {
 /// under `out`.
 ///
 /// ```no_run
-/// use consensus_mc::mc::{convert, store::Format};
+/// use consensus_mc::{store::Format, studies::convert};
 /// let c = convert::convert("results/ci.arrow".as_ref(), "results/ci.parquet".as_ref(), Format::Parquet, false)?;
 /// assert_eq!(c.from, Format::Arrow);
 /// # Ok::<(), consensus_mc::mc::engine::EngineError>(())

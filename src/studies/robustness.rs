@@ -33,9 +33,9 @@ use std::path::{Path, PathBuf};
 
 use crate::analysis::error::ReportError;
 use crate::analysis::report::{cell, km_time, rate_ci, sci};
-use crate::stats::Rate;
 use crate::analysis::summary::{GroupSummary, rmst_text, summarize};
 use crate::error::OutputError;
+use crate::stats::Rate;
 use crate::store::keys;
 use crate::store::table::{Table, TableError};
 use crate::sweep::Sweep;
@@ -697,7 +697,7 @@ Each cell is the median of `continuous - held` over the pairs, then the largest 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::analysis::stats::wilson;
+    use crate::stats::wilson;
 
     fn rates(counts: &[(usize, usize)]) -> Vec<Option<Rate>> {
         counts.iter().map(|&(k, n)| wilson(k, n)).collect()

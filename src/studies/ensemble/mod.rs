@@ -298,7 +298,7 @@ fn runs_in_file(file: &Path, label: &str) -> Result<Vec<usize>, EnsembleError> {
 /// out: the run stops contributing there).
 ///
 /// ```
-/// use consensus_mc::{mc::ensemble::reduce_trace, sim::Trace};
+/// use consensus_mc::{sim::Trace, studies::ensemble::reduce_trace};
 /// let mut tr = Trace::new(10);
 /// for (k, x) in [[0.0, 2.0], [0.5, 1.0], [f64::NAN, 1.0]].iter().enumerate() {
 ///     for (i, xi) in x.iter().enumerate() {
