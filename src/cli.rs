@@ -399,8 +399,8 @@ fn parse_only(s: &str) -> Result<(String, Vec<String>), String> {
 }
 
 impl RegressArgs {
-    fn options(&self) -> analysis::regress::Options {
-        analysis::regress::Options {
+    fn options(&self) -> analysis::regress::RegressOptions {
+        analysis::regress::RegressOptions {
             variant: self.variant.clone(),
             covariates: self.covariates.clone(),
             all_rows: self.all_rows,

@@ -106,8 +106,8 @@ struct Regress {
 }
 
 impl Regress {
-    fn options(&self, path: &Path, key: &str) -> Result<regress::Options, InputError> {
-        let d = regress::Options::default();
+    fn options(&self, path: &Path, key: &str) -> Result<regress::RegressOptions, InputError> {
+        let d = regress::RegressOptions::default();
         let only = match &self.only {
             Some(o) => Some(regress::parse_only(o).ok_or_else(|| {
                 bad(
@@ -118,7 +118,7 @@ impl Regress {
             })?),
             None => None,
         };
-        Ok(regress::Options {
+        Ok(regress::RegressOptions {
             variant: self.variant.clone(),
             covariates: self.covariates.as_ref().map_or(d.covariates, |c| {
                 c.split(',').map(|t| t.trim().to_string()).collect()

@@ -218,7 +218,7 @@ fn page(
         ));
         for v in &groups.names {
             s.push_str(&format!("\n### `{}`\n\n", cell(v)));
-            let opts = super::regress::Options {
+            let opts = super::regress::RegressOptions {
                 variant: Some(v.clone()),
                 covariates: terms.clone(),
                 ..Default::default()

@@ -40,14 +40,14 @@ mod rank;
 use cox::fit_cox;
 pub use cox::{Coefficient, Cox};
 use rank::associate;
-pub use rank::{Association, Interval, partial, ranks, spearman};
+pub use rank::{Association, Bootstrapped, partial, ranks, spearman};
 
 /// The default terms: connectivity and the degree that goes with it.
 pub const DEFAULT_COVARIATES: &str = "log(algebraic_connectivity),log(min_in_degree)";
 
 /// What to fit.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Options {
+pub struct RegressOptions {
     /// The variant whose rows are fitted (`None`: the table's only variant).
     pub variant: Option<String>,
     /// Terms: `log(COLUMN)`, `COLUMN` (numeric), or a text/boolean column (indicators).
@@ -68,9 +68,9 @@ pub struct Options {
     pub seed: u64,
 }
 
-impl Default for Options {
+impl Default for RegressOptions {
     fn default() -> Self {
-        Options {
+        RegressOptions {
             variant: None,
             covariates: DEFAULT_COVARIATES.split(',').map(String::from).collect(),
             all_rows: false,
@@ -208,7 +208,7 @@ struct Data {
     rows: Vec<usize>,
 }
 
-/// `COLUMN=V1|V2|...` as [`Options::only`] reads it.
+/// `COLUMN=V1|V2|...` as [`RegressOptions::only`] reads it.
 pub fn parse_only(s: &str) -> Option<(String, Vec<String>)> {
     let (c, v) = s.split_once('=')?;
     let values: Vec<String> = v.split('|').map(|x| x.trim().to_string()).collect();
@@ -217,7 +217,7 @@ pub fn parse_only(s: &str) -> Option<(String, Vec<String>)> {
 }
 
 /// Fits the model and the rank correlations of `opts` on `t`.
-pub fn regress(t: &Table, opts: &Options) -> Result<Regression, TableError> {
+pub fn regress(t: &Table, opts: &RegressOptions) -> Result<Regression, TableError> {
     if t.rows == 0 {
         return Err(TableError::Empty {
             path: t.path.clone(),
@@ -734,8 +734,8 @@ mod tests {
         t
     }
 
-    fn opts(terms: &str) -> Options {
-        Options {
+    fn opts(terms: &str) -> RegressOptions {
+        RegressOptions {
             covariates: terms.split(',').map(String::from).collect(),
             resamples: 50,
             ..Default::default()
@@ -757,7 +757,7 @@ mod tests {
         // More connected runs converge sooner here: the coefficient is positive.
         assert!(r.cox.coefficients["log(algebraic_connectivity)"].estimate > 0.0);
         // Kept with all_rows.
-        let all = Options {
+        let all = RegressOptions {
             all_rows: true,
             ..opts("log(algebraic_connectivity)")
         };
@@ -777,7 +777,7 @@ mod tests {
         assert!(twice.contains("is given twice"), "{twice}");
         let v = regress(
             &table(),
-            &Options {
+            &RegressOptions {
                 variant: Some("w".into()),
                 ..opts("log(min_in_degree)")
             },

@@ -7,7 +7,7 @@ use serde::Serialize;
 
 /// An estimate with its bootstrap interval.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Interval {
+pub struct Bootstrapped {
     pub estimate: f64,
     pub ci: (f64, f64),
 }
@@ -20,13 +20,13 @@ pub struct Association {
     /// `min(consensus time, horizon)`.
     pub time: &'static str,
     /// Spearman of `x` with the time.
-    pub spearman: Interval,
+    pub spearman: Bootstrapped,
     /// Spearman of `given` with the time.
-    pub spearman_given: Interval,
+    pub spearman_given: Bootstrapped,
     /// Spearman of `x` with `given`.
-    pub x_given: Interval,
+    pub x_given: Bootstrapped,
     /// Partial Spearman of `x` with the time given `given`.
-    pub partial: Interval,
+    pub partial: Bootstrapped,
     pub resamples: usize,
     pub seed: u64,
 }
@@ -116,7 +116,7 @@ pub(super) fn associate(
     let interval = |k: usize| {
         let mut d = draws[k].clone();
         d.sort_by(f64::total_cmp);
-        Interval {
+        Bootstrapped {
             estimate: point[k],
             ci: if d.is_empty() {
                 (f64::NAN, f64::NAN)
