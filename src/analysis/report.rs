@@ -116,41 +116,7 @@ fn page(
     figs: &[Figure],
     skipped: &[NotDrawn],
 ) -> String {
-    let meta = |k: &str| t.metadata.get(k).map(String::as_str).unwrap_or("unknown");
-    let name = meta(keys::SWEEP_NAME);
-    let mut s = format!("# Report: sweep `{}`\n\n", cell(name));
-    s.push_str("| | |\n|---|---|\n");
-    for (k, v) in [
-        ("sweep", format!("`{}`", cell(name))),
-        ("seed", format!("`{}`", cell(meta(keys::SEED)))),
-        ("commit", format!("`{}`", cell(meta(keys::COMMIT)))),
-        ("version", format!("`{}`", cell(meta(keys::VERSION)))),
-        ("command", format!("`{}`", cell(meta(keys::COMMAND)))),
-        (
-            "results file",
-            format!("`{}`", cell(&t.path.display().to_string())),
-        ),
-        (
-            "rows",
-            match t.metadata.get(keys::RUNS_TOTAL) {
-                Some(runs) => format!(
-                    "{} ({} runs × {} variants)",
-                    t.rows,
-                    cell(runs),
-                    groups.names.len()
-                ),
-                None => format!("{} ({} variants)", t.rows, groups.names.len()),
-            },
-        ),
-    ] {
-        s.push_str(&format!("| {k} | {v} |\n"));
-    }
-    if let Some(shard) = t.metadata.get(keys::SHARD) {
-        s.push_str(&format!(
-            "| shard | `{}` (a part of the sweep only) |\n",
-            cell(shard)
-        ));
-    }
+    let mut s = header_markdown(t, groups);
     s.push_str(&stopping_markdown(t));
     s.push_str("\n## Summary per variant\n\n");
     let h = summary
@@ -204,31 +170,7 @@ fn page(
         );
         s.push_str(&km_markdown(&by));
     }
-    if let Some(terms) = super::regress::report_terms(t) {
-        s.push_str("\n## Consensus time against connectivity and degree\n\n");
-        s.push_str(&format!(
-            "Consensus time regressed on the graph, per variant, with the runs that did not \
-             converge censored at the horizon (`consensus-mc regress FILE --variant V \
-             --covariates {}`; docs/statistics.md): the terms that vary in this file among \
-             log algebraic connectivity, log minimum in-degree, log n, log mean edge weight and \
-             the graph family. The coefficient of `log(algebraic_connectivity)` is its effect \
-             with the degree (and the rest) held fixed; the partial Spearman correlation says \
-             the same without a model.\n",
-            terms.join(",")
-        ));
-        for v in &groups.names {
-            s.push_str(&format!("\n### `{}`\n\n", cell(v)));
-            let opts = super::regress::RegressOptions {
-                variant: Some(v.clone()),
-                covariates: terms.clone(),
-                ..Default::default()
-            };
-            match super::regress::regress(t, &opts) {
-                Ok(r) => s.push_str(&super::regress::markdown(&r)),
-                Err(e) => s.push_str(&format!("Not fitted: {e}.\n")),
-            }
-        }
-    }
+    s.push_str(&regress_markdown(t, groups));
     s.push_str(
         "\n## Figures\n\nEach figure is an SVG with a PNG beside it (300 dpi at one column, \
          3.5 in, wide).\n",
@@ -250,6 +192,79 @@ fn page(
             "\n### {}\n\nNot drawn: {}. (No file `{}` is written.)\n",
             n.title, n.reason, n.file
         ));
+    }
+    s
+}
+
+/// The page's title and the table of where its rows came from.
+fn header_markdown(t: &Table, groups: &Groups) -> String {
+    let meta = |k: &str| t.metadata.get(k).map(String::as_str).unwrap_or("unknown");
+    let name = meta(keys::SWEEP_NAME);
+    let mut s = format!("# Report: sweep `{}`\n\n", cell(name));
+    s.push_str("| | |\n|---|---|\n");
+    for (k, v) in [
+        ("sweep", format!("`{}`", cell(name))),
+        ("seed", format!("`{}`", cell(meta(keys::SEED)))),
+        ("commit", format!("`{}`", cell(meta(keys::COMMIT)))),
+        ("version", format!("`{}`", cell(meta(keys::VERSION)))),
+        ("command", format!("`{}`", cell(meta(keys::COMMAND)))),
+        (
+            "results file",
+            format!("`{}`", cell(&t.path.display().to_string())),
+        ),
+        (
+            "rows",
+            match t.metadata.get(keys::RUNS_TOTAL) {
+                Some(runs) => format!(
+                    "{} ({} runs × {} variants)",
+                    t.rows,
+                    cell(runs),
+                    groups.names.len()
+                ),
+                None => format!("{} ({} variants)", t.rows, groups.names.len()),
+            },
+        ),
+    ] {
+        s.push_str(&format!("| {k} | {v} |\n"));
+    }
+    if let Some(shard) = t.metadata.get(keys::SHARD) {
+        s.push_str(&format!(
+            "| shard | `{}` (a part of the sweep only) |\n",
+            cell(shard)
+        ));
+    }
+    s
+}
+
+/// The regression of consensus time on the graph, per variant, where the file's graphs vary
+/// (empty otherwise).
+fn regress_markdown(t: &Table, groups: &Groups) -> String {
+    let Some(terms) = super::regress::report_terms(t) else {
+        return String::new();
+    };
+    let mut s = String::new();
+    s.push_str("\n## Consensus time against connectivity and degree\n\n");
+    s.push_str(&format!(
+        "Consensus time regressed on the graph, per variant, with the runs that did not \
+         converge censored at the horizon (`consensus-mc regress FILE --variant V \
+         --covariates {}`; docs/statistics.md): the terms that vary in this file among \
+         log algebraic connectivity, log minimum in-degree, log n, log mean edge weight and \
+         the graph family. The coefficient of `log(algebraic_connectivity)` is its effect \
+         with the degree (and the rest) held fixed; the partial Spearman correlation says \
+         the same without a model.\n",
+        terms.join(",")
+    ));
+    for v in &groups.names {
+        s.push_str(&format!("\n### `{}`\n\n", cell(v)));
+        let opts = super::regress::RegressOptions {
+            variant: Some(v.clone()),
+            covariates: terms.clone(),
+            ..Default::default()
+        };
+        match super::regress::regress(t, &opts) {
+            Ok(r) => s.push_str(&super::regress::markdown(&r)),
+            Err(e) => s.push_str(&format!("Not fitted: {e}.\n")),
+        }
     }
     s
 }

@@ -272,29 +272,12 @@ fn sig3(x: f64) -> String {
     }
 }
 
-/// Summaries per distinct value of the `by` columns (`column:q` cuts a numeric column into `q`
-/// quantile bins), in order of first appearance (with bins: by value, then by bin).
-pub fn summarize(t: &Table, by: &[String]) -> Result<Vec<GroupSummary>, TableError> {
-    let outcome = t.str("outcome")?;
-    let ct = t.f64("consensus_time")?;
-    let v_excess = t.f64("v_excess")?;
-    let allowance = t.f64("allowance")?;
-    let u_excess = t.f64("u_excess")?;
-    let chat = t.f64("chattering")?;
-    let sw = t.f64("switch_rate")?;
-    let slide = t.f64("sliding_time")?;
-    let bound = t.f64("fixed_time_bound")?;
-    let holds = t.bool("conditions_hold")?;
-    // Older files have no `proven` column: then nothing is known to be admissible.
-    let proven_col = t.bool("proven").ok();
-    let obs = consensus_observations(t)?;
-    let restriction = restriction_time(t);
-    let t10 = time_observations(t, "t10")?;
-    let t100 = time_observations(t, "t100")?;
-    let iae = t.f64("iae").ok();
-    let energy = t.f64("control_energy").ok();
-    let tail = t.f64("disagreement_tail").ok();
-
+/// The groups of `by` (see [`summarize`]): their keys in order, and each group's rows.
+#[allow(clippy::type_complexity)]
+fn groups(
+    t: &Table,
+    by: &[String],
+) -> Result<(Vec<String>, BTreeMap<String, Vec<usize>>), TableError> {
     let mut order: Vec<String> = Vec::new();
     let mut rows: BTreeMap<String, Vec<usize>> = BTreeMap::new();
     let cols: Vec<By> = by.iter().map(|c| By::of(t, c)).collect::<Result<_, _>>()?;
@@ -320,6 +303,33 @@ pub fn summarize(t: &Table, by: &[String]) -> Result<Vec<GroupSummary>, TableErr
     if cols.iter().any(|c| matches!(c, By::Bins { .. })) {
         order.sort_by(|a, b| sort_key[a].cmp(&sort_key[b]));
     }
+    Ok((order, rows))
+}
+
+/// Summaries per distinct value of the `by` columns (`column:q` cuts a numeric column into `q`
+/// quantile bins), in order of first appearance (with bins: by value, then by bin).
+pub fn summarize(t: &Table, by: &[String]) -> Result<Vec<GroupSummary>, TableError> {
+    let outcome = t.str("outcome")?;
+    let ct = t.f64("consensus_time")?;
+    let v_excess = t.f64("v_excess")?;
+    let allowance = t.f64("allowance")?;
+    let u_excess = t.f64("u_excess")?;
+    let chat = t.f64("chattering")?;
+    let sw = t.f64("switch_rate")?;
+    let slide = t.f64("sliding_time")?;
+    let bound = t.f64("fixed_time_bound")?;
+    let holds = t.bool("conditions_hold")?;
+    // Older files have no `proven` column: then nothing is known to be admissible.
+    let proven_col = t.bool("proven").ok();
+    let obs = consensus_observations(t)?;
+    let restriction = restriction_time(t);
+    let t10 = time_observations(t, "t10")?;
+    let t100 = time_observations(t, "t100")?;
+    let iae = t.f64("iae").ok();
+    let energy = t.f64("control_energy").ok();
+    let tail = t.f64("disagreement_tail").ok();
+
+    let (order, rows) = groups(t, by)?;
     let mut out = Vec::new();
     for key in order {
         let idx = &rows[&key];

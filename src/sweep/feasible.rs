@@ -259,6 +259,22 @@ fn graph_family(
             ),
         ));
     }
+    check_extra(c, spec, s, family, n_top)?;
+    if family == "circulant" {
+        check_circulant(c, s)?;
+    }
+    Ok(())
+}
+
+/// `extra` fits the family's free pairs at the largest `n` and at every `n` the sweep names.
+fn check_extra(
+    c: &Ctx,
+    spec: &SweepSpec,
+    s: &Sweep,
+    family: &str,
+    n_top: f64,
+) -> Result<(), SpecError> {
+    let (g, gs, axes) = (&s.graph, &spec.graph, c.axes);
     if let (Some(e), Some(ev)) = (&g.extra, &gs.extra) {
         let want = int(floor(e, axes));
         // The largest n a distribution can draw, and every n the sweep names.
@@ -285,25 +301,27 @@ fn graph_family(
             }
         }
     }
-    if family == "circulant" {
-        if g.offsets.contains(&0) {
-            return Err(c.err(
-                "graph.offsets",
-                None,
-                "an offset of 0 would be a self loop".into(),
-            ));
-        }
-        if let Some(ns) = values(&g.n, axes) {
-            for n in ns.iter().map(|&x| int(x) as i64) {
-                if n > 0 && g.offsets.iter().all(|o| o.rem_euclid(n) == 0) {
-                    return Err(c.err(
-                        "graph.offsets",
-                        None,
-                        format!(
-                            "with n = {n} every offset is a multiple of n: the graph has no edge"
-                        ),
-                    ));
-                }
+    Ok(())
+}
+
+/// A circulant's offsets give edges at every `n` the sweep names.
+fn check_circulant(c: &Ctx, s: &Sweep) -> Result<(), SpecError> {
+    let (g, axes) = (&s.graph, c.axes);
+    if g.offsets.contains(&0) {
+        return Err(c.err(
+            "graph.offsets",
+            None,
+            "an offset of 0 would be a self loop".into(),
+        ));
+    }
+    if let Some(ns) = values(&g.n, axes) {
+        for n in ns.iter().map(|&x| int(x) as i64) {
+            if n > 0 && g.offsets.iter().all(|o| o.rem_euclid(n) == 0) {
+                return Err(c.err(
+                    "graph.offsets",
+                    None,
+                    format!("with n = {n} every offset is a multiple of n: the graph has no edge"),
+                ));
             }
         }
     }
