@@ -43,22 +43,35 @@ fn within(
     Err(p.err(key, v, format!("must lie in {range}, got {got}")))
 }
 
-/// Compiles `[effects]`.
-pub fn compile(p: &mut Parser, e: &EffectsSweep) -> Result<EffectsDraw, SpecError> {
-    let level = |p: &mut Parser, key: &str, v: &Option<V>, range: (f64, f64), open: bool| {
-        v.as_ref()
-            .map(|v| {
-                let n = p.num(key, v)?;
-                within(p, key, v, &n, range, open)?;
-                Ok(n)
-            })
-            .transpose()
-    };
-    let inf = f64::INFINITY;
-    let delay = level(p, "effects.delay", &e.delay, (0.0, MAX_DELAY as f64), false)?;
-    // A delay is a whole number of samples: a value given as such must be one (a drawn
-    // delay is rounded to the nearest sample, docs/sweep.md).
-    if let (Some(v), Some(n)) = (&e.delay, &delay) {
+/// A level of `[effects]`: a value of `key` inside `range` (`open`: without its ends).
+fn level(
+    p: &mut Parser,
+    key: &str,
+    v: &Option<V>,
+    range: (f64, f64),
+    open: bool,
+) -> Result<Option<Num>, SpecError> {
+    v.as_ref()
+        .map(|v| {
+            let n = p.num(key, v)?;
+            within(p, key, v, &n, range, open)?;
+            Ok(n)
+        })
+        .transpose()
+}
+
+/// A word of `[effects]` among `allowed` (the first when the key is left out).
+fn text(p: &mut Parser, key: &str, v: &Option<V>, allowed: &[&str]) -> Result<Text, SpecError> {
+    match v {
+        Some(v) => p.text(key, v, allowed),
+        None => Ok(Text::Fixed(allowed[0].to_string())),
+    }
+}
+
+/// A delay is a whole number of samples: a value given as such must be one (a drawn delay is
+/// rounded to the nearest sample, docs/sweep.md).
+fn check_whole_delay(p: &Parser, v: &Option<V>, delay: &Option<Num>) -> Result<(), SpecError> {
+    if let (Some(v), Some(n)) = (v, delay) {
         let given: &[f64] = match n {
             Num::Fixed(x) => std::slice::from_ref(x),
             Num::Choice(xs) => xs,
@@ -76,25 +89,19 @@ pub fn compile(p: &mut Parser, e: &EffectsSweep) -> Result<EffectsDraw, SpecErro
             ));
         }
     }
-    let text = |p: &mut Parser, key: &str, v: &Option<V>, allowed: &[&str]| match v {
-        Some(v) => p.text(key, v, allowed),
-        None => Ok(Text::Fixed(allowed[0].to_string())),
-    };
-    let delay_per_edge = text(
-        p,
-        "effects.delay_per_edge",
-        &e.delay_per_edge,
-        &["constant", "uniform"],
-    )?;
-    let p_loss = level(p, "effects.p_loss", &e.p_loss, (0.0, 1.0), false)?;
-    let loss_model = text(
-        p,
-        "effects.loss_model",
-        &e.loss_model,
-        &["iid", "gilbert_elliott"],
-    )?;
-    let loss_burst = level(p, "effects.loss_burst", &e.loss_burst, (1.0, inf), false)?;
-    let ge = match (&loss_model, &e.loss_model) {
+    Ok(())
+}
+
+/// The loss model: one per sweep; Gilbert–Elliott needs its mean bad spell, and a long-run
+/// rate the spell can give.
+fn check_loss_model(
+    p: &Parser,
+    e: &EffectsSweep,
+    loss_model: &Text,
+    loss_burst: &Option<Num>,
+    p_loss: &Option<Num>,
+) -> Result<(), SpecError> {
+    let ge = match (loss_model, &e.loss_model) {
         (Text::Fixed(m), _) => m == "gilbert_elliott",
         (_, Some(v)) => {
             return Err(p.err(
@@ -105,7 +112,7 @@ pub fn compile(p: &mut Parser, e: &EffectsSweep) -> Result<EffectsDraw, SpecErro
         }
         (_, None) => unreachable!("the default loss model is a fixed word"),
     };
-    match (ge, &loss_burst, &e.loss_burst, &e.p_loss) {
+    match (ge, loss_burst, &e.loss_burst, &e.p_loss) {
         (false, Some(_), Some(v), _) => {
             return Err(p.err(
                 "effects.loss_burst",
@@ -138,6 +145,78 @@ pub fn compile(p: &mut Parser, e: &EffectsSweep) -> Result<EffectsDraw, SpecErro
         }
         _ => {}
     }
+    Ok(())
+}
+
+/// The quantiser: uniform with its step, or logarithmic with its ratio (`None`: off).
+fn quantiser(
+    p: &mut Parser,
+    quantisation: &Option<V>,
+    step: Option<Num>,
+    ratio: Option<Num>,
+) -> Result<Option<(Text, Num)>, SpecError> {
+    Ok(match quantisation {
+        None => {
+            if step.is_some() || ratio.is_some() {
+                return Err(SpecError::new(
+                    "effects.quantisation",
+                    "missing: quantisation_step or quantisation_ratio is given without the quantiser (uniform or logarithmic)",
+                ));
+            }
+            None
+        }
+        Some(v) => {
+            let kind = p.text("effects.quantisation", v, &["uniform", "logarithmic"])?;
+            let Text::Fixed(k) = &kind else {
+                return Err(p.err(
+                    "effects.quantisation",
+                    v,
+                    "must be one quantiser (vary its step or ratio instead)",
+                ));
+            };
+            let lv = match (k.as_str(), step, ratio) {
+                ("uniform", Some(s), None) => s,
+                ("logarithmic", None, Some(r)) => r,
+                ("uniform", _, _) => {
+                    return Err(p.err(
+                        "effects.quantisation_step",
+                        v,
+                        "the uniform quantiser takes quantisation_step (and no quantisation_ratio)",
+                    ));
+                }
+                _ => {
+                    return Err(p.err(
+                        "effects.quantisation_ratio",
+                        v,
+                        "the logarithmic quantiser takes quantisation_ratio (and no quantisation_step)",
+                    ));
+                }
+            };
+            Some((kind, lv))
+        }
+    })
+}
+
+/// Compiles `[effects]`.
+pub fn compile(p: &mut Parser, e: &EffectsSweep) -> Result<EffectsDraw, SpecError> {
+    let inf = f64::INFINITY;
+    let delay = level(p, "effects.delay", &e.delay, (0.0, MAX_DELAY as f64), false)?;
+    check_whole_delay(p, &e.delay, &delay)?;
+    let delay_per_edge = text(
+        p,
+        "effects.delay_per_edge",
+        &e.delay_per_edge,
+        &["constant", "uniform"],
+    )?;
+    let p_loss = level(p, "effects.p_loss", &e.p_loss, (0.0, 1.0), false)?;
+    let loss_model = text(
+        p,
+        "effects.loss_model",
+        &e.loss_model,
+        &["iid", "gilbert_elliott"],
+    )?;
+    let loss_burst = level(p, "effects.loss_burst", &e.loss_burst, (1.0, inf), false)?;
+    check_loss_model(p, e, &loss_model, &loss_burst, &p_loss)?;
     let noise = text(p, "effects.noise", &e.noise, &["gaussian", "uniform"])?;
     let noise_scale = text(
         p,
@@ -183,46 +262,7 @@ pub fn compile(p: &mut Parser, e: &EffectsSweep) -> Result<EffectsDraw, SpecErro
         (0.0, 1.0),
         true,
     )?;
-    let quantisation = match &e.quantisation {
-        None => {
-            if step.is_some() || ratio.is_some() {
-                return Err(SpecError::new(
-                    "effects.quantisation",
-                    "missing: quantisation_step or quantisation_ratio is given without the quantiser (uniform or logarithmic)",
-                ));
-            }
-            None
-        }
-        Some(v) => {
-            let kind = p.text("effects.quantisation", v, &["uniform", "logarithmic"])?;
-            let Text::Fixed(k) = &kind else {
-                return Err(p.err(
-                    "effects.quantisation",
-                    v,
-                    "must be one quantiser (vary its step or ratio instead)",
-                ));
-            };
-            let lv = match (k.as_str(), step, ratio) {
-                ("uniform", Some(s), None) => s,
-                ("logarithmic", None, Some(r)) => r,
-                ("uniform", _, _) => {
-                    return Err(p.err(
-                        "effects.quantisation_step",
-                        v,
-                        "the uniform quantiser takes quantisation_step (and no quantisation_ratio)",
-                    ));
-                }
-                _ => {
-                    return Err(p.err(
-                        "effects.quantisation_ratio",
-                        v,
-                        "the logarithmic quantiser takes quantisation_ratio (and no quantisation_step)",
-                    ));
-                }
-            };
-            Some((kind, lv))
-        }
-    };
+    let quantisation = quantiser(p, &e.quantisation, step, ratio)?;
     let rate_limit = level(p, "effects.rate_limit", &e.rate_limit, (0.0, inf), true)?;
     let actuator_lag = level(
         p,

@@ -281,66 +281,11 @@ fn height(chart_h: i32, entries: &[(Mark, String)]) -> u32 {
 pub fn peak_velocity(t: &Table, g: &Groups, dir: &Path) -> Result<Figure, ReportError> {
     let file = "peak_velocity.svg";
     let title = "Velocity excursions relative to the bounds";
-    let (lo, hi) = (t.f64("v_lo")?, t.f64("v_hi")?);
-    let (vmin, vmax) = (t.f64("v_min")?, t.f64("v_max")?);
-    let allowance = t.f64("allowance")?;
-    // Per variant: normalised lowest and highest velocities.
-    let mut allow_rel = Vec::new();
-    let data: Vec<(Vec<f64>, Vec<f64>)> = g
-        .rows
-        .iter()
-        .map(|rows| {
-            let (mut l, mut h) = (vec![], vec![]);
-            for &i in rows {
-                let (Some(a), Some(b)) = (vmin[i], vmax[i]) else {
-                    continue;
-                };
-                let (r, d) = ((a + b) / 2.0, (b - a) / 2.0);
-                if !(d > 0.0 && d.is_finite() && r.is_finite()) {
-                    continue;
-                }
-                if let Some(v) = lo[i].map(|v| (v - r) / d).filter(|v| v.is_finite()) {
-                    l.push(v);
-                }
-                if let Some(v) = hi[i].map(|v| (v - r) / d).filter(|v| v.is_finite()) {
-                    h.push(v);
-                }
-                if let Some(a) = allowance[i].map(|a| a / d).filter(|a| a.is_finite()) {
-                    allow_rel.push(a);
-                }
-            }
-            (l, h)
-        })
-        .collect();
+    let (data, allow_rel) = normalised_velocities(t, g)?;
     let allow = BoxStats::of(&allow_rel).map(|b| b.median);
     let varies = BoxStats::of(&allow_rel).is_some_and(|b| b.hi - b.lo > 1e-9 * b.hi.abs());
     let edge = 1.0 + allow.unwrap_or(0.0);
-    let vals = data
-        .iter()
-        .flat_map(|(l, h)| l.iter().chain(h))
-        .map(|v| v.clamp(-VELOCITY_AXIS_LIMIT, VELOCITY_AXIS_LIMIT));
-    // Every drawn box, whiskers included, fits inside the axis; only single runs beyond
-    // both the boxes and the limit are drawn at the edge.
-    let boxes: Vec<f64> = data
-        .iter()
-        .flat_map(|(l, h)| [BoxStats::of(l), BoxStats::of(h)])
-        .flatten()
-        .flat_map(|b| [b.lo, b.hi])
-        .collect();
-    let span: Vec<f64> = vals
-        .chain([-edge, edge])
-        .chain(boxes.iter().copied())
-        .collect();
-    // One variant far outside (a baseline with whiskers at ±12) would squeeze every other
-    // one into a sliver around the bounds: past ±VELOCITY_SYMLOG_FROM the axis turns
-    // symmetric-log, linear on the bounds' neighbourhood and logarithmic beyond.
-    let wide = chart::finite_range(span.iter().copied())
-        .is_some_and(|(lo, hi)| lo.abs().max(hi.abs()) > VELOCITY_SYMLOG_FROM);
-    let x = if wide {
-        Axis::symlog(span.iter().copied(), (-1.0, 1.0), VELOCITY_SYMLOG_CORE)
-    } else {
-        Axis::linear(span.iter().copied(), (-1.0, 1.0))
-    };
+    let (x, wide) = velocity_axis(&data, edge);
     let beyond = data
         .iter()
         .flat_map(|(l, h)| l.iter().chain(h))
@@ -398,36 +343,119 @@ pub fn peak_velocity(t: &Table, g: &Groups, dir: &Path) -> Result<Figure, Report
     Ok(Figure {
         file: file.into(),
         title: title.into(),
-        caption: format!(
-            "Lowest and highest sampled velocity of every run relative to the bounds, \
-             (v − v_r)/Δ with v_r = (v_max + v_min)/2 and Δ = (v_max − v_min)/2, so the bounds \
-             are at ±1{}; boxes show quartiles and median, whiskers 1.5 IQR, {}{}{}.",
-            allow
-                .map(|a| format!(
-                    " and the sampled-data allowance h a_max at ±{}",
-                    chart::sig(1.0 + a, 4)
-                ))
-                .unwrap_or_default(),
-            dots_words(data.iter().any(|(l, h)| l.len() + h.len() > MAX_DOTS)),
-            if beyond {
-                format!(
-                    "; the axis spans every box and whisker and the runs within \
-                     ±{VELOCITY_AXIS_LIMIT}, runs beyond it are drawn at its edge"
-                )
-            } else {
-                String::new()
-            },
-            if wide {
-                format!(
-                    "; the axis is linear on ±{VELOCITY_SYMLOG_CORE} and logarithmic \
-                     beyond (symmetric log), so the bounds stay readable beside the widest \
-                     excursions"
-                )
-            } else {
-                String::new()
-            }
-        ),
+        caption: peak_caption(&data, allow, beyond, wide),
     })
+}
+
+/// Per variant, every run's lowest and highest velocity as `(v - v_r) / Delta`, and every
+/// run's allowance `h a_max / Delta`.
+#[allow(clippy::type_complexity)]
+fn normalised_velocities(
+    t: &Table,
+    g: &Groups,
+) -> Result<(Vec<(Vec<f64>, Vec<f64>)>, Vec<f64>), ReportError> {
+    let (lo, hi) = (t.f64("v_lo")?, t.f64("v_hi")?);
+    let (vmin, vmax) = (t.f64("v_min")?, t.f64("v_max")?);
+    let allowance = t.f64("allowance")?;
+    // Per variant: normalised lowest and highest velocities.
+    let mut allow_rel = Vec::new();
+    let data: Vec<(Vec<f64>, Vec<f64>)> = g
+        .rows
+        .iter()
+        .map(|rows| {
+            let (mut l, mut h) = (vec![], vec![]);
+            for &i in rows {
+                let (Some(a), Some(b)) = (vmin[i], vmax[i]) else {
+                    continue;
+                };
+                let (r, d) = ((a + b) / 2.0, (b - a) / 2.0);
+                if !(d > 0.0 && d.is_finite() && r.is_finite()) {
+                    continue;
+                }
+                if let Some(v) = lo[i].map(|v| (v - r) / d).filter(|v| v.is_finite()) {
+                    l.push(v);
+                }
+                if let Some(v) = hi[i].map(|v| (v - r) / d).filter(|v| v.is_finite()) {
+                    h.push(v);
+                }
+                if let Some(a) = allowance[i].map(|a| a / d).filter(|a| a.is_finite()) {
+                    allow_rel.push(a);
+                }
+            }
+            (l, h)
+        })
+        .collect();
+    Ok((data, allow_rel))
+}
+
+/// The velocity axis: every box and whisker, the runs within the limit and the bounds with
+/// the allowance (`edge`); symmetric-log when a variant goes far outside (`true`).
+fn velocity_axis(data: &[(Vec<f64>, Vec<f64>)], edge: f64) -> (Axis, bool) {
+    let vals = data
+        .iter()
+        .flat_map(|(l, h)| l.iter().chain(h))
+        .map(|v| v.clamp(-VELOCITY_AXIS_LIMIT, VELOCITY_AXIS_LIMIT));
+    // Every drawn box, whiskers included, fits inside the axis; only single runs beyond
+    // both the boxes and the limit are drawn at the edge.
+    let boxes: Vec<f64> = data
+        .iter()
+        .flat_map(|(l, h)| [BoxStats::of(l), BoxStats::of(h)])
+        .flatten()
+        .flat_map(|b| [b.lo, b.hi])
+        .collect();
+    let span: Vec<f64> = vals
+        .chain([-edge, edge])
+        .chain(boxes.iter().copied())
+        .collect();
+    // One variant far outside (a baseline with whiskers at ±12) would squeeze every other
+    // one into a sliver around the bounds: past ±VELOCITY_SYMLOG_FROM the axis turns
+    // symmetric-log, linear on the bounds' neighbourhood and logarithmic beyond.
+    let wide = chart::finite_range(span.iter().copied())
+        .is_some_and(|(lo, hi)| lo.abs().max(hi.abs()) > VELOCITY_SYMLOG_FROM);
+    let x = if wide {
+        Axis::symlog(span.iter().copied(), (-1.0, 1.0), VELOCITY_SYMLOG_CORE)
+    } else {
+        Axis::linear(span.iter().copied(), (-1.0, 1.0))
+    };
+    (x, wide)
+}
+
+/// The peak-velocity figure's caption.
+fn peak_caption(
+    data: &[(Vec<f64>, Vec<f64>)],
+    allow: Option<f64>,
+    beyond: bool,
+    wide: bool,
+) -> String {
+    format!(
+        "Lowest and highest sampled velocity of every run relative to the bounds, \
+         (v − v_r)/Δ with v_r = (v_max + v_min)/2 and Δ = (v_max − v_min)/2, so the bounds \
+         are at ±1{}; boxes show quartiles and median, whiskers 1.5 IQR, {}{}{}.",
+        allow
+            .map(|a| format!(
+                " and the sampled-data allowance h a_max at ±{}",
+                chart::sig(1.0 + a, 4)
+            ))
+            .unwrap_or_default(),
+        dots_words(data.iter().any(|(l, h)| l.len() + h.len() > MAX_DOTS)),
+        if beyond {
+            format!(
+                "; the axis spans every box and whisker and the runs within \
+                 ±{VELOCITY_AXIS_LIMIT}, runs beyond it are drawn at its edge"
+            )
+        } else {
+            String::new()
+        },
+        if wide {
+            format!(
+                "; the axis is linear on ±{VELOCITY_SYMLOG_CORE} and logarithmic \
+                 beyond (symmetric log), so the bounds stay readable beside the widest \
+                 excursions"
+            )
+        } else {
+            String::new()
+        }
+    )
 }
 
 /// What the peak-velocity figure draws.

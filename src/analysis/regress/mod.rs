@@ -32,6 +32,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use serde::Serialize;
 
 use super::summary::consensus_observations;
+use crate::stats::Obs;
 use crate::store::table::{Col, Table, TableError};
 
 mod cox;
@@ -224,32 +225,7 @@ pub fn regress(t: &Table, opts: &RegressOptions) -> Result<Regression, TableErro
         });
     }
     let variants = t.str("variant")?;
-    let names: BTreeSet<&str> = variants.iter().flatten().map(String::as_str).collect();
-    let variant = match &opts.variant {
-        Some(v) if names.contains(v.as_str()) => v.clone(),
-        Some(v) => {
-            return Err(arg(
-                t,
-                "--variant",
-                format!(
-                    "no variant `{v}` (variants: {})",
-                    names.iter().copied().collect::<Vec<_>>().join(", ")
-                ),
-            ));
-        }
-        None if names.len() == 1 => names.iter().next().unwrap().to_string(),
-        None => {
-            return Err(arg(
-                t,
-                "--variant",
-                format!(
-                    "the file has {} variants, name one ({})",
-                    names.len(),
-                    names.iter().copied().collect::<Vec<_>>().join(", ")
-                ),
-            ));
-        }
-    };
+    let variant = variant_of(t, opts, variants)?;
     if opts.covariates.is_empty() {
         return Err(arg(t, "--covariates", "give at least one term"));
     }
@@ -258,127 +234,9 @@ pub fn regress(t: &Table, opts: &RegressOptions) -> Result<Regression, TableErro
         .iter()
         .map(|s| parse_term(t, s))
         .collect::<Result<_, _>>()?;
-    if let Some((c, values)) = &opts.only {
-        let present: BTreeSet<String> = (0..t.rows)
-            .map(|i| t.text(c, i))
-            .collect::<Result<_, _>>()?;
-        if let Some(v) = values.iter().find(|v| !present.contains(*v)) {
-            return Err(arg(
-                t,
-                &format!("--only {c}"),
-                format!(
-                    "no row has `{v}` (values: {})",
-                    present.into_iter().collect::<Vec<_>>().join(", ")
-                ),
-            ));
-        }
-    }
-    let obs = consensus_observations(t)?;
-    let hold = t.bool("conditions_hold").ok();
-    let mut excluded = Excluded::default();
-    let mut kept = Vec::new();
-    let mut of_variant = 0;
-    'rows: for i in 0..t.rows {
-        if variants[i].as_deref() != Some(variant.as_str()) {
-            continue;
-        }
-        of_variant += 1;
-        if let Some((c, values)) = &opts.only {
-            if !values.contains(&t.text(c, i)?) {
-                excluded.not_selected += 1;
-                continue;
-            }
-        }
-        let Some(o) = obs[i] else {
-            excluded.no_observation += 1;
-            continue;
-        };
-        if !opts.all_rows && hold.is_some_and(|h| h[i] != Some(true)) {
-            excluded.conditions_fail += 1;
-            continue;
-        }
-        for term in &terms {
-            let ok = match term {
-                Term::Log(c) => number(t, c, i)?.is_some_and(|v| v > 0.0 && v.is_finite()),
-                Term::Plain(c) => number(t, c, i)?.is_some_and(f64::is_finite),
-                Term::Factor(c) => t.text(c, i)? != "null",
-            };
-            if !ok {
-                excluded.missing_covariate += 1;
-                continue 'rows;
-            }
-        }
-        for c in [&opts.x, &opts.given] {
-            if !number(t, c, i)?.is_some_and(f64::is_finite) {
-                excluded.missing_covariate += 1;
-                continue 'rows;
-            }
-        }
-        kept.push((i, o));
-    }
-    let mut reference_levels = BTreeMap::new();
-    let mut columns: Vec<(String, Vec<f64>)> = Vec::new();
-    for (term, written) in terms.iter().zip(&opts.covariates) {
-        match term {
-            Term::Log(c) => columns.push((
-                format!("log({c})"),
-                kept.iter()
-                    .map(|(i, _)| number(t, c, *i).map(|v| v.unwrap().ln()))
-                    .collect::<Result<_, _>>()?,
-            )),
-            Term::Plain(c) => columns.push((
-                c.clone(),
-                kept.iter()
-                    .map(|(i, _)| number(t, c, *i).map(|v| v.unwrap()))
-                    .collect::<Result<_, _>>()?,
-            )),
-            Term::Factor(c) => {
-                let values: Vec<String> = kept
-                    .iter()
-                    .map(|(i, _)| t.text(c, *i))
-                    .collect::<Result<_, _>>()?;
-                let levels: BTreeSet<&String> = values.iter().collect();
-                let mut levels = levels.into_iter();
-                let Some(reference) = levels.next() else {
-                    continue;
-                };
-                reference_levels.insert(c.clone(), reference.clone());
-                let rest: Vec<&String> = levels.collect();
-                if rest.is_empty() {
-                    return Err(arg(
-                        t,
-                        written,
-                        format!(
-                            "takes one value (`{reference}`) over the {} rows fitted: nothing to estimate",
-                            kept.len()
-                        ),
-                    ));
-                }
-                for l in rest {
-                    columns.push((
-                        format!("{c}={l}"),
-                        values.iter().map(|v| (v == l) as u8 as f64).collect(),
-                    ));
-                }
-            }
-        }
-    }
-    let mut seen = BTreeSet::new();
-    for (name, v) in &columns {
-        if !seen.insert(name.as_str()) {
-            return Err(arg(t, name, "is given twice"));
-        }
-        if v.windows(2).all(|w| w[0] == w[1]) {
-            return Err(arg(
-                t,
-                name,
-                format!(
-                    "is constant over the {} rows fitted: the model cannot estimate it",
-                    kept.len()
-                ),
-            ));
-        }
-    }
+    check_only(t, opts)?;
+    let (kept, excluded, of_variant) = kept_rows(t, opts, &terms, &variant, variants)?;
+    let (columns, reference_levels) = design_columns(t, opts, &terms, &kept)?;
     let p = columns.len();
     let n = kept.len();
     let mut x = vec![0.0; n * p];
@@ -469,6 +327,191 @@ pub fn regress(t: &Table, opts: &RegressOptions) -> Result<Regression, TableErro
         association,
         strata,
     })
+}
+
+/// The variant fitted: the one `--variant` names, or the file's only one.
+fn variant_of(
+    t: &Table,
+    opts: &RegressOptions,
+    variants: &[Option<String>],
+) -> Result<String, TableError> {
+    let names: BTreeSet<&str> = variants.iter().flatten().map(String::as_str).collect();
+    Ok(match &opts.variant {
+        Some(v) if names.contains(v.as_str()) => v.clone(),
+        Some(v) => {
+            return Err(arg(
+                t,
+                "--variant",
+                format!(
+                    "no variant `{v}` (variants: {})",
+                    names.iter().copied().collect::<Vec<_>>().join(", ")
+                ),
+            ));
+        }
+        None if names.len() == 1 => names.iter().next().unwrap().to_string(),
+        None => {
+            return Err(arg(
+                t,
+                "--variant",
+                format!(
+                    "the file has {} variants, name one ({})",
+                    names.len(),
+                    names.iter().copied().collect::<Vec<_>>().join(", ")
+                ),
+            ));
+        }
+    })
+}
+
+/// `--only COLUMN=V1|V2` names values some row has.
+fn check_only(t: &Table, opts: &RegressOptions) -> Result<(), TableError> {
+    if let Some((c, values)) = &opts.only {
+        let present: BTreeSet<String> = (0..t.rows)
+            .map(|i| t.text(c, i))
+            .collect::<Result<_, _>>()?;
+        if let Some(v) = values.iter().find(|v| !present.contains(*v)) {
+            return Err(arg(
+                t,
+                &format!("--only {c}"),
+                format!(
+                    "no row has `{v}` (values: {})",
+                    present.into_iter().collect::<Vec<_>>().join(", ")
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The rows fitted (with their censored consensus time), the ones left out by reason, and the
+/// variant's rows.
+#[allow(clippy::type_complexity)]
+fn kept_rows(
+    t: &Table,
+    opts: &RegressOptions,
+    terms: &[Term],
+    variant: &str,
+    variants: &[Option<String>],
+) -> Result<(Vec<(usize, Obs)>, Excluded, usize), TableError> {
+    let obs = consensus_observations(t)?;
+    let hold = t.bool("conditions_hold").ok();
+    let mut excluded = Excluded::default();
+    let mut kept = Vec::new();
+    let mut of_variant = 0;
+    'rows: for i in 0..t.rows {
+        if variants[i].as_deref() != Some(variant) {
+            continue;
+        }
+        of_variant += 1;
+        if let Some((c, values)) = &opts.only {
+            if !values.contains(&t.text(c, i)?) {
+                excluded.not_selected += 1;
+                continue;
+            }
+        }
+        let Some(o) = obs[i] else {
+            excluded.no_observation += 1;
+            continue;
+        };
+        if !opts.all_rows && hold.is_some_and(|h| h[i] != Some(true)) {
+            excluded.conditions_fail += 1;
+            continue;
+        }
+        for term in terms {
+            let ok = match term {
+                Term::Log(c) => number(t, c, i)?.is_some_and(|v| v > 0.0 && v.is_finite()),
+                Term::Plain(c) => number(t, c, i)?.is_some_and(f64::is_finite),
+                Term::Factor(c) => t.text(c, i)? != "null",
+            };
+            if !ok {
+                excluded.missing_covariate += 1;
+                continue 'rows;
+            }
+        }
+        for c in [&opts.x, &opts.given] {
+            if !number(t, c, i)?.is_some_and(f64::is_finite) {
+                excluded.missing_covariate += 1;
+                continue 'rows;
+            }
+        }
+        kept.push((i, o));
+    }
+    Ok((kept, excluded, of_variant))
+}
+
+/// The model's columns of the kept rows, one per term (a text column gives one indicator per
+/// level beside its reference level), each checked to vary and to be given once.
+#[allow(clippy::type_complexity)]
+fn design_columns(
+    t: &Table,
+    opts: &RegressOptions,
+    terms: &[Term],
+    kept: &[(usize, Obs)],
+) -> Result<(Vec<(String, Vec<f64>)>, BTreeMap<String, String>), TableError> {
+    let mut reference_levels = BTreeMap::new();
+    let mut columns: Vec<(String, Vec<f64>)> = Vec::new();
+    for (term, written) in terms.iter().zip(&opts.covariates) {
+        match term {
+            Term::Log(c) => columns.push((
+                format!("log({c})"),
+                kept.iter()
+                    .map(|(i, _)| number(t, c, *i).map(|v| v.unwrap().ln()))
+                    .collect::<Result<_, _>>()?,
+            )),
+            Term::Plain(c) => columns.push((
+                c.clone(),
+                kept.iter()
+                    .map(|(i, _)| number(t, c, *i).map(|v| v.unwrap()))
+                    .collect::<Result<_, _>>()?,
+            )),
+            Term::Factor(c) => {
+                let values: Vec<String> = kept
+                    .iter()
+                    .map(|(i, _)| t.text(c, *i))
+                    .collect::<Result<_, _>>()?;
+                let levels: BTreeSet<&String> = values.iter().collect();
+                let mut levels = levels.into_iter();
+                let Some(reference) = levels.next() else {
+                    continue;
+                };
+                reference_levels.insert(c.clone(), reference.clone());
+                let rest: Vec<&String> = levels.collect();
+                if rest.is_empty() {
+                    return Err(arg(
+                        t,
+                        written,
+                        format!(
+                            "takes one value (`{reference}`) over the {} rows fitted: nothing to estimate",
+                            kept.len()
+                        ),
+                    ));
+                }
+                for l in rest {
+                    columns.push((
+                        format!("{c}={l}"),
+                        values.iter().map(|v| (v == l) as u8 as f64).collect(),
+                    ));
+                }
+            }
+        }
+    }
+    let mut seen = BTreeSet::new();
+    for (name, v) in &columns {
+        if !seen.insert(name.as_str()) {
+            return Err(arg(t, name, "is given twice"));
+        }
+        if v.windows(2).all(|w| w[0] == w[1]) {
+            return Err(arg(
+                t,
+                name,
+                format!(
+                    "is constant over the {} rows fitted: the model cannot estimate it",
+                    kept.len()
+                ),
+            ));
+        }
+    }
+    Ok((columns, reference_levels))
 }
 
 fn strata_of(
