@@ -41,10 +41,10 @@ pub fn effect_stream(seed: u64, stream: u64, word: u128) -> ChaCha8Rng {
     rng
 }
 
-/// Checks `e` for a run on `g` with sampling period `h`.
-pub fn compile(e: &EffectsSpec, g: &Digraph, h: f64) -> Result<Effects, FieldError> {
-    let m = g.cols32().len();
-    let delays = match &e.delay {
+/// The delay of each of the `m` edges, in samples: the same for all, or drawn uniformly per
+/// edge from the run's effect stream.
+fn edge_delays(e: &EffectsSpec, m: usize) -> Result<Vec<u32>, FieldError> {
+    Ok(match &e.delay {
         None => vec![0; m],
         Some(d) => {
             let s = d.samples;
@@ -71,18 +71,16 @@ pub fn compile(e: &EffectsSpec, g: &Digraph, h: f64) -> Result<Effects, FieldErr
                 }
             }
         }
-    };
-    let p_loss = match e.p_loss {
-        None => 0.0,
-        Some(p) if (0.0..=1.0).contains(&p) => p,
-        Some(p) => {
-            return Err(FieldError::new(
-                "effects.p_loss",
-                format!("must be a probability in [0, 1], got {p}"),
-            ));
-        }
-    };
-    let burst = match e.gilbert_elliott {
+    })
+}
+
+/// The Gilbert–Elliott channel, checked: a loss model of its own (not beside `p_loss`), its
+/// bad spells ending, every probability in [0, 1].
+fn gilbert_elliott(
+    e: &EffectsSpec,
+    p_loss: f64,
+) -> Result<Option<crate::spec::GilbertElliottSpec>, FieldError> {
+    Ok(match e.gilbert_elliott {
         None => None,
         Some(g) => {
             if p_loss > 0.0 {
@@ -114,7 +112,24 @@ pub fn compile(e: &EffectsSpec, g: &Digraph, h: f64) -> Result<Effects, FieldErr
             }
             Some(g)
         }
+    })
+}
+
+/// Checks `e` for a run on `g` with sampling period `h`.
+pub fn compile(e: &EffectsSpec, g: &Digraph, h: f64) -> Result<Effects, FieldError> {
+    let m = g.cols32().len();
+    let delays = edge_delays(e, m)?;
+    let p_loss = match e.p_loss {
+        None => 0.0,
+        Some(p) if (0.0..=1.0).contains(&p) => p,
+        Some(p) => {
+            return Err(FieldError::new(
+                "effects.p_loss",
+                format!("must be a probability in [0, 1], got {p}"),
+            ));
+        }
     };
+    let burst = gilbert_elliott(e, p_loss)?;
     // A density's level per sample is `level / sqrt(h)`.
     let per_sample = match e.noise_scale {
         NoiseScale::Sample => 1.0,

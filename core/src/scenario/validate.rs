@@ -113,6 +113,50 @@ pub fn check_limits(l: &Limits, manipulator: bool, h: f64) -> Result<Derived, Fi
     check_limits_with(l, manipulator, h, None)
 }
 
+/// A manipulator's bounds `phi_max`, `g_max` checked and Assumption 3: the disturbance bound
+/// `g_max + tau_max + phi_max vbar` the law must dominate, and `a_max`.
+fn manipulator_terms(
+    l: &Limits,
+    u_max: f64,
+    b_min: f64,
+    b_max: f64,
+    tau_max: f64,
+    vbar: f64,
+) -> Result<(f64, f64), FieldError> {
+    let phi_max = l
+        .phi_max
+        .ok_or_else(|| FieldError::new("limits.phi_max", "required for a manipulator plant"))?;
+    let g_max = l
+        .g_max
+        .ok_or_else(|| FieldError::new("limits.g_max", "required for a manipulator plant"))?;
+    for (f, x) in [("limits.phi_max", phi_max), ("limits.g_max", g_max)] {
+        if !(x.is_finite() && x >= 0.0) {
+            return Err(FieldError::new(
+                f,
+                format!("must be finite and >= 0, got {x}"),
+            ));
+        }
+    }
+    let tau_eff = g_max + tau_max + phi_max * vbar;
+    // Assumption 3: b_min u_max - tau_max - phi_max vbar > 0 (gravity bound g_max in the
+    // paper's tau_max; an external disturbance adds to it).
+    if !(b_min * u_max - tau_eff > 0.0) {
+        return Err(FieldError::new(
+            "limits",
+            format!(
+                "Assumption 3 fails: b_min u_max - (g_max + tau_max) - phi_max vbar = {} * {} - {} - {} * {} = {} must be > 0",
+                b_min,
+                u_max,
+                g_max + tau_max,
+                phi_max,
+                vbar,
+                b_min * u_max - tau_eff
+            ),
+        ));
+    }
+    Ok((tau_eff, b_max * u_max + tau_eff))
+}
+
 /// [`check_limits`] for a plant whose own terms add `drift` to the disturbance bound (a
 /// registered plant, `docs/extending.md`): `tau_max + drift < b_min u_max` (Assumption 1 with
 /// the plant's terms, as Assumption 3 adds the manipulator's) and `a_max = b_max u_max +
@@ -150,38 +194,7 @@ pub fn check_limits_with(
     let delta = (v_max - v_min) / 2.0;
     let vbar = v_max.abs().max(v_min.abs());
     let (tau_eff, a_max) = if manipulator {
-        let phi_max = l
-            .phi_max
-            .ok_or_else(|| FieldError::new("limits.phi_max", "required for a manipulator plant"))?;
-        let g_max = l
-            .g_max
-            .ok_or_else(|| FieldError::new("limits.g_max", "required for a manipulator plant"))?;
-        for (f, x) in [("limits.phi_max", phi_max), ("limits.g_max", g_max)] {
-            if !(x.is_finite() && x >= 0.0) {
-                return Err(FieldError::new(
-                    f,
-                    format!("must be finite and >= 0, got {x}"),
-                ));
-            }
-        }
-        let tau_eff = g_max + tau_max + phi_max * vbar;
-        // Assumption 3: b_min u_max - tau_max - phi_max vbar > 0 (gravity bound g_max in the
-        // paper's tau_max; an external disturbance adds to it).
-        if !(b_min * u_max - tau_eff > 0.0) {
-            return Err(FieldError::new(
-                "limits",
-                format!(
-                    "Assumption 3 fails: b_min u_max - (g_max + tau_max) - phi_max vbar = {} * {} - {} - {} * {} = {} must be > 0",
-                    b_min,
-                    u_max,
-                    g_max + tau_max,
-                    phi_max,
-                    vbar,
-                    b_min * u_max - tau_eff
-                ),
-            ));
-        }
-        (tau_eff, b_max * u_max + tau_eff)
+        manipulator_terms(l, u_max, b_min, b_max, tau_max, vbar)?
     } else {
         for (f, x) in [("limits.phi_max", l.phi_max), ("limits.g_max", l.g_max)] {
             if x.is_some() {
