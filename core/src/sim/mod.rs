@@ -454,25 +454,30 @@ pub(crate) struct Acc {
     pub last_above: [Option<usize>; 2],
     /// `sum_k D_k` over the state samples seen.
     pub d_sum: f64,
-    /// `D` at the state samples of [`disagreement_marks`].
+    /// `D` at the state samples of [`Marks::quarters`].
     pub d_marks: [Option<f64>; 3],
-    /// The first state sample of the tail ([`tail_from`]; `usize::MAX` until set).
-    pub tail_from: usize,
-    /// `sum_k D_k` and the number of state samples over the tail seen.
+    /// `sum_k D_k` over the state samples of the tail seen (from [`Marks::tail_from`]).
     pub d_tail_sum: f64,
-    pub d_tail_n: usize,
 }
 
-/// The first state sample of the tail over which the steady-state disagreement is averaged:
-/// `K - floor(K / 10)`, so the tail is the last tenth of the horizon, `floor(K/10) + 1` state
-/// samples up to and including `K`.
-pub(crate) fn tail_from(steps: usize) -> usize {
-    steps - steps / 10
+/// The state samples at which the disagreement metrics record something, the same for every
+/// lane of a run.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Marks {
+    /// `floor(f K)`, `f = 1/4, 1/2, 3/4`: `D` is recorded there.
+    pub quarters: [usize; 3],
+    /// `K - floor(K / 10)`: the first of the `floor(K/10) + 1` state samples up to and
+    /// including `K` (the last tenth of the horizon) over which the steady-state disagreement
+    /// is averaged.
+    pub tail_from: usize,
 }
 
-/// The state samples `floor(f K)` at which `D` is recorded, `f = 1/4, 1/2, 3/4`.
-pub(crate) fn disagreement_marks(steps: usize) -> [usize; 3] {
-    [steps / 4, steps / 2, 3 * steps / 4]
+/// The [`Marks`] of a run of `steps` samples.
+pub(crate) fn disagreement_marks(steps: usize) -> Marks {
+    Marks {
+        quarters: [steps / 4, steps / 2, 3 * steps / 4],
+        tail_from: steps - steps / 10,
+    }
 }
 
 impl Acc {
@@ -496,16 +501,14 @@ impl Acc {
             last_above: [None; 2],
             d_sum: 0.0,
             d_marks: [None; 3],
-            tail_from: usize::MAX,
             d_tail_sum: 0.0,
-            d_tail_n: 0,
         }
     }
 
     /// The disagreement metrics of state sample `k`, whose `D_k` is `self.d_last`: a few
     /// comparisons per sample, no per-agent work (every lane of the step loop calls this).
     #[inline(always)]
-    pub fn disagreement(&mut self, k: usize, marks: &[usize; 3]) {
+    pub fn disagreement(&mut self, k: usize, marks: &Marks) {
         let d = self.d_last;
         if k == 0 {
             self.d0 = d;
@@ -517,14 +520,13 @@ impl Acc {
                 *last = Some(k);
             }
         }
-        for (slot, &mk) in self.d_marks.iter_mut().zip(marks) {
+        for (slot, &mk) in self.d_marks.iter_mut().zip(&marks.quarters) {
             if k == mk {
                 *slot = Some(d);
             }
         }
-        if k >= self.tail_from {
+        if k >= marks.tail_from {
             self.d_tail_sum += d;
-            self.d_tail_n += 1;
         }
     }
 }
@@ -549,9 +551,7 @@ pub(crate) fn finish(p: &Problem, a: &Acc, v_final: &[f64]) -> RunMetrics {
         last_above,
         d_sum,
         d_marks,
-        tail_from: _,
         d_tail_sum,
-        d_tail_n,
     } = *a;
     let (h, l, g) = (p.h, &p.limits, &p.gains);
     let (band, u_max, lyap) = (p.derived.sliding_band, l.u_max, p.lyapunov.as_deref());
@@ -608,8 +608,10 @@ pub(crate) fn finish(p: &Problem, a: &Acc, v_final: &[f64]) -> RunMetrics {
         d_half: d_marks[1],
         d_three_quarters: d_marks[2],
         // Only for a run that reached the horizon: a stopped run has no whole tail.
-        disagreement_tail: (finite && steps_done == p.steps && d_tail_n > 0)
-            .then(|| d_tail_sum / d_tail_n as f64),
+        disagreement_tail: (finite && steps_done == p.steps).then(|| {
+            let tail = p.steps - disagreement_marks(p.steps).tail_from + 1;
+            d_tail_sum / tail as f64
+        }),
         v_lo,
         v_hi,
         peak_abs_v: v_hi.abs().max(v_lo.abs()),

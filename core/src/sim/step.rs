@@ -249,9 +249,6 @@ where
     let mut nonfinite_at = [-1i64; W];
     let mut ly = [lyapunov::Tracker::default(); W];
     let mut dis = [Acc::new(); W];
-    for a in &mut dis {
-        a.tail_from = super::tail_from(p.steps);
-    }
     let marks = disagreement_marks(p.steps);
     let mut alive = ps.len();
     let mut k = 0usize;

@@ -296,7 +296,7 @@ pub fn plan_text(text: &str, path: &Path) -> Result<TunePlan, InputError> {
             )));
         }
     }
-    let search = search_of(&t, &sweep, ranges, has_ranges).map_err(&err)?;
+    let search = search_of(&t, &sweep, ranges).map_err(&err)?;
     let offset = t.replicate_offset.unwrap_or(DEFAULT_REPLICATE_OFFSET);
     let arms = arms_of(&t, &sweep, &root, path, offset)?;
     if let Some(cma) = &search {
@@ -335,8 +335,8 @@ fn search_of(
     t: &TuningSpec,
     sweep: &Sweep,
     ranges: Vec<Vec<search::Range>>,
-    has_ranges: bool,
 ) -> Result<Option<Cma>, SpecError> {
+    let has_ranges = ranges.iter().any(|r| !r.is_empty());
     match t.method.as_deref() {
         None | Some("grid") => {
             if has_ranges {
