@@ -785,6 +785,7 @@ fn simulate(a: SimulateArgs) -> anyhow::Result<Done> {
     sim::lyapunov::attach(&mut p, crate::graph::spectra::DEFAULT_SPECTRUM_LIMIT);
     let mut tr = a.trace.as_ref().map(|_| sim::Trace::new(a.trace_samples));
     let m = sim::simulate(&p, &mut sim::Workspace::new(), tr.as_mut());
+    let bound = conditions::fixed_time(&p);
     if let (Some(path), Some(tr)) = (&a.trace, &tr) {
         crate::note!(
             "{}",
@@ -799,11 +800,33 @@ fn simulate(a: SimulateArgs) -> anyhow::Result<Done> {
         );
     }
     if a.json {
-        json(&m)?
+        json(&Simulated {
+            metrics: &m,
+            fixed_time_bound: bound.bound,
+            fixed_time_bound_worst: bound.bound_worst,
+        })?
     } else {
-        out(&sim::render(&m))?
+        let opt = |x: Option<f64>| x.map_or_else(|| "none".into(), |v| format!("{v:.6}"));
+        out(&format!(
+            "{}{:<26} {} (worst case {})\n",
+            sim::render(&m),
+            "fixed_time_bound (s)",
+            opt(bound.bound),
+            opt(bound.bound_worst)
+        ))?
     }
     Ok(Done::Ok)
+}
+
+/// What `simulate --json` prints: the run's metrics, then the fixed-time bound of its
+/// scenario (from the conditions, `conditions::fixed_time`: a fact of the scenario, not of
+/// the simulation).
+#[derive(serde::Serialize)]
+struct Simulated<'a> {
+    #[serde(flatten)]
+    metrics: &'a sim::RunMetrics,
+    fixed_time_bound: Option<f64>,
+    fixed_time_bound_worst: Option<f64>,
 }
 
 fn conditions_cmd(a: ConditionsArgs) -> anyhow::Result<Done> {

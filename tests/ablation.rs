@@ -236,7 +236,7 @@ fn sweep_rows_of_the_ablation_have_no_verdict() {
     );
     let c = lin.conditions.as_ref().unwrap();
     assert!(c.all_hold.is_none() && !c.proven, "{c:?}");
-    assert!(lin.metrics.as_ref().unwrap().fixed_time_bound.is_none());
+    assert!(c.fixed_time_bound.is_none() && c.fixed_time_bound_worst.is_none());
     let tanh = rows.iter().find(|r| r.variant == "tanh_sign").unwrap();
     assert!(tanh.conditions.as_ref().unwrap().all_hold.is_some());
     let liu = rows

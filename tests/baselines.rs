@@ -155,7 +155,7 @@ fn every_baseline_keeps_the_input_bound_in_simulation() {
                 "{scen} {law:?}: |u| = {worst}"
             );
             assert!(
-                m.fixed_time_bound.is_none(),
+                consensus_mc::conditions::fixed_time(&p).bound.is_none(),
                 "no fixed-time bound for a baseline"
             );
         }

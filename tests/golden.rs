@@ -173,16 +173,24 @@ fn scenarios_print_the_golden_metrics() {
         }
         let want_text = std::fs::read_to_string(&want)
             .unwrap_or_else(|e| panic!("{}: {e} (CONSENSUS_MC_BLESS=1 writes it)", want.display()));
-        // Rust prints an f64 with the fewest digits that read back to the same bits, so equal
-        // text is equal bits.
-        if got != want_text {
-            let line = got
-                .lines()
-                .zip(want_text.lines())
-                .find(|(a, b)| a != b)
-                .map(|(a, b)| format!("got {a}, want {b}"))
-                .unwrap_or_else(|| "different length".into());
-            failures.push(format!("{name}: {line}"));
+        // Rust prints an f64 with the fewest digits that read back to the same bits, and
+        // reading is correctly rounded, so equal values are equal bits. The keys are compared
+        // as a set (a JSON object has no order).
+        let parse = |t: &str| -> serde_json::Map<String, serde_json::Value> {
+            serde_json::from_str(t).unwrap_or_else(|e| panic!("{name}: {e}"))
+        };
+        let (g, w) = (parse(&got), parse(&want_text));
+        let mut keys: Vec<&String> = g.keys().chain(w.keys()).collect();
+        keys.sort();
+        keys.dedup();
+        for k in keys {
+            if g.get(k) != w.get(k) {
+                failures.push(format!(
+                    "{name}: {k}: got {:?}, want {:?}",
+                    g.get(k),
+                    w.get(k)
+                ));
+            }
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));

@@ -94,15 +94,13 @@ fn scenarios_inside_the_conditions_keep_every_promise() {
             );
         }
         // Fixed-time phase: every |e_i| enters its band before the paper's bound.
-        let (ts, tb) = (m.sliding_time.expect(name), m.fixed_time_bound.expect(name));
+        let ft = conditions::fixed_time(&p);
+        let (ts, tb) = (m.sliding_time.expect(name), ft.bound.expect(name));
         assert!(
             ts <= tb,
             "{name}: sliding at {ts} s after the fixed-time bound {tb} s"
         );
-        assert!(
-            m.fixed_time_bound.unwrap() <= m.fixed_time_bound_worst.unwrap(),
-            "{name}"
-        );
+        assert!(tb <= ft.bound_worst.unwrap(), "{name}");
     }
 }
 
@@ -150,7 +148,7 @@ fn reproduce_study_keeps_bounds_and_reaches_consensus() {
         assert_input_bound(&case.name(), &p, &m, &tr);
         assert_velocity_bound(&case.name(), &p, &m, &tr);
         assert_eq!(m.outcome, Outcome::Converged, "{}", case.name());
-        if let Some(tb) = m.fixed_time_bound {
+        if let Some(tb) = c.fixed_time.bound {
             assert!(m.sliding_time.unwrap() <= tb, "{}", case.name());
         } else {
             // With unit weights mu_i < 0: the paper gives no bound, the run still slides.

@@ -402,6 +402,8 @@ pub fn prepare(s: &Sweep, run: usize, memo: &mut GraphMemo) -> Prepared {
                     }
                 })
                 .fold(f64::INFINITY, f64::min),
+            fixed_time_bound: c.fixed_time.bound,
+            fixed_time_bound_worst: c.fixed_time.bound_worst,
         });
         rows.push(row);
         problems.push(Some(p));

@@ -96,6 +96,10 @@ pub struct CondSummary {
     pub all_hold: Option<bool>,
     /// Smallest margin `rhs - lhs` over the inequalities, relative to `|rhs|`.
     pub min_rel_margin: f64,
+    /// The fixed-time bound from the run's `e_i(0)` and the paper's worst case
+    /// (`conditions::FixedTime`; `None` where no bound exists).
+    pub fixed_time_bound: Option<f64>,
+    pub fixed_time_bound_worst: Option<f64>,
 }
 
 macro_rules! columns {
@@ -221,8 +225,8 @@ columns! {
     graph_hypothesis_holds: OBool = |r| r.conditions.as_ref().map(|c| c.graph_holds), "the result's graph hypothesis holds";
     conditions_hold: OBool = |r| r.conditions.as_ref().and_then(|c| c.all_hold), "every parameter condition and the graph hypothesis hold (null for a baseline: no theorem)";
     min_rel_margin: OF64 = |r| r.conditions.as_ref().map(|c| c.min_rel_margin), "smallest (rhs - lhs) / |rhs| over the conditions (< 0: one fails)";
-    fixed_time_bound: OF64 = |r| m(r, |m| m.fixed_time_bound).flatten(), "max_i (T_i1 + T_i2) from e_i(0), s";
-    fixed_time_bound_worst: OF64 = |r| m(r, |m| m.fixed_time_bound_worst).flatten(), "the paper's worst-case bound, s";
+    fixed_time_bound: OF64 = |r| r.conditions.as_ref().and_then(|c| c.fixed_time_bound), "max_i (T_i1 + T_i2) from e_i(0), s";
+    fixed_time_bound_worst: OF64 = |r| r.conditions.as_ref().and_then(|c| c.fixed_time_bound_worst), "the paper's worst-case bound, s";
     allowance: OF64 = |r| m(r, |m| m.allowance), "sampled-data allowance h a_max";
     outcome: Str = |r| r.outcome.as_str(), "converged, not_converged, non_finite, invalid_scenario, panicked";
     nonfinite_time: OF64 = |r| m(r, |m| m.nonfinite_time).flatten(), "time of the first non-finite state, s";

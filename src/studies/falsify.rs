@@ -315,7 +315,7 @@ fn evaluate(
     e.v_excess = Some(m.v_excess);
     e.allowance = Some(m.allowance);
     e.sliding_time = m.sliding_time;
-    e.fixed_time_bound = m.fixed_time_bound;
+    e.fixed_time_bound = c.fixed_time.bound;
     e.objective = match kind {
         // Signed: negative is the closest approach to the bounds from inside, so that the
         // search has a slope to climb where no run leaves them.
@@ -323,7 +323,7 @@ fn evaluate(
             Some((m.v_hi - p.limits.v_max).max(p.limits.v_min - m.v_lo) - m.allowance)
         }
         Objective::UExcess => Some(m.peak_abs_u - p.limits.u_max),
-        Objective::Sliding => match (m.sliding_time, m.fixed_time_bound) {
+        Objective::Sliding => match (m.sliding_time, c.fixed_time.bound) {
             (Some(t), Some(b)) if b > 0.0 => Some(t / b - 1.0),
             (None, Some(b)) if b > 0.0 && b < p.horizon() => Some(p.horizon() / b - 1.0),
             _ => None,

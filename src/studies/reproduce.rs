@@ -282,7 +282,7 @@ RK4 under the held input. Written by `consensus-mc reproduce`.\n"
             m.v_excess,
             m.peak_abs_u,
             opt(m.sliding_time),
-            opt(m.fixed_time_bound),
+            opt(r.conditions.fixed_time.bound),
         );
     }
     write_text(&out.join("README.md"), &summary)?;

@@ -77,11 +77,6 @@ pub struct RunMetrics {
     pub sliding_time: Option<f64>,
     /// The band `delta` used for `sliding_time`.
     pub sliding_band: f64,
-    /// Fixed-time bound `max_i (T_i1 + T_i2)` from this run's `e_i(0)` (`None` if the
-    /// bound does not exist because a margin is not positive).
-    pub fixed_time_bound: Option<f64>,
-    /// The paper's worst case over all admissible initial states.
-    pub fixed_time_bound_worst: Option<f64>,
     /// `h a_max`.
     pub allowance: f64,
     /// `max_i |v_i - v_r|` at the last state sample.
@@ -164,14 +159,6 @@ pub fn render(m: &RunMetrics) -> String {
     row(
         "sliding_time (s)",
         format!("{} (band {:.3e})", opt(m.sliding_time), m.sliding_band),
-    );
-    row(
-        "fixed_time_bound (s)",
-        format!(
-            "{} (worst case {})",
-            opt(m.fixed_time_bound),
-            opt(m.fixed_time_bound_worst)
-        ),
     );
     row("final_speed_error", format!("{:.3e}", m.final_speed_error));
     row("control_energy", format!("{:.6}", m.control_energy));

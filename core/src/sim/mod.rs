@@ -21,7 +21,6 @@ pub mod trace;
 pub use metrics::{Outcome, RunMetrics, render};
 pub use trace::Trace;
 
-use crate::conditions::fixed_time;
 use crate::controller::baseline::{self, WithLaw};
 use crate::controller::law::{Law, PaperLaw};
 use crate::controller::reference::{self, Reference, WithReference};
@@ -557,7 +556,6 @@ pub(crate) fn finish(p: &Problem, a: &Acc, v_final: &[f64]) -> RunMetrics {
     let (band, u_max, lyap) = (p.derived.sliding_band, l.u_max, p.lyapunov.as_deref());
     let elapsed = steps_done as f64 * h;
     let nt = p.n() as f64 * elapsed.max(h);
-    let conds = evaluate_bound(p);
     let (v_min, v_max) = (l.v_min, l.v_max);
     let v_excess = 0.0f64.max(v_hi - v_max).max(v_min - v_lo);
     let final_speed_error = v_final
@@ -623,8 +621,6 @@ pub(crate) fn finish(p: &Problem, a: &Acc, v_final: &[f64]) -> RunMetrics {
         switch_rate: switches as f64 / nt,
         sliding_time,
         sliding_band: band,
-        fixed_time_bound: conds.0,
-        fixed_time_bound_worst: conds.1,
         allowance: p.derived.allowance,
         final_speed_error,
         control_energy: h * energy,
@@ -633,10 +629,4 @@ pub(crate) fn finish(p: &Problem, a: &Acc, v_final: &[f64]) -> RunMetrics {
         lyapunov_max_rise: lyap.and(sliding_time).map(|_| ly.max_rise),
         steps: steps_done,
     }
-}
-
-/// The fixed-time bounds (instance, worst case) of the run's scenario.
-fn evaluate_bound(p: &Problem) -> (Option<f64>, Option<f64>) {
-    let ft = fixed_time(p);
-    (ft.bound, ft.bound_worst)
 }
