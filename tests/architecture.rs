@@ -704,6 +704,7 @@ fn a_new_switching_term_is_written_as_architecture_md_shows() {
     }
 
     impl Term for SmoothSign {
+        const EXAMPLE: Self = SmoothSign { eps: 0.05 };
         type Switching = Self;
         fn switching(&self, _h: f64, _b_min: f64) -> Self {
             *self

@@ -272,39 +272,7 @@ fn stranger(base: &Problem, seed: u64, source: bool) -> Problem {
 /// `source`, agent 0 of every lane hears nobody (in-degree 0: Ren's relative law applies 0 there).
 #[test]
 fn heterogeneous_lanes_are_the_scalar_loop_bit_for_bit() {
-    use consensus_mc::scenario::{LawSpec, ReferenceKind, SwitchingSpec};
-    let baselines = [
-        LawSpec::SaturatedPd { k_p: 1.0, k_d: 2.0 },
-        LawSpec::Ren2008Bounded { k_r: 1.0, k_v: 2.0 },
-        LawSpec::Ren2008Relative { k_r: 1.0, k_v: 2.0 },
-        LawSpec::VelocityFreeBounded {
-            k_r: 1.0,
-            a: 2.0,
-            b: 2.0,
-        },
-        LawSpec::Liu2016FixedTime {
-            c1: 2.0,
-            c2: 2.0,
-            c3: 0.25,
-            c4: 1.0,
-            gamma1: 2.0,
-            gamma2: 2.0,
-            f: None,
-        },
-    ];
-    let mut laws: Vec<(LawSpec, ReferenceKind, SwitchingSpec)> = Vec::new();
-    for &r in ReferenceKind::ALL {
-        for sw in [
-            SwitchingSpec::Sign,
-            SwitchingSpec::BoundaryLayer { phi: 0.01 },
-            SwitchingSpec::Implicit,
-        ] {
-            laws.push((LawSpec::Paper, r, sw));
-        }
-    }
-    for b in baselines {
-        laws.push((b, ReferenceKind::Tanh, SwitchingSpec::Sign));
-    }
+    let laws = consensus_mc::controller::every_law();
     let mut groups = 0;
     let mut kinds = [0usize; 4];
     let mut tracked = 0;

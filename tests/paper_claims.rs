@@ -257,11 +257,7 @@ fn every_reference_and_switching_keeps_the_input_bound_exactly() {
         .iter()
         .filter(|r| consensus_mc::controller::reference::facts(**r).theorem())
     {
-        for switching in [
-            SwitchingSpec::Sign,
-            SwitchingSpec::BoundaryLayer { phi: 0.05 },
-            SwitchingSpec::Implicit,
-        ] {
+        for &switching in SwitchingSpec::EXAMPLES {
             let mut sc = base.clone();
             sc.controller.reference = Some(reference);
             sc.controller.switching = switching;

@@ -13,6 +13,7 @@ use arrow_schema::{ArrowError, DataType, Field, Schema};
 use crate::design::Fractions;
 use crate::graph::facts::GraphFacts;
 use crate::sim::RunMetrics;
+use crate::spec::{LawSpec, ReferenceKind, SwitchingSpec};
 
 /// What a row knows about its scenario and variant. Sections are `None` when the run could not
 /// be drawn (`invalid_scenario`) or the variant's scenario was rejected.
@@ -165,9 +166,9 @@ columns! {
     horizon: OF64 = |r| Some(r.horizon), "simulated time T, s: the censoring time of consensus_time";
     variant: Str = |r| r.variant.as_str(), "variant label from the sweep file";
     variant_base: Str = |r| r.variant_base.as_str(), "the variant's label as written in the sweep file (the entry a grid inside a variant expanded; equal to variant otherwise)";
-    law: Str = |r| r.law.as_str(), "control law: paper, saturated_pd, ren2008_bounded, ren2008_relative, velocity_free_bounded, liu2016_fixed_time";
-    reference: Str = |r| r.reference.as_str(), "reference velocity of the paper's law: tanh, filtered, rho, linear (the ablation; - for a baseline)";
-    switching: Str = |r| r.switching.as_str(), "switching term: sign, boundary_layer, implicit";
+    law: Str = |r| r.law.as_str(), "control law: paper, {baselines}";
+    reference: Str = |r| r.reference.as_str(), "reference velocity of the paper's law: {references} (linear is the ablation; - for a baseline)";
+    switching: Str = |r| r.switching.as_str(), "switching term: {switching}";
     switching_phi: OF64 = |r| r.switching_phi, "boundary-layer width phi (implicit: h b_min max alpha_i)";
     information: Str = |r| r.information.as_str(), "measurements the law uses";
     graph_family: OStr = |r| r.graph_family.clone(), "graph family the graph was drawn from";
@@ -303,6 +304,16 @@ pub fn batch(rows: &[Row], schema: Arc<Schema>) -> Result<RecordBatch, ArrowErro
     RecordBatch::try_new(schema, cols)
 }
 
+/// A column's description with the names of the laws, references and switching terms filled
+/// in from their lists (`{baselines}`, `{references}`, `{switching}`), so that no list is
+/// written out twice.
+fn with_names(doc: &str) -> String {
+    let references: Vec<&str> = ReferenceKind::ALL.iter().map(|r| r.name()).collect();
+    doc.replace("{baselines}", &LawSpec::BASELINES.join(", "))
+        .replace("{references}", &references.join(", "))
+        .replace("{switching}", &SwitchingSpec::ALL.join(", "))
+}
+
 /// The schema documentation as a Markdown table.
 pub fn schema_markdown() -> String {
     let mut s = String::from(
@@ -316,8 +327,9 @@ would save little while changing the schema every reader and the bit-for-bit `re
     );
     for (name, ty, null, doc) in COLUMNS {
         s.push_str(&format!(
-            "| `{name}` | {ty} | {} | {doc} |\n",
-            if *null { "yes" } else { "no" }
+            "| `{name}` | {ty} | {} | {} |\n",
+            if *null { "yes" } else { "no" },
+            with_names(doc)
         ));
     }
     s.push_str(

@@ -15,6 +15,7 @@ use crate::graph::Digraph;
 use crate::problem::{Gains, Problem};
 use crate::real::Real;
 pub use crate::spec::Information;
+use crate::spec::{LawSpec, ReferenceKind, SwitchingSpec};
 
 /// The gains of the paper's law as a law reads them: of one run ([`Gains`], `f64`) or of
 /// lanes of runs (one value per lane, [`crate::sim::lanes`]). A lane reads its own run's
@@ -158,6 +159,24 @@ impl Setting<f64> for Problem {
     fn graph(&self) -> &Digraph {
         &self.graph
     }
+}
+
+/// Every law of the crate as the tests that cover them all iterate it: the paper's law with
+/// every reference ([`ReferenceKind::ALL`]) and every switching term's example
+/// ([`SwitchingSpec::EXAMPLES`]), then every baseline with its default gains
+/// ([`baseline::defaults`]; with the tanh reference and `sgn`, which a baseline does not
+/// read). Made from the three lists, so a new reference, switching term or baseline is in
+/// every such test with no edit to the tests.
+pub fn every_law() -> Vec<(LawSpec, ReferenceKind, SwitchingSpec)> {
+    let paper = ReferenceKind::ALL.iter().flat_map(|&r| {
+        SwitchingSpec::EXAMPLES
+            .iter()
+            .map(move |&s| (LawSpec::Paper, r, s))
+    });
+    let baselines = baseline::defaults()
+        .into_iter()
+        .map(|b| (b, ReferenceKind::Tanh, SwitchingSpec::default()));
+    paper.chain(baselines).collect()
 }
 
 /// `sgn` with `sgn(0) = 0`, as in the paper's notation.

@@ -12,6 +12,7 @@ pub struct BoundaryLayerTerm {
 }
 
 impl Term for BoundaryLayer {
+    const EXAMPLE: Self = BoundaryLayer { phi: 0.01 };
     type Switching = BoundaryLayerTerm;
     fn switching(&self, _: f64, _: f64) -> BoundaryLayerTerm {
         BoundaryLayerTerm {

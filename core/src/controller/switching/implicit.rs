@@ -17,6 +17,7 @@ pub struct ImplicitTerm {
 }
 
 impl Term for Implicit {
+    const EXAMPLE: Self = Implicit {};
     type Switching = ImplicitTerm;
     fn switching(&self, h: f64, b_min: f64) -> ImplicitTerm {
         ImplicitTerm { hb: h * b_min }

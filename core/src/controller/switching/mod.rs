@@ -24,6 +24,9 @@ pub trait Term: Copy {
     /// The theorems are proved with this term (only `sgn(e_i)`): with any other, the
     /// conditions report says that no theorem covers the run as stated.
     const THEOREMS: bool = false;
+    /// The term with example parameters: what the tests that cover every switching term run
+    /// ([`SwitchingSpec::EXAMPLES`], `controller::every_law`).
+    const EXAMPLE: Self;
     /// What the step loop runs: the parameters themselves, or quantities derived from them
     /// once per run.
     type Switching: Switching;
@@ -106,6 +109,13 @@ macro_rules! declare {
         }
 
         impl SwitchingSpec {
+            /// Every switching term with its file's example parameters ([`Term::EXAMPLE`]), in
+            /// the order of the list: what a test that covers every term iterates.
+            pub const EXAMPLES: &'static [SwitchingSpec] = &[$({
+                let $kind { $($($field,)*)? } = <$kind as Term>::EXAMPLE;
+                SwitchingSpec::$kind $({ $($field,)* })?
+            },)*];
+
             /// The theorems are proved with this term ([`Term::THEOREMS`]: only the paper's
             /// `sgn`).
             pub fn theorems(&self) -> bool {

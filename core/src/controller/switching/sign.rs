@@ -5,6 +5,7 @@ use crate::controller::{GainsOf, sgn};
 use crate::real::Real;
 
 impl Term for Sign {
+    const EXAMPLE: Self = Sign {};
     const THEOREMS: bool = true;
     type Switching = Self;
     fn switching(&self, _: f64, _: f64) -> Self {
