@@ -506,54 +506,6 @@ fn a_reference_is_one_file_and_one_entry_in_the_list() {
     named_only_in("reference", "ReferenceKind", &types);
 }
 
-/// The example of ARCHITECTURE.md ("A new reference velocity"): a softsign reference written
-/// against the public trait compiles, has the defaults it should, and its law is what it says.
-#[test]
-fn a_new_reference_is_written_as_architecture_md_shows() {
-    use consensus_mc::controller::GainsOf;
-    use consensus_mc::controller::reference::{Cover, GraphNeed, Reference};
-    use consensus_mc::fastmath::{Exact, Math};
-    use consensus_mc::real::Real;
-
-    #[derive(Debug, Clone, Copy)]
-    pub struct Softsign;
-
-    impl Reference for Softsign {
-        fn cover(_manipulator: bool, _symmetric: bool) -> Cover {
-            Cover {
-                result: "softsign reference (no theorem)",
-                equations: "none",
-                proven: false,
-                theorem: false,
-                note: Some("beyond the paper: no theorem covers the softsign reference"),
-            }
-        }
-        fn r<M: Math, T: Real>(&self, g: &impl GainsOf<T>, i: usize, eta: T, _: T, _: T) -> T {
-            let y = eta * g.kap(i);
-            g.v_r() - y / (y.abs() + 1.0) * g.m()
-        }
-    }
-
-    let doc =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/ARCHITECTURE.md")).unwrap();
-    assert!(doc.contains("pub struct Softsign;") && doc.contains("`Softsign softsign,`"));
-    assert_eq!(Softsign::GRAPH, GraphNeed::StronglyConnected);
-    const { assert!(!Softsign::GRAPH_FREE && !Softsign::FILTER_STATE && !Softsign::LYAPUNOV) };
-    assert!(!Softsign::cover(true, false).theorem);
-    let (_, p) = consensus_mc::scenario::load(Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/sweeps/scenarios/thm1_symmetric.json"
-    )))
-    .unwrap();
-    let g = &p.gains;
-    for eta in [-1e3, -1.0, 0.0, 0.3, 1e3] {
-        let r = Softsign.r::<Exact, f64>(g, 0, eta, 0.0, 0.0);
-        let y = eta * GainsOf::<f64>::kap(g, 0);
-        assert_eq!(r, g.v_r - y / (y.abs() + 1.0) * g.m);
-        assert!((r - g.v_r).abs() < g.m);
-    }
-}
-
 /// Issue 18: a baseline is one file and one entry in `for_each_baseline!` (`spec.rs`). Each
 /// entry has its file `controller/baseline/<name>.rs`, which implements `Baseline` for the
 /// entry's type, and its name is its `kind` in scenarios and sweeps; no source file outside
@@ -579,65 +531,6 @@ fn a_baseline_is_one_file_and_one_entry_in_the_list() {
         types.push(ty);
     }
     named_only_in("baseline", "LawSpec", &types);
-}
-
-/// The example of ARCHITECTURE.md ("A new baseline law"): a smoothly saturated PD law written
-/// against the public traits compiles, runs in the step loop, and keeps `|u| <= u_max`.
-#[test]
-fn a_new_baseline_is_written_as_architecture_md_shows() {
-    use consensus_mc::controller::baseline::Baseline;
-    use consensus_mc::controller::law::Law;
-    use consensus_mc::controller::{GainsOf, Setting};
-    use consensus_mc::fastmath::{Exact, Math};
-    use consensus_mc::plant::DoubleIntegrator;
-    use consensus_mc::real::Real;
-    use consensus_mc::sim::{Workspace, run};
-    use consensus_mc::spec::{Information, Limits};
-
-    // What the list entry declares (here by hand: the entry would declare it).
-    #[derive(Debug, Clone, Copy)]
-    pub struct TanhPd {
-        pub k_p: f64,
-        pub k_d: f64,
-    }
-
-    impl Baseline for TanhPd {
-        const INFORMATION: Information = Information::PAPER;
-        type Law = Self;
-        fn law(&self, _: &Limits) -> Self {
-            *self
-        }
-    }
-
-    impl Law for TanhPd {
-        #[inline(always)]
-        fn control<M: Math, T: Real>(
-            &self,
-            p: &impl Setting<T>,
-            _: usize,
-            eta: T,
-            _: T,
-            v: T,
-            _: T,
-        ) -> (T, T, T) {
-            let (u_max, v_r) = (p.problem().limits.u_max, p.gains().v_r());
-            let e = v - v_r;
-            (M::tanh(eta * -self.k_p - e * self.k_d) * u_max, e, v_r)
-        }
-    }
-
-    let doc =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/ARCHITECTURE.md")).unwrap();
-    assert!(doc.contains("impl Baseline for TanhPd {") && doc.contains("TanhPd tanh_pd {"));
-    let (_, p) = consensus_mc::scenario::load(Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/sweeps/scenarios/thm1_symmetric.json"
-    )))
-    .unwrap();
-    let law = TanhPd { k_p: 1.0, k_d: 2.0 }.law(&p.limits);
-    let m = run::<_, _, Exact>(&p, DoubleIntegrator, law, &mut Workspace::default(), None);
-    assert!(m.peak_abs_u <= p.limits.u_max && m.peak_abs_u > 0.0);
-    assert!(m.final_disagreement.is_finite());
 }
 
 /// Issue 18: a switching term is one file and one entry in `for_each_switching!` (`spec.rs`).
@@ -683,71 +576,244 @@ fn a_switching_term_is_one_file_and_one_entry_in_the_list() {
     named_only_in("switching", "SwitchingSpec", &types);
 }
 
-/// The example of ARCHITECTURE.md ("A new switching term"): a smooth sign written against the
-/// public traits compiles, runs in the step loop with the paper's tanh reference, and keeps
-/// `|u| <= u_max`.
+/// A recipe's block in ARCHITECTURE.md: the code of a fence right after a line
+/// `<!-- recipe NAME: entry LIST -->` (inserted as the last entry of the list macro `LIST`)
+/// or `<!-- recipe NAME: file PATH -->` (written to `PATH`).
+#[derive(Debug)]
+struct Block {
+    recipe: String,
+    action: String,
+    target: String,
+    code: String,
+}
+
+fn recipe_blocks(doc: &str) -> Vec<Block> {
+    let lines: Vec<&str> = doc.lines().collect();
+    let mut out = Vec::new();
+    for (i, line) in lines.iter().enumerate() {
+        let Some(rest) = line.trim().strip_prefix("<!-- recipe ") else {
+            continue;
+        };
+        let rest = rest
+            .strip_suffix("-->")
+            .expect("a recipe marker ends with -->")
+            .trim();
+        let (recipe, what) = rest
+            .split_once(": ")
+            .expect("<!-- recipe NAME: ACTION TARGET -->");
+        let (action, target) = what.split_once(' ').expect("an action and its target");
+        let fence = lines[i + 1];
+        let indent = fence.len() - fence.trim_start().len();
+        assert_eq!(
+            fence.trim(),
+            "```rust",
+            "line {}: a ```rust fence follows a recipe marker",
+            i + 2
+        );
+        let body: Vec<&str> = lines[i + 2..]
+            .iter()
+            .take_while(|l| l.trim() != "```")
+            .map(|l| l.get(indent..).unwrap_or("").trim_end())
+            .collect();
+        out.push(Block {
+            recipe: recipe.into(),
+            action: action.into(),
+            target: target.into(),
+            code: body.join("\n") + "\n",
+        });
+    }
+    out
+}
+
+/// Copies the workspace's sources (not `target/`, `.git/` or `results/`) to `to`.
+fn copy_sources(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let name = e.file_name();
+        let name = name.to_string_lossy();
+        if from == Path::new(env!("CARGO_MANIFEST_DIR"))
+            && (name.starts_with("target") || name == ".git" || name == "results")
+        {
+            continue;
+        }
+        let (src, dst) = (e.path(), to.join(&*name));
+        if e.file_type().unwrap().is_dir() {
+            copy_sources(&src, &dst);
+        } else {
+            std::fs::copy(&src, &dst).unwrap();
+        }
+    }
+}
+
+/// Inserts `entry` as the last entry of the list macro `list` (`macro_rules! list { ($then:ident)
+/// => { $then! { ... } }; }`), found among the sources under `root`.
+fn insert_entry(root: &Path, list: &str, entry: &str) {
+    let mut found = None;
+    let mut stack = vec![root.join("core/src"), root.join("src")];
+    while let Some(dir) = stack.pop() {
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                let text = std::fs::read_to_string(&p).unwrap();
+                if text.contains(&format!("macro_rules! {list} {{")) {
+                    found = Some((p, text));
+                }
+            }
+        }
+    }
+    let (path, text) = found.unwrap_or_else(|| panic!("no macro_rules! {list} in the sources"));
+    let start = text.find(&format!("macro_rules! {list} {{")).unwrap();
+    let open = start
+        + text[start..]
+            .find("$then! {")
+            .expect("the list calls $then!")
+        + 8;
+    // The matching brace, counting braces outside line comments (the entries' docs hold some).
+    let (mut depth, mut at) = (1usize, open);
+    'lines: for line in text[open..].split_inclusive('\n') {
+        let code = line.split("//").next().unwrap();
+        for (k, ch) in code.char_indices() {
+            match ch {
+                '{' => depth += 1,
+                '}' => {
+                    depth -= 1;
+                    if depth == 0 {
+                        at += k;
+                        break 'lines;
+                    }
+                }
+                _ => {}
+            }
+        }
+        at += line.len();
+    }
+    assert_eq!(depth, 0, "{list}: unbalanced braces");
+    // Before the closing brace's line, indented as the entries are.
+    let line_start = text[..at].rfind('\n').unwrap() + 1;
+    let indented: String = entry
+        .lines()
+        .map(|l| {
+            if l.is_empty() {
+                "\n".to_string()
+            } else {
+                format!("            {l}\n")
+            }
+        })
+        .collect();
+    let patched = format!("{}{indented}{}", &text[..line_start], &text[line_start..]);
+    std::fs::write(&path, patched).unwrap();
+}
+
+/// The change recipes of ARCHITECTURE.md ("Where each kind of change goes") are checked by
+/// doing them: a copy of the workspace gets every marked block (each entry inserted as the
+/// last of its list, each file written), is built, and runs each recipe's check
+/// `tests/recipes/NAME.rs`, its own `tests/architecture.rs` (the new entries are each one file
+/// and one list entry, the floors hold) and `tests/lanes.rs` (the new laws in lanes, bit for
+/// bit with the scalar loop, through `controller::every_law`). The copy builds into this
+/// build's target folder, so only the workspace's own crates are compiled again.
 #[test]
-fn a_new_switching_term_is_written_as_architecture_md_shows() {
-    use consensus_mc::controller::GainsOf;
-    use consensus_mc::controller::law::PaperLaw;
-    use consensus_mc::controller::reference::Tanh;
-    use consensus_mc::controller::switching::{Switching, Term};
-    use consensus_mc::fastmath::Exact;
-    use consensus_mc::plant::DoubleIntegrator;
-    use consensus_mc::real::Real;
-    use consensus_mc::sim::{Workspace, run};
-
-    // What the list entry declares (here by hand: the entry would declare it).
-    #[derive(Debug, Clone, Copy)]
-    pub struct SmoothSign {
-        pub eps: f64,
+fn every_recipe_compiles_and_runs_as_written() {
+    if std::env::var_os("CONSENSUS_MC_RECIPE_COPY").is_some() {
+        return; // the copy itself: no copy of the copy
     }
-
-    impl Term for SmoothSign {
-        const EXAMPLE: Self = SmoothSign { eps: 0.05 };
-        type Switching = Self;
-        fn switching(&self, _h: f64, _b_min: f64) -> Self {
-            *self
-        }
-        fn given_width(&self) -> Option<f64> {
-            Some(self.eps)
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let doc = std::fs::read_to_string(root.join("ARCHITECTURE.md")).unwrap();
+    let blocks = recipe_blocks(&doc);
+    let mut recipes: Vec<&str> = blocks.iter().map(|b| b.recipe.as_str()).collect();
+    recipes.dedup();
+    for want in ["reference", "switching", "baseline"] {
+        assert!(
+            recipes.contains(&want),
+            "ARCHITECTURE.md marks the {want} recipe's blocks"
+        );
+    }
+    // target/<profile>/deps/<this test>: build the copy with the same profile, into the same
+    // target folder.
+    let exe = std::env::current_exe().unwrap();
+    let profile_dir = exe.parent().unwrap().parent().unwrap();
+    let target = profile_dir.parent().unwrap();
+    let copy = target.join("recipes/workspace");
+    if copy.exists() {
+        std::fs::remove_dir_all(&copy).unwrap_or_else(|e| panic!("{}: {e}", copy.display()));
+    }
+    copy_sources(root, &copy);
+    // Cargo names a workspace crate's artifacts by its name and version, not by where it
+    // sits: with a version of its own the copy's crates never overwrite this build's, while
+    // the registry's crates, built once, are shared.
+    for manifest in [
+        "Cargo.toml",
+        "core/Cargo.toml",
+        "cli/Cargo.toml",
+        "examples/custom-law/Cargo.toml",
+    ] {
+        let path = copy.join(manifest);
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(
+            text.contains("\nversion = \"0.1.0\"\n"),
+            "{manifest}: version 0.1.0"
+        );
+        std::fs::write(
+            &path,
+            text.replacen(
+                "\nversion = \"0.1.0\"\n",
+                "\nversion = \"0.1.0-recipe\"\n",
+                1,
+            ),
+        )
+        .unwrap();
+    }
+    for b in &blocks {
+        match b.action.as_str() {
+            "entry" => insert_entry(&copy, &b.target, &b.code),
+            "file" => {
+                let path = copy.join(&b.target);
+                assert!(!path.exists(), "{}: {} exists already", b.recipe, b.target);
+                std::fs::write(path, &b.code).unwrap();
+            }
+            other => panic!("{}: unknown recipe action {other}", b.recipe),
         }
     }
-
-    impl Switching for SmoothSign {
-        #[inline(always)]
-        fn value<T: Real>(&self, _: &impl GainsOf<T>, _: usize, e: T, _: T) -> T {
-            e / (e.abs() + self.eps)
-        }
+    let mut cmd = std::process::Command::new(std::env::var("CARGO").unwrap_or("cargo".into()));
+    cmd.current_dir(&copy)
+        .env("CARGO_TARGET_DIR", target)
+        .env("CONSENSUS_MC_RECIPE_COPY", "1")
+        .args([
+            "test",
+            "--offline",
+            "-p",
+            "consensus-mc",
+            "--test",
+            "architecture",
+            "--test",
+            "lanes",
+        ]);
+    if profile_dir.file_name().is_some_and(|p| p == "release") {
+        cmd.arg("--release");
     }
-
-    let doc =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/ARCHITECTURE.md")).unwrap();
+    for r in &recipes {
+        let check = root.join(format!("tests/recipes/{r}.rs"));
+        assert!(check.exists(), "{r}: its check tests/recipes/{r}.rs");
+        std::fs::copy(&check, copy.join(format!("tests/recipe_{r}.rs"))).unwrap();
+        cmd.args(["--test", &format!("recipe_{r}")]);
+    }
+    let out = cmd.output().unwrap();
+    let text = format!(
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(
-        doc.contains("impl Term for SmoothSign {")
-            && doc.contains("SmoothSign smooth_sign { eps: f64, },")
+        out.status.success(),
+        "the recipes applied to {}:\n{text}",
+        copy.display()
     );
-    const { assert!(!SmoothSign::THEOREMS) };
-    let (_, p) = consensus_mc::scenario::load(Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/sweeps/scenarios/thm1_symmetric.json"
-    )))
-    .unwrap();
-    let s = SmoothSign { eps: 0.05 };
-    assert_eq!(
-        s.layer_width(p.h, p.limits.b_min, &p.gains.alpha),
-        Some(0.05)
-    );
-    let g = &p.gains;
-    for e in [-1e3, -0.05, 0.0, 0.05, 1e3] {
-        let v = s.switching(p.h, p.limits.b_min).value(g, 0, e, 0.0);
-        assert!(v.abs() < 1.0 && v * e >= 0.0);
+    for r in &recipes {
+        assert!(
+            text.contains(&format!("recipe_{r}")),
+            "{r}: its check ran\n{text}"
+        );
     }
-    let law = PaperLaw {
-        reference: Tanh,
-        switching: s.switching(p.h, p.limits.b_min),
-    };
-    let m = run::<_, _, Exact>(&p, DoubleIntegrator, law, &mut Workspace::default(), None);
-    assert!(m.peak_abs_u <= p.limits.u_max && m.peak_abs_u > 0.0);
-    assert!(m.final_disagreement.is_finite());
 }

@@ -322,7 +322,9 @@ fn heterogeneous_lanes_are_the_scalar_loop_bit_for_bit() {
             }
         }
     }
-    assert_eq!(groups, 3 * 2 * 17);
+    // Every law of the lists: 4 references x 3 switching terms and 5 baselines, or more.
+    assert!(laws.len() >= 17);
+    assert_eq!(groups, 3 * 2 * laws.len());
     assert!(tracked > 0, "some groups with the Lyapunov function");
     assert!(
         kinds.iter().all(|&c| c > 100),
