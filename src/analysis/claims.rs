@@ -487,7 +487,7 @@ fn squash(s: &str) -> String {
 }
 
 /// The check as a Markdown page.
-pub fn render_markdown(c: &Checked) -> String {
+pub(crate) fn render_markdown(c: &Checked) -> String {
     let mut s = format!(
         "# Claims of `{}`\n\nRecomputed by `consensus-mc claims` from the results in `{}`: every value below comes from the data, and each statement is the text the study's report quotes.\n\n| claim | holds | values | quoted |\n|---|---|---|---|\n",
         c.study,

@@ -350,7 +350,7 @@ impl Summary {
 }
 
 /// The worker threads when none are asked for: every core the process may use.
-pub fn default_threads() -> usize {
+pub(crate) fn default_threads() -> usize {
     std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(1)

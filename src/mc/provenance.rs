@@ -15,7 +15,7 @@ use crate::error::OutputError;
 
 /// What `<file>.provenance.json` holds.
 #[derive(Debug, Serialize)]
-pub struct Provenance {
+pub(crate) struct Provenance {
     /// The results file.
     pub file: String,
     /// The whole command line as typed, every flag included, each word as a POSIX shell word.

@@ -64,7 +64,7 @@ pub struct VariantCheck {
 
 /// The check at one checkpoint.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct StopCheck {
+pub(crate) struct StopCheck {
     /// Runs up to the checkpoint.
     pub runs: usize,
     /// Every target of every variant met.

@@ -34,7 +34,7 @@ const UNITS: [(&str, &str, &str); 7] = [
 
 /// What a trace file says about where it came from (file metadata).
 #[derive(Debug, Clone, Default)]
-pub struct TraceInfo {
+pub(crate) struct TraceInfo {
     /// The scenario simulated, as JSON (one per variant in a file of several).
     pub scenario_json: String,
     /// Where the scenario came from: the scenario file, or `FILE run N`.
@@ -120,7 +120,10 @@ pub fn write_arrow(tr: &Trace, path: &Path) -> Result<(), OutputError> {
 /// scenario JSON; `consensus_mc.scenario.<label>` for each variant of a file of several),
 /// `consensus_mc.source`, `consensus_mc.version`, `consensus_mc.commit` and
 /// `consensus_mc.decimation`.
-pub fn write_traces(path: &Path, traces: &[(&str, &Trace, TraceInfo)]) -> Result<(), OutputError> {
+pub(crate) fn write_traces(
+    path: &Path,
+    traces: &[(&str, &Trace, TraceInfo)],
+) -> Result<(), OutputError> {
     let mut md = HashMap::new();
     let labels: Vec<&str> = traces.iter().map(|(l, _, _)| *l).collect();
     md.insert("consensus_mc.variants".to_string(), labels.join(","));
@@ -175,7 +178,7 @@ pub fn write_traces(path: &Path, traces: &[(&str, &Trace, TraceInfo)]) -> Result
 /// Writes the trace `tr` of the scenario `sc` (read from `scenario_file`, an `n`-agent
 /// run) to `path`, labelled with the scenario's name (else the file's stem). Returns the line
 /// that says what was written.
-pub fn write_scenario_trace(
+pub(crate) fn write_scenario_trace(
     path: &Path,
     scenario_file: &Path,
     sc: &crate::scenario::Scenario,

@@ -23,7 +23,7 @@ use rand_distr::{Distribution, StandardNormal};
 
 /// The state of one search.
 #[derive(Debug, Clone)]
-pub struct Cmaes {
+pub(crate) struct Cmaes {
     d: usize,
     lambda: usize,
     weights: Vec<f64>,
@@ -50,7 +50,7 @@ pub struct Cmaes {
 }
 
 /// `x` mirrored into `[0, 1]`.
-pub fn mirror(x: f64) -> f64 {
+pub(crate) fn mirror(x: f64) -> f64 {
     if !x.is_finite() {
         return 0.5;
     }

@@ -383,7 +383,7 @@ fn opt(x: Option<f64>) -> String {
 }
 
 /// The search as Markdown.
-pub fn markdown(r: &Falsified) -> String {
+pub(crate) fn markdown(r: &Falsified) -> String {
     let w = &r.evaluations[r.worst];
     let inside = r.evaluations.iter().filter(|e| e.inside).count();
     let invalid = r.evaluations.iter().filter(|e| e.invalid.is_some()).count();

@@ -156,7 +156,7 @@ impl Case {
 }
 
 /// Result of one case.
-pub struct CaseResult {
+pub(crate) struct CaseResult {
     pub case: Case,
     pub conditions: Conditions,
     pub metrics: RunMetrics,

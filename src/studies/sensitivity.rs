@@ -29,7 +29,7 @@ use crate::sweep::{SpecError, Sweep};
 /// Metadata key of the design's record in `OUT/design.arrow`.
 pub const SENSITIVITY_KEY: &str = "consensus_mc.sensitivity";
 /// Default bootstrap resamples.
-pub const DEFAULT_BOOTSTRAP: usize = 1000;
+pub(crate) const DEFAULT_BOOTSTRAP: usize = 1000;
 /// Keys that hold one value for the whole sweep (the engine runs one `h` and `T` per sweep),
 /// so they cannot be factors.
 const SWEEP_WIDE: [&str; 9] = [
@@ -440,7 +440,7 @@ pub struct FactorIndices {
 }
 
 /// The outputs analysed, each a value per run: its name, unit and definition.
-pub const OUTPUTS: [(&str, &str, &str); 2] = [
+pub(crate) const OUTPUTS: [(&str, &str, &str); 2] = [
     (
         "restricted_consensus_time",
         "s",
@@ -520,7 +520,7 @@ fn output_values(t: &Table, output: &str) -> Result<Vec<Option<f64>>, TableError
 }
 
 /// The indices of every output of every variant of the design's results `t`.
-pub fn analyse(plan: &SensitivityPlan, t: &Table) -> Result<Vec<OutputIndices>, TableError> {
+pub(crate) fn analyse(plan: &SensitivityPlan, t: &Table) -> Result<Vec<OutputIndices>, TableError> {
     let (n, d, reps) = (plan.samples, plan.factors.len(), plan.replicates);
     let points = plan.points.len();
     let run = t.u64("run")?;
@@ -728,7 +728,7 @@ fn ci_text(c: &Interval) -> String {
 }
 
 /// The study's tables as Markdown: one table per variant and output.
-pub fn markdown(r: &SensitivityRecord) -> String {
+pub(crate) fn markdown(r: &SensitivityRecord) -> String {
     let mut s = format!(
         "# Sensitivity: sweep `{}`\n\n| | |\n|---|---|\n| commit | `{}` |\n| factors | {} |\n| base samples N | {} |\n| design points N (d + 2) | {} |\n| replicates per point | {} (the same scenarios at every point) |\n| runs | {} per variant |\n| design | {} |\n| seed | {} (Sobol' scrambling and bootstrap) |\n| intervals | percentile 95 %, {} bootstrap resamples of the base rows |\n\n",
         cell(&r.sweep),

@@ -501,7 +501,7 @@ fn draw_initial(
 
 /// `eps` of the runs of grid point `g`: the sweep's fixed value or its grid value (never
 /// drawn: nothing is read from a random stream), the default 1e-2 without one.
-pub fn consensus_tolerance(s: &Sweep, g: usize) -> f64 {
+pub(crate) fn consensus_tolerance(s: &Sweep, g: usize) -> f64 {
     match &s.consensus_tol {
         None => Tolerances::default().consensus,
         Some(Num::Fixed(x)) => *x,

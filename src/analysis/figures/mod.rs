@@ -49,7 +49,7 @@ pub struct NotDrawn {
 }
 
 /// A figure drawn, or the reason it was not.
-pub type Drawing = Result<Figure, NotDrawn>;
+pub(crate) type Drawing = Result<Figure, NotDrawn>;
 
 /// Velocities further than this many half-ranges from the centre of the bounds are drawn at
 /// the edge of the peak-velocity figure, so that one wild run does not squeeze the bounds.

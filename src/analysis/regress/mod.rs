@@ -44,7 +44,7 @@ use rank::associate;
 pub use rank::{Association, Bootstrapped, partial, ranks, spearman};
 
 /// The default terms: connectivity and the degree that goes with it.
-pub const DEFAULT_COVARIATES: &str = "log(algebraic_connectivity),log(min_in_degree)";
+pub(crate) const DEFAULT_COVARIATES: &str = "log(algebraic_connectivity),log(min_in_degree)";
 
 /// What to fit.
 #[derive(Debug, Clone, PartialEq)]
@@ -210,7 +210,7 @@ struct Data {
 }
 
 /// `COLUMN=V1|V2|...` as [`RegressOptions::only`] reads it.
-pub fn parse_only(s: &str) -> Option<(String, Vec<String>)> {
+pub(crate) fn parse_only(s: &str) -> Option<(String, Vec<String>)> {
     let (c, v) = s.split_once('=')?;
     let values: Vec<String> = v.split('|').map(|x| x.trim().to_string()).collect();
     (!c.trim().is_empty() && values.iter().all(|x| !x.is_empty()))
@@ -559,7 +559,7 @@ fn strata_of(
 /// log mean edge weight and the graph family, those that vary among the rows with a positive
 /// connectivity; `None` when fewer than eight rows have one or the connectivity or the degree
 /// does not vary (then there is nothing to separate).
-pub fn report_terms(t: &Table) -> Option<Vec<String>> {
+pub(crate) fn report_terms(t: &Table) -> Option<Vec<String>> {
     let lam = t.f64("algebraic_connectivity").ok()?;
     let rows: Vec<usize> = (0..t.rows)
         .filter(|i| lam[*i].is_some_and(|v| v > 0.0 && v.is_finite()))
@@ -628,7 +628,7 @@ fn pval(p: f64) -> String {
 }
 
 /// The fit as Markdown: the coefficients' table, the rank correlations and the strata.
-pub fn markdown(r: &Regression) -> String {
+pub(crate) fn markdown(r: &Regression) -> String {
     let mut s = format!(
         "Cox proportional-hazards model of reaching consensus, `{}`{}: {} runs fitted ({} reached consensus, {} censored at the horizon{}); left out: {} whose conditions do not hold, {} with a covariate undefined, {} without an observation. Efron's ties, Newton–Raphson ({} iterations); Wald 95 % intervals from the observed information. A positive coefficient means sooner consensus: the hazard ratio is per unit of the term (per e-fold of a `log(...)` term), with the other terms held fixed{}. Likelihood-ratio test against no covariate: χ² = {} on {} df, p = {}; concordance {}.\n\n",
         cell(&r.variant),

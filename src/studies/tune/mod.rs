@@ -406,7 +406,7 @@ fn arms_of(
 }
 
 /// What `validate` says of a plan searched by CMA-ES: arms, laws, budget, rows.
-pub fn plan_summary(p: &TunePlan) -> String {
+pub(crate) fn plan_summary(p: &TunePlan) -> String {
     let Some(c) = &p.search else {
         return String::new();
     };

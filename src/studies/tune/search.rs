@@ -56,7 +56,7 @@ impl Range {
 }
 
 /// Within this share of a range's width of an end, a chosen value is reported on that edge.
-pub const EDGE: f64 = 0.01;
+pub(crate) const EDGE: f64 = 0.01;
 
 /// A tuning of every law: without a constraint, or under the velocity bound for all.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -302,7 +302,7 @@ pub(super) fn terms(objective: &[ObjectiveTerm], c: Option<Constraint>) -> Vec<O
 }
 
 /// The secondary objective that breaks ties: `min iae_mean`, then `min t100_rmst`.
-pub const TIE_BREAK: [&str; 2] = ["iae_mean", "t100_rmst"];
+pub(crate) const TIE_BREAK: [&str; 2] = ["iae_mean", "t100_rmst"];
 
 /// Every statistic of a candidate's rows.
 pub(super) fn stats_of(g: Option<&&GroupSummary>) -> BTreeMap<String, Option<f64>> {
