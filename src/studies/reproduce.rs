@@ -157,7 +157,6 @@ impl Case {
 
 /// Result of one case.
 pub(crate) struct CaseResult {
-    pub case: Case,
     pub conditions: Conditions,
     pub metrics: RunMetrics,
     pub trace: Trace,
@@ -169,7 +168,6 @@ pub(crate) fn simulate_case(case: &Case) -> CaseResult {
     let mut trace = Trace::new(1500);
     let metrics = sim::simulate(&p, &mut Workspace::new(), Some(&mut trace));
     CaseResult {
-        case: *case,
         conditions: conditions::evaluate(&p),
         metrics,
         trace,
