@@ -37,42 +37,16 @@ fn the_smooth_sign_is_a_switching_term_of_every_list() {
 
 #[test]
 fn a_sweep_grids_the_smooth_signs_parameter() {
-    let toml = r#"name = "smooth_sign"
-seed = 5
-runs = 2
-step = 1e-3
-horizon = 1.0
-
-[plant]
-kind = "double_integrator"
-
-[limits]
-v_min = -1.0
-v_max = 1.0
-u_max = 2.0
-b_min = 0.8
-b_max = 1.2
-tau_max = 0.3
-
-[graph]
-family = "erdos_renyi"
-n = 6
-p = 0.5
-
-[uncertainty]
-b = { kind = "constant" }
-tau = { kind = "sines" }
-
-[initial]
-x_spread = 2.0
-velocity = "uniform"
-
-[[variants]]
-label = "smooth"
-reference = "tanh"
-switching = { kind = "smooth_sign", eps = [0.01, 0.1] }
-"#;
-    let s = consensus_mc::sweep::Sweep::parse(toml, "smooth_sign.toml".as_ref())
+    // The CI sweep's scenario (its graph, limits, uncertainty, design), with one variant.
+    let ci = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/ci.toml"))
+        .unwrap();
+    let head = &ci[..ci.find("[[variants]]").unwrap()];
+    let toml = format!(
+        "{head}[[variants]]\nlabel = \"smooth\"\nreference = \"tanh\"\n\
+         switching = {{ kind = \"smooth_sign\", eps = [0.01, 0.1] }}\n"
+    )
+    .replace("horizon = 45.0", "horizon = 1.0");
+    let s = consensus_mc::sweep::Sweep::parse(&toml, "smooth_sign.toml".as_ref())
         .unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(s.variants.len(), 2, "one variant per value of eps");
     let rows = consensus_mc::mc::run::rows_of_run(&s, 0, &mut consensus_mc::sim::Workspace::new());
