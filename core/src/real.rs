@@ -25,6 +25,14 @@ pub trait Real:
     type Mask: LaneMask;
     /// The number of lanes: 1 for `f64`, [`LANES`] for [`F8`].
     const WIDTH: usize;
+    /// An `X` per lane, `[X; WIDTH]` (the step loop's per-lane accumulators: indices, the
+    /// disagreement and Lyapunov records).
+    type Lanes<X: Copy + std::fmt::Debug>: Copy
+        + std::fmt::Debug
+        + std::ops::Index<usize, Output = X>
+        + std::ops::IndexMut<usize>;
+    /// `x` in every lane.
+    fn per_lane<X: Copy + std::fmt::Debug>(x: X) -> Self::Lanes<X>;
     fn splat(x: f64) -> Self;
     /// Lane `l` (`l < WIDTH`). By reference: a value indexed by a loop counter would be
     /// copied to the stack first, which keeps the compiler from vectorising the lane loop.
@@ -107,6 +115,11 @@ impl LaneMask for M8 {
 impl Real for f64 {
     type Mask = bool;
     const WIDTH: usize = 1;
+    type Lanes<X: Copy + std::fmt::Debug> = [X; 1];
+    #[inline(always)]
+    fn per_lane<X: Copy + std::fmt::Debug>(x: X) -> [X; 1] {
+        [x]
+    }
     #[inline(always)]
     fn lane(&self, _: usize) -> f64 {
         *self
@@ -262,6 +275,11 @@ impl Neg for F8 {
 impl Real for F8 {
     type Mask = M8;
     const WIDTH: usize = LANES;
+    type Lanes<X: Copy + std::fmt::Debug> = [X; LANES];
+    #[inline(always)]
+    fn per_lane<X: Copy + std::fmt::Debug>(x: X) -> [X; LANES] {
+        [x; LANES]
+    }
     #[inline(always)]
     fn lane(&self, l: usize) -> f64 {
         self.0[l]

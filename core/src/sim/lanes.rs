@@ -237,17 +237,18 @@ pub(crate) fn run_lanes_ideal<P: Plant, L: Law, M: Math>(
 }
 
 /// Each lane's metrics, `None` where the lane went non-finite.
-fn metrics(ps: &[&Problem], accs: &[Acc; LANES], bufs: &Buffers<F8>) -> Vec<Option<RunMetrics>> {
+fn metrics(ps: &[&Problem], accs: &Acc<F8>, bufs: &Buffers<F8>) -> Vec<Option<RunMetrics>> {
     let mut v_final = vec![0.0; ps[0].n()];
     (0..ps.len())
         .map(|l| {
-            if accs[l].nonfinite_at.is_some() {
+            let acc = accs.lane(l);
+            if acc.nonfinite_at[0].is_some() {
                 return None;
             }
             for (o, vi) in v_final.iter_mut().zip(&bufs.v) {
                 *o = vi.0[l];
             }
-            Some(finish(ps[l], &accs[l], &v_final))
+            Some(finish(ps[l], &acc, &v_final))
         })
         .collect()
 }

@@ -7,6 +7,7 @@
 //! run alone and for eight runs in lanes ([`simulate_lanes`]), allocates nothing and reads
 //! agent state as columns and in-neighbours as CSR.
 
+mod acc;
 pub mod effects;
 pub mod external;
 mod lane_effects;
@@ -31,6 +32,8 @@ use crate::plant::{AnyPlant, DoubleIntegrator, LaneArms, Manipulator, Plant};
 use crate::problem::{PlantParams, Problem};
 use crate::real::LANES;
 use crate::spec::{ExternalLaw, ExternalPlant, World};
+use acc::Acc;
+pub(crate) use acc::disagreement_marks;
 use step::Isa;
 
 /// How often (in steps) the step loops look at the [`StopFlag`]: often enough that a run of
@@ -377,7 +380,7 @@ pub fn run<P: Plant, L: Law, M: Math>(
                 tau: &p.tau,
                 continuous: e.spec.world == World::Continuous,
             };
-            let [acc] = step::Baseline::run::<P, L, M, f64, 1, _, _, _>(
+            let acc = step::Baseline::run::<P, L, M, f64, 1, _, _, _>(
                 p.n() >= 64,
                 &[p],
                 &c,
@@ -413,7 +416,7 @@ fn alone_ideal<P: Plant, L: Law, M: Math, I: step::Isa>(
     debug_assert!(p.effects.is_none());
     ws.bufs.load(&[p], &law);
     let mut obs = observer(p, trace);
-    let [acc] = I::run::<P, L, M, f64, 1, _, _, _>(
+    let acc = I::run::<P, L, M, f64, 1, _, _, _>(
         p.n() >= 64,
         &[p],
         p,
@@ -427,132 +430,22 @@ fn alone_ideal<P: Plant, L: Law, M: Math, I: step::Isa>(
     finish(p, &acc, &ws.bufs.v)
 }
 
-/// What the step loop accumulates over one run (one lane); [`finish`] turns it into the
-/// metrics.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Acc {
-    pub steps_done: usize,
-    /// First state sample that was not finite.
-    pub nonfinite_at: Option<usize>,
-    /// Last state sample with `D > eps`.
-    pub last_bad: Option<usize>,
-    /// Last control sample with some `|e_i| > delta`.
-    pub last_out: Option<usize>,
-    pub d_last: f64,
-    pub v_lo: f64,
-    pub v_hi: f64,
-    pub u_peak: f64,
-    pub tv: f64,
-    pub energy: f64,
-    pub switches: u64,
-    pub ly: lyapunov::Tracker,
-    /// `D_0`.
-    pub d0: f64,
-    /// `D_0 / 10` and `D_0 / 100`.
-    pub d_thresholds: [f64; 2],
-    /// Last state sample with `D > D_0 / 10`, resp. `D_0 / 100`.
-    pub last_above: [Option<usize>; 2],
-    /// `sum_k D_k` over the state samples seen.
-    pub d_sum: f64,
-    /// `D` at the state samples of [`Marks::quarters`].
-    pub d_marks: [Option<f64>; 3],
-    /// `sum_k D_k` over the state samples of the tail seen (from [`Marks::tail_from`]).
-    pub d_tail_sum: f64,
-}
-
-/// The state samples at which the disagreement metrics record something, the same for every
-/// lane of a run.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Marks {
-    /// `floor(f K)`, `f = 1/4, 1/2, 3/4`: `D` is recorded there.
-    pub quarters: [usize; 3],
-    /// `K - floor(K / 10)`: the first of the `floor(K/10) + 1` state samples up to and
-    /// including `K` (the last tenth of the horizon) over which the steady-state disagreement
-    /// is averaged.
-    pub tail_from: usize,
-}
-
-/// The [`Marks`] of a run of `steps` samples.
-pub(crate) fn disagreement_marks(steps: usize) -> Marks {
-    Marks {
-        quarters: [steps / 4, steps / 2, 3 * steps / 4],
-        tail_from: steps - steps / 10,
-    }
-}
-
-impl Acc {
-    /// Before the first sample: nothing seen yet.
-    pub fn new() -> Self {
-        Self {
-            steps_done: 0,
-            nonfinite_at: None,
-            last_bad: None,
-            last_out: None,
-            d_last: 0.0,
-            v_lo: f64::INFINITY,
-            v_hi: f64::NEG_INFINITY,
-            u_peak: 0.0,
-            tv: 0.0,
-            energy: 0.0,
-            switches: 0,
-            ly: lyapunov::Tracker::default(),
-            d0: 0.0,
-            d_thresholds: [0.0; 2],
-            last_above: [None; 2],
-            d_sum: 0.0,
-            d_marks: [None; 3],
-            d_tail_sum: 0.0,
-        }
-    }
-
-    /// The disagreement metrics of state sample `k`, whose `D_k` is `self.d_last`: a few
-    /// comparisons per sample, no per-agent work (every lane of the step loop calls this).
-    #[inline(always)]
-    pub fn disagreement(&mut self, k: usize, marks: &Marks) {
-        let d = self.d_last;
-        if k == 0 {
-            self.d0 = d;
-            self.d_thresholds = [d / 10.0, d / 100.0];
-        }
-        self.d_sum += d;
-        for (last, &thr) in self.last_above.iter_mut().zip(&self.d_thresholds) {
-            if d > thr {
-                *last = Some(k);
-            }
-        }
-        for (slot, &mk) in self.d_marks.iter_mut().zip(&marks.quarters) {
-            if k == mk {
-                *slot = Some(d);
-            }
-        }
-        if k >= marks.tail_from {
-            self.d_tail_sum += d;
-        }
-    }
-}
-
 /// The metrics of a run from its accumulators and its final velocities.
-pub(crate) fn finish(p: &Problem, a: &Acc, v_final: &[f64]) -> RunMetrics {
-    let Acc {
-        steps_done,
-        nonfinite_at,
-        last_bad,
-        last_out,
-        d_last,
-        v_lo,
-        v_hi,
-        u_peak,
-        tv,
-        energy,
-        switches,
-        ly,
-        d0,
-        d_thresholds: _,
-        last_above,
-        d_sum,
-        d_marks,
-        d_tail_sum,
-    } = *a;
+pub(crate) fn finish(p: &Problem, a: &Acc<f64>, v_final: &[f64]) -> RunMetrics {
+    let steps_done = a.steps_done;
+    let (nonfinite_at, last_bad, last_out) =
+        (a.nonfinite_at[0], a.last_bad.get(), a.last_out.get());
+    let (v_lo, v_hi, u_peak, tv, energy, switches) =
+        (a.v_lo, a.v_hi, a.u_peak, a.tv, a.energy, a.switches);
+    let (dis, ly) = (&a.dis[0], &a.ly[0]);
+    let (d_last, d0, last_above, d_sum, d_marks, d_tail_sum) = (
+        dis.d_last,
+        dis.d0,
+        dis.last_above,
+        dis.d_sum,
+        dis.d_marks,
+        dis.d_tail_sum,
+    );
     let (h, l, g) = (p.h, &p.limits, &p.gains);
     let (band, u_max, lyap) = (p.derived.sliding_band, l.u_max, p.lyapunov.as_deref());
     let elapsed = steps_done as f64 * h;
@@ -620,7 +513,7 @@ pub(crate) fn finish(p: &Problem, a: &Acc, v_final: &[f64]) -> RunMetrics {
         peak_abs_u: u_peak,
         u_excess: (u_peak - u_max).max(0.0),
         chattering: tv / nt,
-        switch_rate: switches as f64 / nt,
+        switch_rate: switches / nt,
         sliding_time,
         sliding_band: band,
         fixed_time_bound: conds.0,

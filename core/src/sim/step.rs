@@ -13,16 +13,17 @@
 //! across agents; at width eight in the control loop, sharing the `exp` of the reference's
 //! tanh).
 
+use super::StopFlag;
+use super::acc::{Acc, ControlAgent, Marks, StateAgent, StateSample, disagreement_marks};
 use super::effects::Stage;
 use super::signals::Bank;
 use super::trace::Trace;
-use super::{Acc, StopFlag, disagreement_marks, lyapunov};
 use crate::controller::law::Law;
 use crate::controller::{GainsOf, Setting};
 use crate::fastmath::Math;
 use crate::plant::Plant;
 use crate::problem::Problem;
-use crate::real::{LaneMask, Real};
+use crate::real::Real;
 use crate::uncertainty::Signal;
 
 /// The buffers of the step loop at one width, reused across runs (nothing is allocated per
@@ -176,14 +177,13 @@ impl Observer<f64> for Option<Traced<'_>> {
 
 /// The step loop over the lanes' problems `ps` (`1..=W` of them, `W = T::WIDTH`), with the
 /// law reading its gains and graph through `c`, from the state `bufs` was loaded with.
-/// Returns each lane's accumulators (lanes past `ps.len()` are discarded); a lane whose
-/// state went non-finite has `nonfinite_at` set, its other accumulators valid up to that
-/// sample only when it is the only lane (`W = 1`: the loop stops there; in lanes the
-/// others go on and that lane is simulated again alone).
+/// Returns the lanes' accumulators (lanes past `ps.len()` are discarded); a lane whose state
+/// went non-finite has `nonfinite_at` set, its other accumulators valid up to that sample
+/// only when it is the only lane (`W = 1`: the loop stops there; in lanes the others go on
+/// and that lane is simulated again alone). Each piece it calls is inlined into it
+/// (`#[inline(always)]`: a piece left out of line would lose the copy's target features).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-// `x - x` is the finiteness test of the lanes (see the module).
-#[allow(clippy::eq_op)]
 pub(crate) fn step_loop<P, L, M, T, const W: usize, S, O, E>(
     ps: &[&Problem],
     c: &S,
@@ -193,7 +193,7 @@ pub(crate) fn step_loop<P, L, M, T, const W: usize, S, O, E>(
     stop: &StopFlag,
     obs: &mut O,
     fx: &mut E,
-) -> [Acc; W]
+) -> Acc<T>
 where
     P: Plant,
     L: Law,
@@ -207,9 +207,7 @@ where
     let p = ps[0];
     let n = p.n();
     p.gains.check_len(n);
-    let (h, hh) = (p.h, 0.5 * p.h * p.h);
-    let eps = p.consensus_tol;
-    let band = p.derived.sliding_band;
+    let h = p.h;
     let lyap = p.lyapunov.is_some();
     let signals_b: [&[Signal]; W] = std::array::from_fn(|l| &lane_problem(ps, l).b[..]);
     let signals_tau: [&[Signal]; W] = std::array::from_fn(|l| &lane_problem(ps, l).tau[..]);
@@ -232,67 +230,26 @@ where
         ..
     } = bufs;
 
-    // The accumulators over agents and samples as whole values of `T` (each lane its run's,
-    // the same operations in the same order as at width one; one SIMD operation each in
-    // lanes), the indices per lane (`-1` = `None`); the disagreement metrics by
-    // `Acc::disagreement`, per lane. Switches are counted in `f64` (exact below 2^53).
-    let zero = T::splat(0.0);
-    let mut v_lo = T::splat(f64::INFINITY);
-    let mut v_hi = T::splat(f64::NEG_INFINITY);
-    let mut u_peak = zero;
-    let mut tv = zero;
-    let mut energy = zero;
-    let mut switches = zero;
-    let mut d_last = zero;
-    let mut last_bad = [-1i64; W];
-    let mut last_out = [-1i64; W];
-    let mut nonfinite_at = [-1i64; W];
-    let mut ly = [lyapunov::Tracker::default(); W];
-    let mut dis = [Acc::new(); W];
+    // The accumulators (`sim::acc`): whole values of `T` over agents and samples, the
+    // indices and the disagreement and Lyapunov records per lane.
+    let mut acc = Acc::<T>::new();
     let marks = disagreement_marks(p.steps);
     let mut alive = ps.len();
     let mut k = 0usize;
 
     loop {
         // State sample k.
-        let mut xmin = T::splat(f64::INFINITY);
-        let mut xmax = T::splat(f64::NEG_INFINITY);
-        let mut finite = true;
-        // `x - x` is `+0` for a finite `x` and NaN otherwise (used in lanes, see the module).
-        let mut nonfinite = zero;
-        for (&xi, &vi) in x[..n].iter().zip(&v[..n]) {
-            if W == 1 {
-                finite &= xi.lane(0).is_finite() & vi.lane(0).is_finite();
-            } else {
-                nonfinite = nonfinite + ((xi - xi) + (vi - vi));
-            }
-            xmin = xmin.min(xi);
-            xmax = xmax.max(xi);
-            v_lo = v_lo.min(vi);
-            v_hi = v_hi.max(vi);
-        }
-        for l in 0..ps.len() {
-            let bad = if W == 1 {
-                !finite
-            } else {
-                nonfinite.lane(l) != 0.0
-            };
-            if bad && nonfinite_at[l] < 0 {
-                nonfinite_at[l] = k as i64;
-                alive -= 1;
-            }
-        }
-        if alive == 0 {
+        if !state_sample(
+            &mut acc,
+            k,
+            &x[..n],
+            &v[..n],
+            ps.len(),
+            &mut alive,
+            p,
+            &marks,
+        ) {
             break;
-        }
-        d_last = xmax - xmin;
-        for l in 0..W {
-            let d = d_last.lane(l);
-            if d > eps {
-                last_bad[l] = k as i64;
-            }
-            dis[l].d_last = d;
-            dis[l].disagreement(k, &marks);
         }
         if k == p.steps {
             break;
@@ -309,98 +266,198 @@ where
         law.neighbour_sums::<M, T>(c, xm, vm, &mut eta[..n]);
         law.gather_aux::<M, T>(c, xm, vm, &mut aux[..n]);
         let t = k as f64 * h;
-        let mut pending = T::splat(0.0);
-        {
-            let (x, v, s, a) = (&xm[..n], &vm[..n], &eta[..n], &aux[..n]);
-            let (u, e, r) = (&mut u[..n], &mut e[..n], &mut r[..n]);
-            if lyap && W > 1 {
-                let w = &ly_w[..n];
-                for i in 0..n {
-                    let lc;
-                    (u[i], e[i], lc) = law.control_ln_cosh::<M, T>(c, i, s[i], x[i], v[i], a[i]);
-                    pending = pending + lc * w[i];
-                }
-            } else if obs.active() {
-                for i in 0..n {
-                    (u[i], e[i], r[i]) = law.control::<M, T>(c, i, s[i], x[i], v[i], a[i]);
-                }
-            } else {
-                // `r` is recorded only in traces: not stored.
-                for i in 0..n {
-                    (u[i], e[i], _) = law.control::<M, T>(c, i, s[i], x[i], v[i], a[i]);
-                }
-            }
-        }
+        let columns = (&xm[..n], &vm[..n], &eta[..n], &aux[..n]);
+        let outs = (&mut u[..n], &mut e[..n], &mut r[..n]);
+        let mut pending = control_pass::<M, T, L, S>(
+            &law,
+            c,
+            n,
+            lyap && W > 1,
+            obs.active(),
+            columns,
+            &ly_w[..],
+            outs,
+        );
         b_bank.fill(M::FAST, &signals_b, k, t, &v[..n], &mut b[..n]);
         tau_bank.fill(M::FAST, &signals_tau, k, t, &v[..n], &mut tau[..n]);
         if lyap && W == 1 {
-            // ln cosh into a buffer (vectorises across agents), then the weighted sum in
-            // agent order.
-            let (lc, s, g) = (&mut lc[..n], &eta[..n], c.gains());
-            for i in 0..n {
-                lc[i] = M::ln_cosh(g.kap(i) * s[i]);
-            }
-            pending = ly_w[..n]
-                .iter()
-                .zip(lc.iter())
-                .fold(T::splat(0.0), |acc, (&w, &l)| acc + w * l);
+            pending = lyapunov_sum::<M, T, S>(c, n, &mut lc[..], &eta[..], &ly_w[..]);
         }
         obs.observe(k, t, &x[..n], &v[..n], &u[..n], &e[..n], &r[..n]);
-        let first = k == 0;
-        let mut out = <T::Mask as LaneMask>::splat(false);
-        let (one, band) = (T::splat(1.0), T::splat(band));
-        let (xs, vs, us, es) = (&x[..n], &mut v[..n], &u[..n], &e[..n]);
-        let (bs, taus, ups, nxs) = (&b[..n], &tau[..n], &mut u_prev[..n], &mut next_x[..n]);
-        for i in 0..n {
-            let (ui, ei) = (us[i], es[i]);
-            let up = if first { ui } else { ups[i] };
-            out = out.or(ei.abs().gt(band));
-            u_peak = u_peak.max(ui.abs());
-            tv = tv + (ui - up).abs();
-            switches = switches + T::select((ui * up).lt(zero), one, zero);
-            energy = energy + ui * ui;
-            ups[i] = ui;
-            // The controller read x_k: the new positions go to `next_x`, swapped in after the
-            // controller state has advanced.
-            let applied = fx.actuate(i, ui);
-            (nxs[i], vs[i]) =
-                fx.plant_step(&plant, i, t, xs[i], vs[i], applied, bs[i], taus[i], h, hh);
-        }
-        for (l, last) in last_out.iter_mut().enumerate() {
-            if out.get(l) {
-                *last = k as i64;
-            }
-        }
+        let state = (&x[..n], &mut v[..n], &mut next_x[..n]);
+        let inputs = (&u[..n], &e[..n], &b[..n], &tau[..n], &mut u_prev[..n]);
+        metrics_and_plant(&mut acc, fx, &plant, p, k, t, n, state, inputs);
         if lyap {
-            for l in 0..ps.len() {
-                ly[l].sample(pending.lane(l), out.get(l));
-            }
+            acc.lyapunov(pending, ps.len());
         }
         law.advance::<M, T>(c, fx.sensed(&x[..n]), &mut aux[..n]);
         std::mem::swap(x, next_x);
         k += 1;
     }
+    acc.steps_done = k;
+    acc
+}
 
-    let opt = |k: i64| (k >= 0).then_some(k as usize);
-    let mut accs = [Acc::new(); W];
-    for (l, a) in accs.iter_mut().enumerate() {
-        *a = Acc {
-            steps_done: k,
-            nonfinite_at: opt(nonfinite_at[l]),
-            last_bad: opt(last_bad[l]),
-            last_out: opt(last_out[l]),
-            d_last: d_last.lane(l),
-            v_lo: v_lo.lane(l),
-            v_hi: v_hi.lane(l),
-            u_peak: u_peak.lane(l),
-            tv: tv.lane(l),
-            energy: energy.lane(l),
-            switches: switches.lane(l) as u64,
-            ly: ly[l],
-            ..dis[l]
-        };
+/// State sample `k` (`x`, `v` of `n` agents): its finiteness, the `state` accumulators, and
+/// for a sample with a live lane `D_k`, the `sample` accumulators and the disagreement
+/// metrics. Whether the loop goes on (some lane is still finite).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+// `x - x` is the finiteness test of the lanes (see the module).
+#[allow(clippy::eq_op)]
+fn state_sample<T: Real>(
+    acc: &mut Acc<T>,
+    k: usize,
+    x: &[T],
+    v: &[T],
+    lanes: usize,
+    alive: &mut usize,
+    p: &Problem,
+    marks: &Marks,
+) -> bool {
+    let wide = T::WIDTH > 1;
+    let mut xmin = T::splat(f64::INFINITY);
+    let mut xmax = T::splat(f64::NEG_INFINITY);
+    let mut finite = true;
+    // `x - x` is `+0` for a finite `x` and NaN otherwise (used in lanes, see the module).
+    let mut nonfinite = T::splat(0.0);
+    acc.begin_state();
+    for (i, (&xi, &vi)) in x.iter().zip(v).enumerate() {
+        if !wide {
+            finite &= xi.lane(0).is_finite() & vi.lane(0).is_finite();
+        } else {
+            nonfinite = nonfinite + ((xi - xi) + (vi - vi));
+        }
+        xmin = xmin.min(xi);
+        xmax = xmax.max(xi);
+        acc.state(StateAgent { k, i, x: xi, v: vi });
     }
-    accs
+    for l in 0..lanes {
+        let bad = if !wide {
+            !finite
+        } else {
+            nonfinite.lane(l) != 0.0
+        };
+        if bad && acc.nonfinite_at[l].is_none() {
+            acc.nonfinite_at[l] = Some(k);
+            *alive -= 1;
+        }
+    }
+    if *alive == 0 {
+        return false;
+    }
+    let d = xmax - xmin;
+    let eps = T::splat(p.consensus_tol);
+    acc.sample(StateSample { k, d, eps });
+    for l in 0..T::WIDTH {
+        acc.dis[l].sample(k, d.lane(l), marks);
+    }
+    true
+}
+
+/// Every agent's `u_i, e_i` (and `r_i` when `record_r`: traces only) from the columns the
+/// law reads (`x, v`, the neighbour sums, the auxiliary state), with no reduction so that it
+/// vectorises across agents; with `lyap_lanes` (the Lyapunov function tracked in lanes),
+/// also `sum_i w_i ln cosh(k_i eta_i / m)`, sharing the reference's `exp`, returned (else 0).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+#[allow(clippy::type_complexity)]
+fn control_pass<M: Math, T: Real, L: Law, S: Setting<T>>(
+    law: &L,
+    c: &S,
+    n: usize,
+    lyap_lanes: bool,
+    record_r: bool,
+    (x, v, s, a): (&[T], &[T], &[T], &[T]),
+    ly_w: &[T],
+    (u, e, r): (&mut [T], &mut [T], &mut [T]),
+) -> T {
+    let mut pending = T::splat(0.0);
+    let (x, v, s, a) = (&x[..n], &v[..n], &s[..n], &a[..n]);
+    let (u, e, r) = (&mut u[..n], &mut e[..n], &mut r[..n]);
+    if lyap_lanes {
+        let w = &ly_w[..n];
+        for i in 0..n {
+            let lc;
+            (u[i], e[i], lc) = law.control_ln_cosh::<M, T>(c, i, s[i], x[i], v[i], a[i]);
+            pending = pending + lc * w[i];
+        }
+    } else if record_r {
+        for i in 0..n {
+            (u[i], e[i], r[i]) = law.control::<M, T>(c, i, s[i], x[i], v[i], a[i]);
+        }
+    } else {
+        // `r` is recorded only in traces: not stored.
+        for i in 0..n {
+            (u[i], e[i], _) = law.control::<M, T>(c, i, s[i], x[i], v[i], a[i]);
+        }
+    }
+    pending
+}
+
+/// The Lyapunov sum at width one: `ln cosh(k_i eta_i)` into a buffer (vectorises across
+/// agents), then the weighted sum in agent order.
+#[inline(always)]
+fn lyapunov_sum<M: Math, T: Real, S: Setting<T>>(
+    c: &S,
+    n: usize,
+    lc: &mut [T],
+    eta: &[T],
+    ly_w: &[T],
+) -> T {
+    let (lc, s, g) = (&mut lc[..n], &eta[..n], c.gains());
+    for i in 0..n {
+        lc[i] = M::ln_cosh(g.kap(i) * s[i]);
+    }
+    ly_w[..n]
+        .iter()
+        .zip(lc.iter())
+        .fold(T::splat(0.0), |acc, (&w, &l)| acc + w * l)
+}
+
+/// Control sample `k` at time `t`, in agent order: each agent's `control` accumulators, then
+/// its input through the effect stage and its plant step (the new positions into `next_x`,
+/// swapped in after the controller state has advanced: the controller read `x_k`).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+#[allow(clippy::type_complexity)]
+fn metrics_and_plant<P: Plant, T: Real, E: Stage<T>>(
+    acc: &mut Acc<T>,
+    fx: &mut E,
+    plant: &P,
+    p: &Problem,
+    k: usize,
+    t: f64,
+    n: usize,
+    (x, v, next_x): (&[T], &mut [T], &mut [T]),
+    (u, e, b, tau, u_prev): (&[T], &[T], &[T], &[T], &mut [T]),
+) {
+    let (h, hh) = (p.h, 0.5 * p.h * p.h);
+    let first = k == 0;
+    let (band, u_max) = (T::splat(p.derived.sliding_band), T::splat(p.limits.u_max));
+    let (xs, vs, us, es) = (&x[..n], &mut v[..n], &u[..n], &e[..n]);
+    let (bs, taus, ups, nxs) = (&b[..n], &tau[..n], &mut u_prev[..n], &mut next_x[..n]);
+    acc.begin_control();
+    for i in 0..n {
+        let (ui, ei) = (us[i], es[i]);
+        let up = if first { ui } else { ups[i] };
+        let (x, v) = (xs[i], vs[i]);
+        acc.control(ControlAgent {
+            k,
+            i,
+            x,
+            v,
+            u: ui,
+            u_prev: up,
+            e: ei,
+            band,
+            u_max,
+        });
+        ups[i] = ui;
+        let applied = fx.actuate(i, ui);
+        (nxs[i], vs[i]) = fx.plant_step(plant, i, t, x, v, applied, bs[i], taus[i], h, hh);
+    }
+    acc.end_control(k);
 }
 
 /// Whether [`Vector`] copies of the step loop can run here: AVX2 and FMA on x86-64 (the
@@ -433,7 +490,7 @@ pub(crate) trait Isa {
         stop: &StopFlag,
         obs: &mut O,
         fx: &mut E,
-    ) -> [Acc; W]
+    ) -> Acc<T>
     where
         P: Plant,
         L: Law,
@@ -463,7 +520,7 @@ impl Isa for Baseline {
         stop: &StopFlag,
         obs: &mut O,
         fx: &mut E,
-    ) -> [Acc; W]
+    ) -> Acc<T>
     where
         P: Plant,
         L: Law,
@@ -491,7 +548,7 @@ fn loop_baseline<P, L, M, T, const W: usize, S, O, E>(
     stop: &StopFlag,
     obs: &mut O,
     fx: &mut E,
-) -> [Acc; W]
+) -> Acc<T>
 where
     P: Plant,
     L: Law,
@@ -516,7 +573,7 @@ impl Isa for Vector {
         stop: &StopFlag,
         obs: &mut O,
         fx: &mut E,
-    ) -> [Acc; W]
+    ) -> Acc<T>
     where
         P: Plant,
         L: Law,
@@ -560,7 +617,7 @@ unsafe fn loop_avx512<P, L, M, T, const W: usize, S, O, E>(
     stop: &StopFlag,
     obs: &mut O,
     fx: &mut E,
-) -> [Acc; W]
+) -> Acc<T>
 where
     P: Plant,
     L: Law,
@@ -585,7 +642,7 @@ unsafe fn loop_avx2<P, L, M, T, const W: usize, S, O, E>(
     stop: &StopFlag,
     obs: &mut O,
     fx: &mut E,
-) -> [Acc; W]
+) -> Acc<T>
 where
     P: Plant,
     L: Law,
