@@ -646,10 +646,8 @@ fn copy_sources(from: &Path, to: &Path) {
     }
 }
 
-/// Inserts `entry` as the last entry of the list macro `list` (`macro_rules! list { ($then:ident)
-/// => { $then! { ... } }; }`), found among the sources under `root`.
-fn insert_entry(root: &Path, list: &str, entry: &str) {
-    let mut found = None;
+/// The source file under `root` (`core/src/`, `src/`) whose text `has`.
+fn source_with(root: &Path, has: &dyn Fn(&str) -> bool) -> Option<(std::path::PathBuf, String)> {
     let mut stack = vec![root.join("core/src"), root.join("src")];
     while let Some(dir) = stack.pop() {
         for e in std::fs::read_dir(&dir).unwrap() {
@@ -658,19 +656,31 @@ fn insert_entry(root: &Path, list: &str, entry: &str) {
                 stack.push(p);
             } else if p.extension().is_some_and(|x| x == "rs") {
                 let text = std::fs::read_to_string(&p).unwrap();
-                if text.contains(&format!("macro_rules! {list} {{")) {
-                    found = Some((p, text));
+                if has(&text) {
+                    return Some((p, text));
                 }
             }
         }
     }
-    let (path, text) = found.unwrap_or_else(|| panic!("no macro_rules! {list} in the sources"));
-    let start = text.find(&format!("macro_rules! {list} {{")).unwrap();
-    let open = start
-        + text[start..]
-            .find("$then! {")
-            .expect("the list calls $then!")
-        + 8;
+    None
+}
+
+/// Inserts `entry` as the last entry of the list `list`: a list macro (`macro_rules! list {
+/// ($then:ident) => { $then! { ... } }; }`) or a macro invoked on a list at the start of a
+/// line (`list! { ... }`), found among the sources under `root`; indented as the list's
+/// first entry.
+fn insert_entry(root: &Path, list: &str, entry: &str) {
+    let def = format!("macro_rules! {list} {{");
+    let call = format!("\n{list}! {{\n");
+    let (path, text) = source_with(root, &|t: &str| {
+        t.find(&def).is_some_and(|d| t[d..].contains("$then! {"))
+    })
+    .or_else(|| source_with(root, &|t: &str| t.contains(&call)))
+    .unwrap_or_else(|| panic!("no list {list} in the sources"));
+    let open = match text.find(&def).filter(|&d| text[d..].contains("$then! {")) {
+        Some(d) => d + text[d..].find("$then! {").unwrap() + 8,
+        None => text.find(&call).unwrap() + call.len() - 1,
+    };
     // The matching brace, counting braces outside line comments (the entries' docs hold some).
     let (mut depth, mut at) = (1usize, open);
     'lines: for line in text[open..].split_inclusive('\n') {
@@ -691,20 +701,45 @@ fn insert_entry(root: &Path, list: &str, entry: &str) {
         at += line.len();
     }
     assert_eq!(depth, 0, "{list}: unbalanced braces");
-    // Before the closing brace's line, indented as the entries are.
+    // Before the closing brace's line, indented as the first entry is.
     let line_start = text[..at].rfind('\n').unwrap() + 1;
+    let first = text[open..].lines().nth(1).unwrap_or("");
+    let indent = &first[..first.len() - first.trim_start().len()];
+    let own = entry
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| l.len() - l.trim_start().len())
+        .min()
+        .unwrap_or(0);
     let indented: String = entry
         .lines()
-        .map(|l| {
-            if l.is_empty() {
-                "\n".to_string()
-            } else {
-                format!("            {l}\n")
-            }
+        .map(|l| match l.get(own..) {
+            Some(rest) if !rest.is_empty() => format!("{indent}{rest}\n"),
+            _ => "\n".to_string(),
         })
         .collect();
     let patched = format!("{}{indented}{}", &text[..line_start], &text[line_start..]);
     std::fs::write(&path, patched).unwrap();
+}
+
+/// Inserts the lines of `edit` after its first line, which is a line of `path`, there once.
+fn insert_after_anchor(path: &Path, edit: &str) {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let (anchor, rest) = edit
+        .split_once('\n')
+        .expect("an anchor line and the lines to insert");
+    let at: Vec<usize> = text
+        .match_indices(&format!("\n{anchor}\n"))
+        .map(|(i, _)| i)
+        .collect();
+    assert_eq!(
+        at.len(),
+        1,
+        "{}: the anchor {anchor:?} once",
+        path.display()
+    );
+    let end = at[0] + anchor.len() + 2;
+    std::fs::write(path, format!("{}{rest}{}", &text[..end], &text[end..])).unwrap();
 }
 
 /// The change recipes of ARCHITECTURE.md ("Where each kind of change goes") are checked by
@@ -724,7 +759,7 @@ fn every_recipe_compiles_and_runs_as_written() {
     let blocks = recipe_blocks(&doc);
     let mut recipes: Vec<&str> = blocks.iter().map(|b| b.recipe.as_str()).collect();
     recipes.dedup();
-    for want in ["reference", "switching", "baseline"] {
+    for want in ["reference", "switching", "baseline", "metric"] {
         assert!(
             recipes.contains(&want),
             "ARCHITECTURE.md marks the {want} recipe's blocks"
@@ -768,6 +803,7 @@ fn every_recipe_compiles_and_runs_as_written() {
     for b in &blocks {
         match b.action.as_str() {
             "entry" => insert_entry(&copy, &b.target, &b.code),
+            "edit" => insert_after_anchor(&copy.join(&b.target), &b.code),
             "file" => {
                 let path = copy.join(&b.target);
                 assert!(!path.exists(), "{}: {} exists already", b.recipe, b.target);
