@@ -36,7 +36,9 @@ pub mod sweep;
 // The simulator and everything below it are the crate `consensus-mc-core` (`core/`), where
 // every copy of the step loop is compiled; re-exported here under their own names.
 pub use consensus_mc_core::{
-    build_info, conditions, controller, design, error, extension, fastmath, graph, io, json, plant,
-    problem, real, scenario, sim, spec, uncertainty,
+    build_info, conditions, controller, design, effects, error, extension, fastmath, graph, io,
+    json, plant, problem, real, scenario, sim, spec, uncertainty,
 };
-pub use consensus_mc_core::{for_each_baseline, for_each_reference, for_each_switching, note};
+pub use consensus_mc_core::{
+    for_each_baseline, for_each_effect, for_each_reference, for_each_switching, note,
+};

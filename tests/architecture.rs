@@ -248,6 +248,7 @@ const FLOORS: &[(&str, &[&str])] = &[
             "problem",
             "plant",
             "controller",
+            "effects",
         ],
     ),
     ("scenario", &["scenario", "conditions"]),
@@ -749,4 +750,53 @@ fn a_new_switching_term_is_written_as_architecture_md_shows() {
     let m = run::<_, _, Exact>(&p, DoubleIntegrator, law, &mut Workspace::default(), None);
     assert!(m.peak_abs_u <= p.limits.u_max && m.peak_abs_u > 0.0);
     assert!(m.final_disagreement.is_finite());
+}
+
+/// Issue 34: a per-agent implementation effect is one file and one entry in
+/// `for_each_effect!` (`spec.rs`). Each entry has its file `effects/<name>.rs`, which
+/// implements `AgentEffect` for the entry's type, and its name is its field of `EffectsSpec`,
+/// its sweep key and its results column; no module outside `effects/` and `spec` names its
+/// type.
+#[test]
+fn an_effect_is_one_file_and_one_entry_in_the_list() {
+    use consensus_mc::effects::AgentEffects;
+    use consensus_mc::store::row::EFFECT_COLUMNS;
+    let root = &core_src();
+    assert!(AgentEffects::NAMES.len() >= 2);
+    let mut types = Vec::new();
+    for name in AgentEffects::NAMES {
+        let ty: String = name
+            .split('_')
+            .map(|w| w[..1].to_uppercase() + &w[1..])
+            .collect();
+        let path = root.join(format!("effects/{name}.rs"));
+        let text =
+            std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert!(
+            text.contains(&format!("impl AgentEffect for {ty} {{")),
+            "{} implements AgentEffect for {ty}",
+            path.display()
+        );
+        let spec: consensus_mc::spec::EffectsSpec =
+            serde_json::from_str(&format!(r#"{{"{name}": 1.0}}"#)).unwrap();
+        assert_ne!(spec, Default::default(), "{name} is a field of EffectsSpec");
+        assert!(
+            EFFECT_COLUMNS.iter().any(|c| c.0 == *name),
+            "{name} is a results column"
+        );
+        types.push(ty);
+    }
+    for (m, text) in &all_modules() {
+        // The list names each type in `spec`; only the files and `effects/mod.rs` read it.
+        if m.first().map(String::as_str) == Some("effects") || m == &["spec"] {
+            continue;
+        }
+        for ty in &types {
+            assert!(
+                !code(text).contains(ty.as_str()),
+                "{} names {ty}: its facts belong in its file (effects/)",
+                name(m)
+            );
+        }
+    }
 }

@@ -373,6 +373,8 @@ fn effects_in_lanes_are_the_scalar_loop_bit_for_bit() {
         DelayPerEdge, DelaySpec, EffectsSpec, GilbertElliottSpec, LawSpec, NoiseKind, NoiseScale,
         NoiseSpec, QuantSpec, ReferenceKind, SwitchingSpec, World, compile_effects,
     };
+    // Every field given, and the list's effects added later take their defaults.
+    #[allow(clippy::needless_update)]
     let effects = |l: u64| EffectsSpec {
         seed: 100 + l,
         stream: 8,
@@ -414,6 +416,7 @@ fn effects_in_lanes_are_the_scalar_loop_bit_for_bit() {
         rate_limit: l.is_multiple_of(2).then_some(30.0),
         actuator_lag: (l % 3 == 2).then_some(0.02),
         world: World::Held,
+        ..EffectsSpec::default()
     };
     let laws = [
         (LawSpec::Paper, ReferenceKind::Tanh, SwitchingSpec::Sign),

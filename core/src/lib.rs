@@ -2,7 +2,7 @@
 //!
 //! The simulator of consensus-mc, the crate every copy of the step loop is compiled in: the
 //! shared vocabulary (`spec`, `real`, `fastmath`, `error`), the model (`graph`,
-//! `uncertainty`, `design`, `problem`, `plant`, `controller`), scenarios and their
+//! `uncertainty`, `design`, `problem`, `plant`, `controller`, `effects`), scenarios and their
 //! validation (`scenario`), the theorems' conditions (`conditions`) and the sampled-data loop
 //! (`sim`), with the few helpers they write files and text with (`io`, `json`, `text`,
 //! `build_info`). Everything above it (sweeps, the engine, the store, the analysis, the
@@ -19,6 +19,7 @@ pub mod build_info;
 pub mod conditions;
 pub mod controller;
 pub mod design;
+pub mod effects;
 pub mod error;
 pub mod extension;
 pub mod fastmath;

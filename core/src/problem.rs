@@ -141,15 +141,14 @@ pub struct Effects {
     /// Noise kind and levels of own position, own velocity and received positions.
     pub noise: Option<(NoiseKind, [f64; 3])>,
     pub quantiser: Option<QuantSpec>,
-    /// Largest change of the applied input per sample, `rate_limit h`.
-    pub rate_step: Option<f64>,
-    /// `1 - exp(-h / T_a)` of the actuator lag.
-    pub lag_gain: Option<f64>,
+    /// The per-agent effects of the list [`crate::for_each_effect`] (the actuator's rate
+    /// limit and lag, ...), compiled.
+    pub agent: crate::effects::AgentEffects,
 }
 
 impl Effects {
-    /// Whether any effect changes the loop: a delay or a loss, noise, a quantiser, a rate
-    /// limit or a lag, or the continuous world. With none (every level zero, or only
+    /// Whether any effect changes the loop: a delay or a loss, noise, a quantiser, an effect
+    /// of the list (a rate limit, a lag, ...), or the continuous world. With none (every level zero, or only
     /// `world = "held"`) the run is bit for bit the ideal loop, and the theorems' conditions
     /// apply to it as to one without `effects`.
     pub(crate) fn any_on(&self) -> bool {
@@ -160,8 +159,7 @@ impl Effects {
                 .noise
                 .is_some_and(|(_, levels)| levels.iter().any(|&l| l > 0.0))
             || self.quantiser.is_some()
-            || self.rate_step.is_some()
-            || self.lag_gain.is_some()
+            || self.agent.any()
             || self.spec.world == crate::spec::World::Continuous
     }
 
@@ -206,12 +204,7 @@ impl Effects {
         if let Some(q) = &s.quantisation {
             parts.push(format!("{} quantisation {}", q.name(), q.level()));
         }
-        if let Some(r) = s.rate_limit {
-            parts.push(format!("rate limit {r}"));
-        }
-        if let Some(t) = s.actuator_lag {
-            parts.push(format!("actuator lag {t}"));
-        }
+        crate::effects::AgentEffects::describe(s, &mut parts);
         if !s.world.is_held() {
             parts.push("b and tau continuous between samples".to_string());
         }

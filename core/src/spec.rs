@@ -620,58 +620,98 @@ pub fn whole_steps(step: f64, horizon: f64) -> Option<usize> {
 /// (`(delay + 1) n` positions and velocities).
 pub const MAX_DELAY: u32 = 10_000;
 
-/// Implementation effects between the paper's ideal loop and a digital network of agents
-/// (`docs/effects.md`). Every effect is off unless given; with none given the loop is the
-/// ideal one, bit for bit. With any given, no theorem of the paper covers the run.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct EffectsSpec {
-    /// Key of the run's effect streams (packet loss, noise, drawn delays):
-    /// `ChaCha8Rng::seed_from_u64(seed)` on stream `stream`, agent `i` reading from word
-    /// `(i + 1) 2^48` of it (the drawn delays from word 0). A sweep writes its master seed
-    /// and `64 replicate + 8`.
-    #[serde(default)]
-    pub seed: u64,
-    #[serde(default)]
-    pub stream: u64,
-    /// Agent `i` uses in-neighbour `j`'s message from `d_ij` samples ago (its own state is
-    /// not delayed); before `t = 0` every agent's messages are its initial one.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub delay: Option<DelaySpec>,
-    /// Probability that a message on an edge is lost at a sample, in `[0, 1]` (independent
-    /// per edge and sample); the receiver holds the last message it received, and an edge
-    /// that has delivered nothing yet adds nothing to the receiver's sums.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub p_loss: Option<f64>,
-    /// Bursty loss in place of `p_loss`: a Gilbert–Elliott two-state channel on every edge
-    /// (`docs/effects.md`). Not given with a `p_loss` above 0.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub gilbert_elliott: Option<GilbertElliottSpec>,
-    /// Measurement noise on the agent's own position and velocity and on what it receives.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub noise: Option<NoiseSpec>,
-    /// What a noise level is: `sample` (the default: the standard deviation or half-width of
-    /// each sample's draw) or `density` (units per square root of a second: each sample's
-    /// level is `level / sqrt(h)`, so that the noise's effect does not depend on `h`).
-    #[serde(default, skip_serializing_if = "NoiseScale::is_sample")]
-    pub noise_scale: NoiseScale,
-    /// Quantisation of the transmitted positions.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub quantisation: Option<QuantSpec>,
-    /// Actuator rate limit `|du/dt| <= rate_limit` (units of `u` per second), > 0: the applied
-    /// input moves at most `rate_limit h` per sample, from 0 before the first sample.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub rate_limit: Option<f64>,
-    /// First-order actuator lag `T_a` > 0, s: the applied input follows the computed one as
-    /// `u_a <- u_a + (u - u_a)(1 - exp(-h / T_a))` at each sample, from 0, held over the step.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub actuator_lag: Option<f64>,
-    /// What the plant sees of `b` and `tau` between two samples: `held` (their values at the
-    /// sample, the paper's sampled loop) or `continuous` (the signals as they are inside the
-    /// step, `docs/effects.md`).
-    #[serde(default, skip_serializing_if = "World::is_held")]
-    pub world: World,
+/// The one list of implementation effects that are one file each: per-agent effects with one
+/// level, between an agent's measurement and its law or between its law and its plant. Each
+/// entry `Type name { column: "..." }`, its doc comment the level's meaning, is
+///
+/// - the field `name: Option<f64>` of [`EffectsSpec`] (scenarios: `"effects": {"name": x}`) and
+///   of the sweep's `[effects]` (`name = x`, any value: fixed, grid axis, distribution), with
+///   its column `name` in a results file (the literal: its description in `docs/schema.md`);
+/// - the type `effects::Type` of `core/src/effects/name.rs` (`effects::AgentEffect`): its
+///   check, its compiled form for a run and its steps (`measure`, `actuate`, `limit`).
+///
+/// The order of the list is the order of the fields, of the columns, of the levels' draws in
+/// a sweep and of the steps in the loop. Adding such an effect is that file and one entry
+/// here (ARCHITECTURE.md, "A new implementation effect"); effects of the network (delays,
+/// losses, the noise and quantisation of messages, the continuous world) are fields of
+/// [`EffectsSpec`] of their own.
+#[macro_export]
+macro_rules! for_each_effect {
+    ($then:ident) => {
+        $then! {
+            /// Actuator rate limit `|du/dt| <= rate_limit` (units of `u` per second), > 0: the applied
+            /// input moves at most `rate_limit h` per sample, from 0 before the first sample.
+            RateLimit rate_limit {
+                column: "actuator rate limit |du/dt| <= rate_limit, per second (null: none)",
+            },
+            /// First-order actuator lag `T_a` > 0, s: the applied input follows the computed one as
+            /// `u_a <- u_a + (u - u_a)(1 - exp(-h / T_a))` at each sample, from 0, held over the step.
+            ActuatorLag actuator_lag {
+                column: "first-order actuator lag T_a, s (null: none)",
+            },
+        }
+    };
 }
+
+macro_rules! effects_spec {
+    ($(
+        $(#[$doc:meta])*
+        $kind:ident $name:ident { column: $column:literal, },
+    )*) => {
+        /// Implementation effects between the paper's ideal loop and a digital network of agents
+        /// (`docs/effects.md`). Every effect is off unless given; with none given the loop is the
+        /// ideal one, bit for bit. With any given, no theorem of the paper covers the run. The
+        /// per-agent effects of the list [`for_each_effect`] sit between `quantisation` and `world`.
+        #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+        #[serde(deny_unknown_fields)]
+        pub struct EffectsSpec {
+            /// Key of the run's effect streams (packet loss, noise, drawn delays):
+            /// `ChaCha8Rng::seed_from_u64(seed)` on stream `stream`, agent `i` reading from word
+            /// `(i + 1) 2^48` of it (the drawn delays from word 0). A sweep writes its master seed
+            /// and `64 replicate + 8`.
+            #[serde(default)]
+            pub seed: u64,
+            #[serde(default)]
+            pub stream: u64,
+            /// Agent `i` uses in-neighbour `j`'s message from `d_ij` samples ago (its own state is
+            /// not delayed); before `t = 0` every agent's messages are its initial one.
+            #[serde(default, skip_serializing_if = "Option::is_none")]
+            pub delay: Option<DelaySpec>,
+            /// Probability that a message on an edge is lost at a sample, in `[0, 1]` (independent
+            /// per edge and sample); the receiver holds the last message it received, and an edge
+            /// that has delivered nothing yet adds nothing to the receiver's sums.
+            #[serde(default, skip_serializing_if = "Option::is_none")]
+            pub p_loss: Option<f64>,
+            /// Bursty loss in place of `p_loss`: a Gilbert–Elliott two-state channel on every edge
+            /// (`docs/effects.md`). Not given with a `p_loss` above 0.
+            #[serde(default, skip_serializing_if = "Option::is_none")]
+            pub gilbert_elliott: Option<GilbertElliottSpec>,
+            /// Measurement noise on the agent's own position and velocity and on what it receives.
+            #[serde(default, skip_serializing_if = "Option::is_none")]
+            pub noise: Option<NoiseSpec>,
+            /// What a noise level is: `sample` (the default: the standard deviation or half-width of
+            /// each sample's draw) or `density` (units per square root of a second: each sample's
+            /// level is `level / sqrt(h)`, so that the noise's effect does not depend on `h`).
+            #[serde(default, skip_serializing_if = "NoiseScale::is_sample")]
+            pub noise_scale: NoiseScale,
+            /// Quantisation of the transmitted positions.
+            #[serde(default, skip_serializing_if = "Option::is_none")]
+            pub quantisation: Option<QuantSpec>,
+            $(
+                $(#[$doc])*
+                #[serde(default, skip_serializing_if = "Option::is_none")]
+                pub $name: Option<f64>,
+            )*
+            /// What the plant sees of `b` and `tau` between two samples: `held` (their values at the
+            /// sample, the paper's sampled loop) or `continuous` (the signals as they are inside the
+            /// step, `docs/effects.md`).
+            #[serde(default, skip_serializing_if = "World::is_held")]
+            pub world: World,
+        }
+    };
+}
+
+for_each_effect!(effects_spec);
 
 /// What the plant sees of the uncertainty between two samples (the controller holds `u`
 /// either way).

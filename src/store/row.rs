@@ -259,25 +259,35 @@ fn fx<T>(r: &Row, f: impl Fn(&EffectFacts) -> Option<T>) -> Option<T> {
     r.effects.as_ref().and_then(f)
 }
 
-columns! { effects:
-    delay: OF64 = |r| fx(r, |e| e.spec.delay.as_ref().map(|d| d.samples)), "communication delay drawn for the run, samples (the largest with delay_per_edge = uniform; null: none)";
-    delay_per_edge: OStr = |r| fx(r, |e| e.spec.delay.as_ref().map(|d| if d.per_edge == crate::spec::DelayPerEdge::Uniform { "uniform".to_string() } else { "constant".to_string() })), "constant (every edge the delay) or uniform (each edge drawn in 0..=delay)";
-    mean_delay: OF64 = |r| fx(r, |e| Some(e.mean_delay)), "mean delay over the run's edges, samples (0 without a delay)";
-    max_delay: OU64 = |r| fx(r, |e| Some(e.max_delay as u64)), "largest delay over the run's edges, samples";
-    p_loss: OF64 = |r| fx(r, |e| e.spec.p_loss.or(e.spec.gilbert_elliott.map(|g| g.mean_loss()))), "probability that a message is lost, per edge and sample (with loss_model = gilbert_elliott its long-run rate; null: none)";
-    loss_model: OStr = |r| fx(r, |e| if e.spec.gilbert_elliott.is_some() { Some("gilbert_elliott".to_string()) } else { e.spec.p_loss.map(|_| "iid".to_string()) }), "iid (each message lost independently with p_loss) or gilbert_elliott (a two-state channel per edge); null: no loss";
-    loss_burst: OF64 = |r| fx(r, |e| e.spec.gilbert_elliott.map(|g| g.mean_burst())), "mean length of a Gilbert-Elliott bad spell, 1 / p_bad_good, samples (null: i.i.d. or no loss)";
-    noise_kind: OStr = |r| fx(r, |e| e.spec.noise.as_ref().map(|n| n.kind.name().to_string())), "gaussian (levels are standard deviations) or uniform (half-widths); null: no noise";
-    noise_position: OF64 = |r| fx(r, |e| e.spec.noise.as_ref().map(|n| n.position)), "noise level on the agent's own position";
-    noise_velocity: OF64 = |r| fx(r, |e| e.spec.noise.as_ref().map(|n| n.velocity)), "noise level on the agent's own velocity";
-    noise_received: OF64 = |r| fx(r, |e| e.spec.noise.as_ref().map(|n| n.received)), "noise level on each received position";
-    noise_scale: OStr = |r| fx(r, |e| e.spec.noise.as_ref().map(|_| e.spec.noise_scale.name().to_string())), "sample (the noise levels are each sample's standard deviation or half-width) or density (levels per sqrt(s): each sample's level is level / sqrt(h))";
-    quantiser: OStr = |r| fx(r, |e| e.spec.quantisation.map(|q| q.name().to_string())), "quantiser of transmitted positions: uniform or logarithmic (null: none)";
-    quantisation_level: OF64 = |r| fx(r, |e| e.spec.quantisation.map(|q| q.level())), "the uniform quantiser's step or the logarithmic quantiser's ratio";
-    rate_limit: OF64 = |r| fx(r, |e| e.spec.rate_limit), "actuator rate limit |du/dt| <= rate_limit, per second (null: none)";
-    actuator_lag: OF64 = |r| fx(r, |e| e.spec.actuator_lag), "first-order actuator lag T_a, s (null: none)";
-    world: OStr = |r| fx(r, |e| Some(e.spec.world.name().to_string())), "what the plant saw of b and tau between samples: held (their values at the sample) or continuous (the signals inside the step)";
+/// The effect columns: those of the network, then one per effect of the list
+/// [`crate::for_each_effect`] (its level as given, null: none), then `world`.
+macro_rules! effect_columns {
+    ($(
+        $(#[$doc:meta])*
+        $kind:ident $name:ident { column: $column:literal, },
+    )*) => {
+        columns! { effects:
+            delay: OF64 = |r| fx(r, |e| e.spec.delay.as_ref().map(|d| d.samples)), "communication delay drawn for the run, samples (the largest with delay_per_edge = uniform; null: none)";
+            delay_per_edge: OStr = |r| fx(r, |e| e.spec.delay.as_ref().map(|d| if d.per_edge == crate::spec::DelayPerEdge::Uniform { "uniform".to_string() } else { "constant".to_string() })), "constant (every edge the delay) or uniform (each edge drawn in 0..=delay)";
+            mean_delay: OF64 = |r| fx(r, |e| Some(e.mean_delay)), "mean delay over the run's edges, samples (0 without a delay)";
+            max_delay: OU64 = |r| fx(r, |e| Some(e.max_delay as u64)), "largest delay over the run's edges, samples";
+            p_loss: OF64 = |r| fx(r, |e| e.spec.p_loss.or(e.spec.gilbert_elliott.map(|g| g.mean_loss()))), "probability that a message is lost, per edge and sample (with loss_model = gilbert_elliott its long-run rate; null: none)";
+            loss_model: OStr = |r| fx(r, |e| if e.spec.gilbert_elliott.is_some() { Some("gilbert_elliott".to_string()) } else { e.spec.p_loss.map(|_| "iid".to_string()) }), "iid (each message lost independently with p_loss) or gilbert_elliott (a two-state channel per edge); null: no loss";
+            loss_burst: OF64 = |r| fx(r, |e| e.spec.gilbert_elliott.map(|g| g.mean_burst())), "mean length of a Gilbert-Elliott bad spell, 1 / p_bad_good, samples (null: i.i.d. or no loss)";
+            noise_kind: OStr = |r| fx(r, |e| e.spec.noise.as_ref().map(|n| n.kind.name().to_string())), "gaussian (levels are standard deviations) or uniform (half-widths); null: no noise";
+            noise_position: OF64 = |r| fx(r, |e| e.spec.noise.as_ref().map(|n| n.position)), "noise level on the agent's own position";
+            noise_velocity: OF64 = |r| fx(r, |e| e.spec.noise.as_ref().map(|n| n.velocity)), "noise level on the agent's own velocity";
+            noise_received: OF64 = |r| fx(r, |e| e.spec.noise.as_ref().map(|n| n.received)), "noise level on each received position";
+            noise_scale: OStr = |r| fx(r, |e| e.spec.noise.as_ref().map(|_| e.spec.noise_scale.name().to_string())), "sample (the noise levels are each sample's standard deviation or half-width) or density (levels per sqrt(s): each sample's level is level / sqrt(h))";
+            quantiser: OStr = |r| fx(r, |e| e.spec.quantisation.map(|q| q.name().to_string())), "quantiser of transmitted positions: uniform or logarithmic (null: none)";
+            quantisation_level: OF64 = |r| fx(r, |e| e.spec.quantisation.map(|q| q.level())), "the uniform quantiser's step or the logarithmic quantiser's ratio";
+            $($name: OF64 = |r| fx(r, |e| e.spec.$name), $column;)*
+            world: OStr = |r| fx(r, |e| Some(e.spec.world.name().to_string())), "what the plant saw of b and tau between samples: held (their values at the sample) or continuous (the signals inside the step)";
+        }
+    };
 }
+
+crate::for_each_effect!(effect_columns);
 
 /// The Arrow schema of a results file (without metadata): [`COLUMNS`], then with `effects`
 /// (a sweep with `[effects]`) [`EFFECT_COLUMNS`]. A sweep without effects writes exactly the

@@ -7,6 +7,7 @@ use rand_chacha::ChaCha8Rng;
 use super::param::{Num, Parser, Point, Text};
 use super::spec::{EffectsSweep, V};
 use super::{EffectsDraw, SpecError, bounds};
+use crate::effects::AgentEffect;
 use crate::spec::{
     DelayPerEdge, DelaySpec, EffectsSpec, GilbertElliottSpec, MAX_DELAY, NoiseKind, NoiseScale,
     NoiseSpec, QuantSpec, World,
@@ -197,6 +198,47 @@ fn quantiser(
     })
 }
 
+macro_rules! agent_levels {
+    ($(
+        $(#[$doc:meta])*
+        $kind:ident $name:ident { column: $column:literal, },
+    )*) => {
+        /// The levels of the per-agent effects of the list [`crate::for_each_effect`], each
+        /// a value of its key `effects.<name>` (`None`: off).
+        #[derive(Debug, Clone, PartialEq, Default)]
+        pub struct AgentLevels {
+            $(pub $name: Option<Num>,)*
+        }
+
+        impl AgentLevels {
+            /// Each effect's key, checked over every value it can take against the levels
+            /// its file gives ([`AgentEffect::LEVELS`]), in the order of the list.
+            fn compile(p: &mut Parser, e: &EffectsSweep) -> Result<AgentLevels, SpecError> {
+                Ok(AgentLevels {
+                    $($name: {
+                        let r = <crate::effects::$kind as AgentEffect>::LEVELS;
+                        let key = concat!("effects.", stringify!($name));
+                        level(p, key, &e.$name, (r.lo, r.hi), r.open)?
+                    },)*
+                })
+            }
+
+            /// Each level of one run drawn from `rng` in the order of the list, into the
+            /// fields of an [`EffectsSpec`] otherwise default (a drawn 0 of an effect whose
+            /// 0 is off leaves it off).
+            fn draw(&self, point: &Point<'_>, rng: &mut ChaCha8Rng) -> EffectsSpec {
+                let mut spec = EffectsSpec::default();
+                $(spec.$name = self.$name.as_ref().map(|n| n.draw(point, rng)).filter(|&x| {
+                    !(<crate::effects::$kind as AgentEffect>::LEVELS.zero_is_off && x == 0.0)
+                });)*
+                spec
+            }
+        }
+    };
+}
+
+crate::for_each_effect!(agent_levels);
+
 /// Compiles `[effects]`.
 pub fn compile(p: &mut Parser, e: &EffectsSweep) -> Result<EffectsDraw, SpecError> {
     let inf = f64::INFINITY;
@@ -263,14 +305,7 @@ pub fn compile(p: &mut Parser, e: &EffectsSweep) -> Result<EffectsDraw, SpecErro
         true,
     )?;
     let quantisation = quantiser(p, &e.quantisation, step, ratio)?;
-    let rate_limit = level(p, "effects.rate_limit", &e.rate_limit, (0.0, inf), true)?;
-    let actuator_lag = level(
-        p,
-        "effects.actuator_lag",
-        &e.actuator_lag,
-        (0.0, inf),
-        false,
-    )?;
+    let agent = AgentLevels::compile(p, e)?;
     let world = text(p, "effects.world", &e.world, &["held", "continuous"])?;
     Ok(EffectsDraw {
         world,
@@ -283,8 +318,7 @@ pub fn compile(p: &mut Parser, e: &EffectsSweep) -> Result<EffectsDraw, SpecErro
         noise_scale,
         noise_levels,
         quantisation,
-        rate_limit,
-        actuator_lag,
+        agent,
     })
 }
 
@@ -307,7 +341,7 @@ pub fn draw(
         .iter()
         .map(|n| n.as_ref().map(|n| n.draw(point, rng)))
         .collect();
-    // A drawn quantisation step or actuator lag of 0 is the effect off.
+    // A drawn quantisation step of 0 is the effect off.
     let quantisation = e.quantisation.as_ref().and_then(|(kind, lv)| {
         let x = lv.draw(point, rng);
         match kind.draw(point, rng).as_str() {
@@ -315,12 +349,8 @@ pub fn draw(
             _ => Some(QuantSpec::Logarithmic { ratio: x }),
         }
     });
-    let rate_limit = e.rate_limit.as_ref().map(|n| n.draw(point, rng));
-    let actuator_lag = e
-        .actuator_lag
-        .as_ref()
-        .map(|n| n.draw(point, rng))
-        .filter(|&t| t > 0.0);
+    // The per-agent effects of the list, in its order.
+    let agent = e.agent.draw(point, rng);
     // Drawn last: the levels above are drawn as before the key existed.
     let world = if e.world.draw(point, rng) == "continuous" {
         World::Continuous
@@ -373,7 +403,6 @@ pub fn draw(
             received: lv[2].unwrap_or(0.0),
         }),
         quantisation,
-        rate_limit,
-        actuator_lag,
+        ..agent
     }
 }

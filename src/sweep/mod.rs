@@ -123,8 +123,8 @@ pub struct EffectsDraw {
     pub noise_levels: [Option<Num>; 3],
     /// `(kind, level)`: `uniform` with its step or `logarithmic` with its ratio.
     pub quantisation: Option<(Text, Num)>,
-    pub rate_limit: Option<Num>,
-    pub actuator_lag: Option<Num>,
+    /// The levels of the per-agent effects of the list [`crate::for_each_effect`].
+    pub agent: effects::AgentLevels,
     /// `held` or `continuous`.
     pub world: Text,
 }

@@ -298,50 +298,61 @@ pub struct InitialSweep {
     pub velocity: V,
 }
 
-/// `[effects]`: implementation effects of every run (`docs/effects.md`), each level a *value*
-/// (fixed, grid axis or distribution, drawn once per run). A key left out is off.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct EffectsSweep {
-    /// Communication delay, whole samples in `[0, MAX_DELAY]` (a continuous distribution is
-    /// rounded to the nearest whole sample when drawn).
-    pub delay: Option<V>,
-    /// `constant` (default: every edge the drawn delay) or `uniform` (each edge its own,
-    /// uniform in `0..=delay`).
-    pub delay_per_edge: Option<V>,
-    /// Probability that a message is lost, per edge and sample, in `[0, 1]` (with
-    /// `loss_model = "gilbert_elliott"`: the channel's long-run loss rate).
-    pub p_loss: Option<V>,
-    /// `iid` (default: each message lost independently with `p_loss`) or `gilbert_elliott`
-    /// (a two-state channel per edge, lossless when good and losing every message when bad,
-    /// with long-run loss rate `p_loss` and mean bad spell `loss_burst` samples).
-    pub loss_model: Option<V>,
-    /// The mean length of a Gilbert–Elliott bad spell, samples, >= 1 (`loss_model =
-    /// "gilbert_elliott"` only).
-    pub loss_burst: Option<V>,
-    /// `gaussian` (levels are standard deviations) or `uniform` (half-widths); default
-    /// `gaussian`.
-    pub noise: Option<V>,
-    /// Noise on the agent's own position, velocity and on received positions, >= 0.
-    pub noise_position: Option<V>,
-    pub noise_velocity: Option<V>,
-    pub noise_received: Option<V>,
-    /// `sample` (default: each level is a sample's standard deviation or half-width) or
-    /// `density` (levels per square root of a second, each sample's `level / sqrt(h)`).
-    pub noise_scale: Option<V>,
-    /// `uniform` (with `quantisation_step`, >= 0, 0 = off) or `logarithmic` (with
-    /// `quantisation_ratio`).
-    pub quantisation: Option<V>,
-    pub quantisation_step: Option<V>,
-    pub quantisation_ratio: Option<V>,
-    /// Actuator rate limit, units of `u` per second, > 0.
-    pub rate_limit: Option<V>,
-    /// First-order actuator lag `T_a`, s, >= 0 (0 = off).
-    pub actuator_lag: Option<V>,
-    /// `held` (default) or `continuous`: what the plant sees of `b` and `tau` between two
-    /// samples (a list is a grid axis: the same runs in both worlds).
-    pub world: Option<V>,
+macro_rules! effects_sweep {
+    ($(
+        $(#[$doc:meta])*
+        $kind:ident $name:ident { column: $column:literal, },
+    )*) => {
+        /// `[effects]`: implementation effects of every run (`docs/effects.md`), each level a *value*
+        /// (fixed, grid axis or distribution, drawn once per run). A key left out is off. The
+        /// per-agent effects of the list [`crate::for_each_effect`] are keys between
+        /// `quantisation_ratio` and `world`.
+        #[derive(Debug, Deserialize)]
+        #[serde(deny_unknown_fields)]
+        pub struct EffectsSweep {
+            /// Communication delay, whole samples in `[0, MAX_DELAY]` (a continuous distribution is
+            /// rounded to the nearest whole sample when drawn).
+            pub delay: Option<V>,
+            /// `constant` (default: every edge the drawn delay) or `uniform` (each edge its own,
+            /// uniform in `0..=delay`).
+            pub delay_per_edge: Option<V>,
+            /// Probability that a message is lost, per edge and sample, in `[0, 1]` (with
+            /// `loss_model = "gilbert_elliott"`: the channel's long-run loss rate).
+            pub p_loss: Option<V>,
+            /// `iid` (default: each message lost independently with `p_loss`) or `gilbert_elliott`
+            /// (a two-state channel per edge, lossless when good and losing every message when bad,
+            /// with long-run loss rate `p_loss` and mean bad spell `loss_burst` samples).
+            pub loss_model: Option<V>,
+            /// The mean length of a Gilbert–Elliott bad spell, samples, >= 1 (`loss_model =
+            /// "gilbert_elliott"` only).
+            pub loss_burst: Option<V>,
+            /// `gaussian` (levels are standard deviations) or `uniform` (half-widths); default
+            /// `gaussian`.
+            pub noise: Option<V>,
+            /// Noise on the agent's own position, velocity and on received positions, >= 0.
+            pub noise_position: Option<V>,
+            pub noise_velocity: Option<V>,
+            pub noise_received: Option<V>,
+            /// `sample` (default: each level is a sample's standard deviation or half-width) or
+            /// `density` (levels per square root of a second, each sample's `level / sqrt(h)`).
+            pub noise_scale: Option<V>,
+            /// `uniform` (with `quantisation_step`, >= 0, 0 = off) or `logarithmic` (with
+            /// `quantisation_ratio`).
+            pub quantisation: Option<V>,
+            pub quantisation_step: Option<V>,
+            pub quantisation_ratio: Option<V>,
+            $(
+                $(#[$doc])*
+                pub $name: Option<V>,
+            )*
+            /// `held` (default) or `continuous`: what the plant sees of `b` and `tau` between two
+            /// samples (a list is a grid axis: the same runs in both worlds).
+            pub world: Option<V>,
+        }
+    };
 }
+
+crate::for_each_effect!(effects_sweep);
 
 /// One `[[variants]]` entry as written. Any numeric key of `law`, `switching`, `design` and
 /// `gains` may be a list: the entry then expands into one variant per value (the product of

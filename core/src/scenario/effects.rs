@@ -6,6 +6,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::{DelayPerEdge, EffectsSpec, NoiseScale, QuantSpec};
+use crate::effects::AgentEffects;
 use crate::error::FieldError;
 use crate::graph::Digraph;
 use crate::problem::Effects;
@@ -161,14 +162,8 @@ pub fn compile(e: &EffectsSpec, g: &Digraph, h: f64) -> Result<Effects, FieldErr
             Some(QuantSpec::Logarithmic { ratio })
         }
     };
-    let rate_step = match e.rate_limit {
-        None => None,
-        Some(r) => Some(positive("effects.rate_limit", r)? * h),
-    };
-    let lag_gain = match e.actuator_lag {
-        None => None,
-        Some(t) => Some(1.0 - (-h / positive("effects.actuator_lag", t)?).exp()),
-    };
+    // The per-agent effects of the list, each checked by its file.
+    let agent = AgentEffects::compile(e, h)?;
     Ok(Effects {
         spec: e.clone(),
         delays,
@@ -176,7 +171,6 @@ pub fn compile(e: &EffectsSpec, g: &Digraph, h: f64) -> Result<Effects, FieldErr
         burst,
         noise,
         quantiser,
-        rate_step,
-        lag_gain,
+        agent,
     })
 }

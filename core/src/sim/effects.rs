@@ -1,7 +1,8 @@
 //! The effect stage of the step loop: what lies between the paper's ideal loop and a digital
 //! network of agents (`docs/effects.md`). At each control sample, before the law:
 //!
-//! 1. every agent measures its own position and velocity, with noise;
+//! 1. every agent measures its own position and velocity, with noise (then the `measure`
+//!    step of the per-agent effects of [`crate::effects`]);
 //! 2. it sends its measured position, quantised, and velocity to its out-neighbours: each
 //!    agent's messages go into a ring buffer of its last `max delay + 1` samples (before
 //!    `t = 0`, every slot holds the message of sample 0);
@@ -13,8 +14,10 @@
 //! `Law` methods as the ideal loop: the state columns it is handed are extended by one entry
 //! per edge, `[own values of the n agents | held message of each edge, in CSR order]`, and
 //! the graph it reads ([`Inbox`]) names in-neighbour `j` of agent `i` by the edge's entry.
-//! After the law, the actuator (lag, then rate limit) turns the computed input into the one
-//! the plant receives; the metrics of `u` are those of the computed input.
+//! After the law, the actuator (the per-agent effects of [`crate::effects`], one file each:
+//! the lag, then the rate limit) turns the computed input into the one the plant receives;
+//! the metrics of `u` are those of the computed input. The effects of the network (steps 2
+//! and 3) and the continuous world are written here, in [`Network`] and [`Running`].
 //!
 //! Each agent draws its noise and its incoming edges' losses (i.i.d., or a Gilbert–Elliott
 //! channel per edge whose state is run-time data of the [`Network`], not a type of the loop)
@@ -284,6 +287,7 @@ impl Network {
                 xm += noise(kind, sx, &mut rngs[i]);
                 vm += noise(kind, sv, &mut rngs[i]);
             }
+            (xm, vm) = e.agent.measure(xm, vm);
             xe[i] = xm;
             ve[i] = vm;
         }
@@ -341,18 +345,12 @@ impl Network {
     }
 }
 
-/// The actuator of one agent: lag, then rate limit, from the applied input `ua` (updated).
+/// The actuator of one agent: the per-agent effects of the list (`crate::effects`: the
+/// actuator's dynamics such as the lag, then its limits such as the rate limit), from the
+/// applied input `ua` (updated).
 #[inline]
 pub(super) fn actuate_one(e: &Effects, ua: &mut f64, u: f64) -> f64 {
-    let a = *ua;
-    let target = match e.lag_gain {
-        Some(c) => a + (u - a) * c,
-        None => u,
-    };
-    let applied = match e.rate_step {
-        Some(r) => a + (target - a).clamp(-r, r),
-        None => target,
-    };
+    let applied = e.agent.actuate(*ua, u);
     *ua = applied;
     applied
 }
