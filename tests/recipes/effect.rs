@@ -44,18 +44,22 @@ fn a_dead_zone_is_a_field_a_check_and_a_step() {
     let ideal = format!("{:?}", run(&sc));
     // Without a dead zone the effect stage is the ideal loop, bit for bit.
     assert_eq!(format!("{:?}", run(&with_dead_zone(&sc, None))), ideal);
+    // Every |u| of this run is above 1.18 (the paper's law with sgn(e_i) switches between
+    // two levels of about 1.19 and u_max = 2), so a dead zone of 0.5 never acts: the run is
+    // the ideal one, bit for bit.
+    assert_eq!(format!("{:?}", run(&with_dead_zone(&sc, Some(0.5)))), ideal);
     // Compiled into the problem.
-    let w = 0.5 * sc.limits.u_max;
+    let w = 0.75 * sc.limits.u_max;
     let p = scenario::validate(&with_dead_zone(&sc, Some(w))).unwrap();
     let e = p.effects.as_ref().expect("effects");
     assert!(e.agent.dead_zone.is_some());
     assert!(e.describe().contains("dead zone"), "{}", e.describe());
-    // A dead zone of half the input bound changes the run.
+    // A dead zone of three quarters of the input bound changes the run.
     let wide = format!("{:?}", run(&with_dead_zone(&sc, Some(w))));
     assert_ne!(wide, ideal);
     // The scenario field round-trips through JSON under its name.
     let json = serde_json::to_string(&with_dead_zone(&sc, Some(w)).effects).unwrap();
-    assert!(json.contains("\"dead_zone\":1.0"), "{json}");
+    assert!(json.contains("\"dead_zone\":1.5"), "{json}");
     // The check names the key and the reason.
     for bad in [0.0, -1.0, f64::NAN] {
         let err = scenario::validate(&with_dead_zone(&sc, Some(bad)))
