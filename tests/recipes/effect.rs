@@ -138,7 +138,10 @@ fn a_dead_zone_is_a_sweep_key_and_a_column() {
     }
     // The results column, after the list's earlier effects and before `world`.
     let names: Vec<&str> = EFFECT_COLUMNS.iter().map(|c| c.0).collect();
-    let at = names.iter().position(|&n| n == "dead_zone").expect("a column");
+    let at = names
+        .iter()
+        .position(|&n| n == "dead_zone")
+        .expect("a column");
     assert_eq!(names[at - 1], "actuator_lag");
     assert_eq!(names[at + 1], "world");
     assert!(schema(true).field_with_name("dead_zone").is_ok());
