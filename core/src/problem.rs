@@ -148,9 +148,9 @@ pub struct Effects {
 
 impl Effects {
     /// Whether any effect changes the loop: a delay or a loss, noise, a quantiser, an effect
-    /// of the list (a rate limit, a lag, ...), or the continuous world. With none (every level zero, or only
-    /// `world = "held"`) the run is bit for bit the ideal loop, and the theorems' conditions
-    /// apply to it as to one without `effects`.
+    /// of the list (a rate limit, a lag, ...), or the continuous world. With none (every
+    /// level zero, or only `world = "held"`) the run is bit for bit the ideal loop, and the
+    /// theorems' conditions apply to it as to one without `effects`.
     pub(crate) fn any_on(&self) -> bool {
         self.max_delay() > 0
             || self.p_loss > 0.0
