@@ -142,7 +142,8 @@ fn a_dead_zone_is_a_sweep_key_and_a_column() {
         .iter()
         .position(|&n| n == "dead_zone")
         .expect("a column");
-    assert_eq!(names[at - 1], "actuator_lag");
+    let before = |n: &str| names.iter().position(|&m| m == n).expect("a column") < at;
+    assert!(before("rate_limit") && before("actuator_lag") && before("quantisation_level"));
     assert_eq!(names[at + 1], "world");
     assert!(schema(true).field_with_name("dead_zone").is_ok());
     assert!(schema(false).field_with_name("dead_zone").is_err());
