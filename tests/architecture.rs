@@ -760,7 +760,7 @@ fn every_recipe_compiles_and_runs_as_written() {
     let blocks = recipe_blocks(&doc);
     let mut recipes: Vec<&str> = blocks.iter().map(|b| b.recipe.as_str()).collect();
     recipes.dedup();
-    for want in ["reference", "switching", "baseline", "metric"] {
+    for want in ["reference", "switching", "baseline", "metric", "effect"] {
         assert!(
             recipes.contains(&want),
             "ARCHITECTURE.md marks the {want} recipe's blocks"
