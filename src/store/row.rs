@@ -12,7 +12,7 @@ use arrow_schema::{ArrowError, DataType, Field, Schema};
 
 use crate::design::Fractions;
 use crate::graph::facts::GraphFacts;
-use crate::sim::RunMetrics;
+use crate::sim::{Measured, RunMetrics};
 use crate::spec::{LawSpec, ReferenceKind, SwitchingSpec};
 
 /// What a row knows about its scenario and variant. Sections are `None` when the run could not
@@ -299,6 +299,7 @@ crate::for_each_effect!(effect_columns);
 /// columns it wrote before effects existed.
 pub fn schema(effects: bool) -> Schema {
     let mut f = base_fields();
+    f.extend(measured_fields());
     if effects {
         f.extend(effect_fields());
     }
@@ -308,10 +309,35 @@ pub fn schema(effects: bool) -> Schema {
 /// Rows → one record batch of `schema` (from [`schema`]: with the effect columns or not).
 pub fn batch(rows: &[Row], schema: Arc<Schema>) -> Result<RecordBatch, ArrowError> {
     let mut cols = base_arrays(rows);
-    if schema.fields().len() > COLUMNS.len() {
+    cols.extend(measured_arrays(rows));
+    if schema.fields().len() > COLUMNS.len() + Measured::COLUMNS.len() {
         cols.extend(effect_arrays(rows));
     }
     RecordBatch::try_new(schema, cols)
+}
+
+/// The columns of the step loop's accumulators that name one ([`Measured::COLUMNS`], from the
+/// list `accumulators!` of `sim::acc`), after [`COLUMNS`]: `Float64`, null where the run has
+/// no metrics.
+fn measured_fields() -> Vec<Field> {
+    Measured::COLUMNS
+        .iter()
+        .map(|(name, _)| Field::new(*name, DataType::Float64, true))
+        .collect()
+}
+
+fn measured_arrays(rows: &[Row]) -> Vec<ArrayRef> {
+    let values: Vec<Option<Vec<f64>>> = rows
+        .iter()
+        .map(|r| r.metrics.as_ref().map(|m| m.measured.values()))
+        .collect();
+    (0..Measured::COLUMNS.len())
+        .map(|j| {
+            Arc::new(Float64Array::from_iter(
+                values.iter().map(|v| v.as_ref().map(|v| v[j])),
+            )) as ArrayRef
+        })
+        .collect()
 }
 
 /// A column's description with the names of the laws, references and switching terms filled
@@ -341,6 +367,9 @@ would save little while changing the schema every reader and the bit-for-bit `re
             if *null { "yes" } else { "no" },
             with_names(doc)
         ));
+    }
+    for (name, doc) in Measured::COLUMNS {
+        s.push_str(&format!("| `{name}` | Float64 | yes | {doc} |\n"));
     }
     s.push_str(
         "\n## Implementation effects\n\nA sweep with an `[effects]` table (`docs/effects.md`) adds these columns after the ones above; \

@@ -302,8 +302,37 @@ impl<T: Real> Acc<T> {
 macro_rules! accumulators {
     ($(
         $(#[$doc:meta])*
-        $name:ident : $kind:ident $(($init:expr))? at $at:ident = |$q:ident| $e:expr;
+        $name:ident : $kind:ident $(($init:expr))? at $at:ident = |$q:ident| $e:expr $(=> $column:literal)?;
     )*) => {
+        /// The metrics of the entries of the list that name a column (`=> "description"`):
+        /// each the lane's accumulator at the end of the run (`Max`, `Min`, `Sum`, `Count`:
+        /// an `f64`), a field of [`RunMetrics::measured`](super::RunMetrics) and a column of
+        /// results files after the columns written out in `store/row.rs`.
+        #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+        pub struct Measured {
+            $($( #[doc = $column] pub $name: f64, )?)*
+        }
+
+        impl Measured {
+            /// `(name, description)` of each metric, in the order of the list.
+            pub const COLUMNS: &'static [(&'static str, &'static str)] =
+                &[$($( (stringify!($name), $column), )?)*];
+
+            /// The metrics' values, in the order of [`Measured::COLUMNS`].
+            pub fn values(&self) -> Vec<f64> {
+                vec![$($( { let _ = $column; self.$name }, )?)*]
+            }
+        }
+
+        impl Acc<f64> {
+            /// The metrics of the entries that name a column.
+            pub fn measured(&self) -> Measured {
+                Measured {
+                    $($( $name: { let _ = $column; self.$name }, )?)*
+                }
+            }
+        }
+
         /// What the step loop accumulates over a run, at its width (see the module).
         #[derive(Debug, Clone, Copy)]
         pub(crate) struct Acc<T: Real> {

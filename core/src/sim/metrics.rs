@@ -93,6 +93,11 @@ pub struct RunMetrics {
     pub lyapunov_max_rise: Option<f64>,
     /// Control samples simulated (`K`, or fewer when the run stopped on a non-finite state).
     pub steps: usize,
+    /// The metrics of the accumulators that name a column (`sim::acc`, ARCHITECTURE.md "A
+    /// new metric"): their keys follow `steps` in JSON, their columns follow the written-out
+    /// ones in results files.
+    #[serde(flatten)]
+    pub measured: super::acc::Measured,
 }
 
 /// The metrics as a readable two-column table.

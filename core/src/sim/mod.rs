@@ -19,6 +19,7 @@ pub mod signals;
 pub mod step;
 pub mod trace;
 
+pub use acc::Measured;
 pub use metrics::{Outcome, RunMetrics, render};
 pub use trace::Trace;
 
@@ -521,5 +522,6 @@ pub(crate) fn finish(p: &Problem, a: &Acc<f64>, v_final: &[f64]) -> RunMetrics {
         lyapunov_final: lyap.and(ly.last),
         lyapunov_max_rise: lyap.and(sliding_time).map(|_| ly.max_rise),
         steps: steps_done,
+        measured: a.measured(),
     }
 }
