@@ -73,55 +73,23 @@ fn a_dead_zone_is_a_field_a_check_and_a_step() {
     }
 }
 
-const SWEEP: &str = r#"
-name = "dead_zone"
-seed = 3
-runs = 2
-step = 1e-3
-horizon = 1.0
-
-[plant]
-kind = "double_integrator"
-
-[limits]
-v_min = -1.0
-v_max = 1.5
-u_max = 2.0
-b_min = 0.8
-b_max = 1.2
-tau_max = 0.3
-
-[graph]
-family = "strongly_connected"
-n = 4
-p = 0.4
-
-[uncertainty]
-b = { kind = "sines" }
-tau = { kind = "adversarial" }
-
-[design]
-alpha = 0.5
-m = 0.6
-k = 0.5
-
-[initial]
-x_spread = 1.0
-velocity = "uniform"
-
-[effects]
-rate_limit = 50.0
-DEAD_ZONE
-
-[[variants]]
-label = "tanh_sign"
-reference = "tanh"
-"#;
+/// The CI sweep's scenario (its graph, limits, uncertainty, design) with `[effects]` holding a
+/// rate limit and the line `dead_zone`, and one variant.
+fn sweep_text(dead_zone: &str) -> String {
+    let ci = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/ci.toml"))
+        .unwrap();
+    let head = &ci[..ci.find("[[variants]]").unwrap()];
+    format!(
+        "{head}[effects]\nrate_limit = 50.0\n{dead_zone}\n\n\
+         [[variants]]\nlabel = \"tanh_sign\"\nreference = \"tanh\"\n"
+    )
+    .replace("horizon = 45.0", "horizon = 1.0")
+}
 
 #[test]
 fn a_dead_zone_is_a_sweep_key_and_a_column() {
     let path = Path::new("dead_zone.toml");
-    let sweep = Sweep::parse(&SWEEP.replace("DEAD_ZONE", "dead_zone = [0.1, 0.5]"), path)
+    let sweep = Sweep::parse(&sweep_text("dead_zone = [0.1, 0.5]"), path)
         .unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(sweep.grid_points(), 2);
     let sc = sweep.scenario_of(sweep.runs, None).unwrap();
@@ -130,7 +98,7 @@ fn a_dead_zone_is_a_sweep_key_and_a_column() {
     assert_eq!(e.rate_limit, Some(50.0));
     // Every value the key can take is checked, and the error names the key.
     for bad in ["dead_zone = 0.0", "dead_zone = { uniform = [-1.0, 1.0] }"] {
-        let err = Sweep::parse(&SWEEP.replace("DEAD_ZONE", bad), path)
+        let err = Sweep::parse(&sweep_text(bad), path)
             .err()
             .expect("a bad level is refused")
             .to_string();
