@@ -318,7 +318,9 @@ macro_rules! accumulators {
             pub const COLUMNS: &'static [(&'static str, &'static str)] =
                 &[$($( (stringify!($name), $column), )?)*];
 
-            /// The metrics' values, in the order of [`Measured::COLUMNS`].
+            /// The metrics' values, in the order of [`Measured::COLUMNS`]. (`let _ = $column`
+            /// here and in `measured` only makes the inner repetition run over the entries
+            /// that name a column.)
             pub fn values(&self) -> Vec<f64> {
                 vec![$($( { let _ = $column; self.$name }, )?)*]
             }
